@@ -1,0 +1,157 @@
+"""The ``lmpgran`` command: render, run, demo, plugin build."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import __version__, deck, plugin, runner
+from .bed import build_bed, write_data_file
+from .errors import LmpgranError
+from .params import SimulationParams, field_docs
+from .rundir import RunDirectory
+
+#: the demo: a narrow pipe (a << b) at eta = 1, about a minute on one core
+DEMO_PARAMS = {"width": 9.0, "bed_height": 30.0, "eta": 1.0, "gravity": 0.004, "run_time": 3000.0,
+               "sample_interval": 0.5, "restart_interval": 250.0}
+
+
+def _add_param_options(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("model parameters (override the TOML file)")
+    for name, unit, doc, default in field_docs():
+        kind = int if name == "seed" else str if name == "bed_layout" else float
+        default_text = "t_c/50" if default is None else default
+        group.add_argument("--" + name.replace("_", "-"), dest=name, type=kind, default=None,
+                           metavar=unit if unit != "-" else kind.__name__.upper(),
+                           help=f"{doc} [{unit}] (default {default_text})")
+
+
+def _params_from_args(args: argparse.Namespace, base: dict | None = None) -> SimulationParams:
+    values = dict(base or {})
+    if getattr(args, "params_file", None):
+        values.update(SimulationParams.from_toml(args.params_file).to_dict())
+    for name, *_ in field_docs():
+        if getattr(args, name) is not None:
+            values[name] = getattr(args, name)
+    return SimulationParams.from_mapping(values)
+
+
+def _add_run_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--runs-root", default="runs", type=Path, metavar="DIR",
+                        help="directory holding one sub-directory per run id (default runs)")
+    parser.add_argument("--engine", choices=runner.ENGINES, default="python",
+                        help="python: the LAMMPS Python module in this process; lmp: the lmp executable "
+                             "(default python)")
+    parser.add_argument("--np", dest="n_procs", type=int, default=1, metavar="N",
+                        help="MPI ranks, with --engine lmp: mpirun -np N lmp (default 1)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="lmpgran", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"lmpgran {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    render = commands.add_parser("render", help="write deck, bed and params.json without running",
+                                 description="Render the LAMMPS deck of one parameter set into a directory.")
+    render.add_argument("params_file", nargs="?", type=Path, help="TOML file of parameters (name = value)")
+    render.add_argument("-o", "--output", type=Path, metavar="DIR",
+                        help="directory to write into (default runs/<run id>)")
+    render.add_argument("--plugin-file", type=Path, metavar="PATH",
+                        help="bottom/reset plugin the deck loads (default: build for the installed wheel)")
+    _add_param_options(render)
+
+    run = commands.add_parser("run", help="run one simulation (resumes an interrupted one)",
+                              description="Run, resume, or find finished, the simulation of a parameter set.")
+    run.add_argument("params_file", nargs="?", type=Path, help="TOML file of parameters (name = value)")
+    _add_run_options(run)
+    _add_param_options(run)
+
+    demo = commands.add_parser("demo", help="run a small built-in case (a = 9 d, b = 30 d, eta = 1)",
+                               description="Run the built-in demo, about a minute on one core, and summarise it.")
+    _add_run_options(demo)
+
+    plug = commands.add_parser("plugin", help="build the bottom/reset LAMMPS plugin")
+    plug_commands = plug.add_subparsers(dest="plugin_command", required=True)
+    build = plug_commands.add_parser(
+        "build", help="compile the plugin",
+        description="Compile the bottom/reset plugin. Without --include: for the installed LAMMPS wheel "
+                    "(cached). With --include: for a site LAMMPS (its src/ directory and an MPI compiler).")
+    build.add_argument("--include", action="append", default=[], type=Path, metavar="DIR",
+                       help="header directory of the target LAMMPS (repeatable; its src/, and mpi.h's)")
+    build.add_argument("--compiler", default=None, metavar="CXX", help="C++ compiler (default $CXX or g++)")
+    build.add_argument("--lammps-version", default=None, metavar="TEXT",
+                       help="version text of the target LAMMPS, e.g. '22 Jul 2025' (needed with --include)")
+    build.add_argument("-o", "--output", type=Path, metavar="PATH",
+                       help=f"where to write {plugin.PLUGIN_FILE} (needed with --include)")
+    return parser
+
+
+def _render(args) -> int:
+    params = _params_from_args(args)
+    plugin_file = args.plugin_file or plugin.ensure_wheel_plugin()
+    text = deck.render_deck(params, plugin_file)      # validates the plugin path before anything is written
+    run_dir = RunDirectory(args.output) if args.output else RunDirectory.for_params(params)
+    run_dir.write_params(params)
+    write_data_file(build_bed(params), params, run_dir / "bed.data")
+    (run_dir / deck.DECK_NAME).write_text(text)
+    print(f"wrote {run_dir / deck.DECK_NAME} (run id {params.run_id}); run it there with: lmp -in {deck.DECK_NAME}")
+    return 0
+
+
+def _report(result: runner.RunResult) -> None:
+    run_dir = result.run_dir
+    if result.already_complete:
+        print(f"run {run_dir.path} is already complete: nothing to do")
+    series = run_dir.series()
+    late = series[series["time"] >= series["time"].iloc[-1] / 2]
+    manifest = run_dir.manifest()
+    print(f"run directory: {run_dir.path}")
+    print(f"  {manifest['n_atoms']} particles, {manifest['n_steps']} steps, {manifest['wall_time_s']:.1f} s, "
+          f"{manifest['atom_steps_per_s']:.3g} atom-steps/s")
+    print(f"  second half: <CM_y> = {late['cm_y'].mean():.2f} d, <L> = {late['L'].mean():.3f} d^2/tau, "
+          f"bottom resets = {int(series['resets'].iloc[-1])}")
+    print(f"  series: {run_dir / 'series.parquet'}; deck: {run_dir / deck.DECK_NAME}; log: {run_dir / 'log.lammps'}")
+
+
+def _run(args, base: dict | None = None) -> int:
+    params = _params_from_args(args, base)
+    progress = False if args.no_progress else None
+    _report(runner.run(params, args.runs_root, engine=args.engine, n_procs=args.n_procs, progress=progress))
+    return 0
+
+
+def _plugin_build(args) -> int:
+    if not args.include:
+        print(plugin.ensure_wheel_plugin(args.compiler))
+        return 0
+    if not args.lammps_version or not args.output:
+        raise LmpgranError("with --include, also give --lammps-version (e.g. '22 Jul 2025') and --output PATH")
+    print(plugin.build_plugin(args.output, args.include, args.lammps_version, args.compiler))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "render":
+            return _render(args)
+        if args.command == "run":
+            return _run(args)
+        if args.command == "demo":
+            args.params_file = None
+            for name, *_ in field_docs():
+                setattr(args, name, None)
+            return _run(args, DEMO_PARAMS)
+        return _plugin_build(args)
+    except LmpgranError as exc:
+        print(f"lmpgran: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("lmpgran: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,31 @@
+"""Exceptions raised by lmpgran.
+
+Each message says what was wrong, the offending value, and what would be
+accepted.  All subclass built-in exceptions so callers may catch either.
+"""
+
+
+class LmpgranError(Exception):
+    """Base class of every lmpgran error."""
+
+
+class ParameterError(LmpgranError, ValueError):
+    """A simulation parameter is missing, of the wrong type or out of range."""
+
+    def __init__(self, field: str, value, accepted: str):
+        self.field = field
+        self.value = value
+        self.accepted = accepted
+        super().__init__(f"parameter '{field}' = {value!r} is refused: expected {accepted}")
+
+
+class LammpsError(LmpgranError, RuntimeError):
+    """LAMMPS stopped with an error; the message is LAMMPS's own."""
+
+
+class PluginBuildError(LmpgranError, RuntimeError):
+    """The bottom/reset plugin could not be compiled."""
+
+
+class RunDirectoryError(LmpgranError, RuntimeError):
+    """A run directory is in a state that forbids the requested action."""

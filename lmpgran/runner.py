@@ -1,0 +1,212 @@
+"""Run a deck: in-process through the LAMMPS Python module, or through ``lmp``.
+
+Both engines run the identical rendered deck in the run directory.  The
+in-process engine issues the deck's closing ``run ${n_steps} upto`` as a
+sequence of shorter ``run ... upto`` commands so that it can show progress
+and record the step reached; LAMMPS's own restart files make an interrupted
+run resumable either way.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+from . import __version__, deck, lammps_env, plugin
+from .bed import build_bed, write_data_file
+from .errors import LammpsError, ParameterError
+from .params import SimulationParams
+from .rundir import RunDirectory, read_series_dat
+
+ENGINES = ("python", "lmp")
+#: wall time aimed at for one chunk of the in-process engine [s]
+CHUNK_SECONDS = 2.0
+#: steps of the first chunk, before the throughput is known
+FIRST_CHUNK_STEPS = 500
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """A finished run: its directory and what it cost."""
+
+    run_dir: RunDirectory
+    wall_time: float      # [s] of this invocation (0 when nothing had to run)
+    steps_done: int       # steps integrated by this invocation
+    already_complete: bool
+
+    @property
+    def atom_steps_per_second(self) -> float:
+        n_atoms = self.run_dir.manifest()["n_atoms"]
+        return n_atoms * self.steps_done / self.wall_time if self.wall_time > 0 else 0.0
+
+
+def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = "python",
+        n_procs: int = 1, progress: bool | None = None) -> RunResult:
+    """Run (or resume, or find finished) the simulation of ``params`` under ``runs_root``.
+
+    Parameters
+    ----------
+    engine : 'python' (LAMMPS Python module, in this process) or 'lmp' (the executable).
+    n_procs : MPI ranks for the 'lmp' engine (``mpirun -np n_procs``).
+    progress : show a progress bar (default: only on a terminal).
+    """
+    if engine not in ENGINES:
+        raise ParameterError("engine", engine, "one of " + ", ".join(ENGINES))
+    if not (isinstance(n_procs, int) and n_procs >= 1) or (engine == "python" and n_procs != 1):
+        raise ParameterError("n_procs", n_procs, "1 with the python engine, a whole number >= 1 with lmp")
+    run_dir = RunDirectory.for_params(params, runs_root)
+    if run_dir.is_complete:
+        return RunResult(run_dir, 0.0, 0, already_complete=True)
+    with run_dir.lock():
+        plugin_file = plugin.ensure_wheel_plugin()
+        run_dir.write_params(params)
+        deck_file, start_step = _prepare(run_dir, params, plugin_file)
+        run_dir.set_status("running", step=start_step, engine=engine, deck=deck_file.name)
+        started = time.perf_counter()
+        try:
+            if engine == "python":
+                _run_in_process(run_dir, params, deck_file, start_step, progress)
+            else:
+                _run_executable(run_dir, params, deck_file, start_step, n_procs, progress)
+        except KeyboardInterrupt:
+            run_dir.set_status("interrupted", step=_last_step(run_dir, params), engine=engine)
+            raise
+        except Exception as exc:
+            run_dir.set_status("failed", step=_last_step(run_dir, params), engine=engine, error=str(exc))
+            raise
+        wall = time.perf_counter() - started
+        run_dir.export_series()
+        steps_done = params.n_steps - start_step
+        _write_manifest(run_dir, params, engine, n_procs, plugin_file, wall, steps_done, start_step)
+        run_dir.set_status("complete", step=params.n_steps, engine=engine)
+    return RunResult(run_dir, wall, steps_done, already_complete=False)
+
+
+def _prepare(run_dir: RunDirectory, params: SimulationParams, plugin_file: Path) -> tuple[Path, int]:
+    """Write what the run needs; return the deck to execute and the step it starts from."""
+    restarts = run_dir.restart_files()
+    if restarts:
+        step, restart = restarts[0]
+        run_dir.truncate_outputs(before_step=step)
+        deck_file = run_dir / deck.RESUME_DECK_NAME
+        deck_file.write_text(deck.render_resume_deck(params, plugin_file, restart.name))
+        return deck_file, step
+    for stale in ("series.dat", "dump.lammpstrj"):
+        (run_dir / stale).unlink(missing_ok=True)
+    write_data_file(build_bed(params), params, run_dir / "bed.data")
+    deck_file = run_dir / deck.DECK_NAME
+    deck_file.write_text(deck.render_deck(params, plugin_file))
+    return deck_file, 0
+
+
+def _last_step(run_dir: RunDirectory, params: SimulationParams) -> int:
+    try:
+        frame = read_series_dat(run_dir / "series.dat", params.time_step)
+    except FileNotFoundError:
+        return 0
+    return int(frame["step"].iloc[-1]) if len(frame) else 0
+
+
+def _progress_bar(params: SimulationParams, start_step: int, enabled: bool | None) -> tqdm:
+    return tqdm(total=params.n_steps, initial=start_step, unit="step", disable=None if enabled is None else not enabled,
+                desc=f"run {params.run_id}", dynamic_ncols=True)
+
+
+def _show(bar: tqdm, params: SimulationParams, n_atoms: int, step: int, rate_steps: float) -> None:
+    bar.update(step - bar.n)
+    bar.set_postfix_str(f"t={step * params.time_step:.1f} tau, {rate_steps * n_atoms:.3g} atom-steps/s")
+
+
+@contextmanager
+def _working_directory(path: Path):
+    """LAMMPS resolves the deck's relative file names against the process's directory."""
+    previous = Path.cwd()
+    os.chdir(path)
+    try:
+        yield
+    finally:
+        os.chdir(previous)
+
+
+def _chunk_steps(rate_steps: float) -> int:
+    return max(FIRST_CHUNK_STEPS, int(rate_steps * CHUNK_SECONDS))
+
+
+def _run_in_process(run_dir: RunDirectory, params: SimulationParams, deck_file: Path, start_step: int,
+                    progress: bool | None) -> None:
+    setup = deck.split_run_command(deck_file.read_text())
+    n_atoms = len(build_bed(params).positions)
+    with _working_directory(run_dir.path):
+        lmp = lammps_env.open_lammps(log_file="log.lammps")
+        try:
+            lammps_env.command(lmp, setup)
+            step, chunk, first = start_step, FIRST_CHUNK_STEPS, True
+            with _progress_bar(params, start_step, progress) as bar:
+                while step < params.n_steps:
+                    target = min(params.n_steps, step + chunk)
+                    tick = time.perf_counter()
+                    lammps_env.command(lmp, f"run {target} upto pre {'yes' if first else 'no'} post no")
+                    rate = (target - step) / max(time.perf_counter() - tick, 1e-9)
+                    step, first, chunk = target, False, _chunk_steps(rate)
+                    run_dir.set_status("running", step=step, engine="python", deck=deck_file.name)
+                    _show(bar, params, n_atoms, step, rate)
+        finally:
+            lmp.close()
+
+
+def _run_executable(run_dir: RunDirectory, params: SimulationParams, deck_file: Path, start_step: int,
+                    n_procs: int, progress: bool | None) -> None:
+    log_name = "log.lammps" if start_step == 0 else f"log.resume-{start_step}.lammps"
+    command = [lammps_env.executable("lmp"), "-in", deck_file.name, "-log", log_name, "-screen", "none", "-nocite"]
+    if n_procs > 1:
+        command = [lammps_env.executable("mpirun"), "-np", str(n_procs)] + command
+    n_atoms = len(build_bed(params).positions)
+    with open(run_dir / "lmp.out", "ab") as out, _progress_bar(params, start_step, progress) as bar:
+        proc = subprocess.Popen(command, cwd=run_dir.path, stdout=out, stderr=subprocess.STDOUT)
+        tick = time.perf_counter()
+        try:
+            while proc.poll() is None:
+                time.sleep(0.5)
+                step = _last_step(run_dir, params)
+                _show(bar, params, n_atoms, step, (step - start_step) / (time.perf_counter() - tick))
+        except BaseException:
+            proc.terminate()
+            proc.wait()
+            raise
+    if proc.returncode != 0:
+        raise LammpsError(_lammps_error(run_dir / log_name, run_dir / "lmp.out", proc.returncode))
+
+
+def _lammps_error(*files_and_code) -> str:
+    """The ERROR line LAMMPS wrote, else the exit code."""
+    *files, code = files_and_code
+    for path in files:
+        if Path(path).exists():
+            errors = [line for line in Path(path).read_text(errors="replace").splitlines() if "ERROR" in line]
+            if errors:
+                return errors[-1].strip()
+    return f"lmp exited with code {code} and wrote no ERROR line"
+
+
+def _write_manifest(run_dir: RunDirectory, params: SimulationParams, engine: str, n_procs: int,
+                    plugin_file: Path, wall: float, steps_done: int, start_step: int) -> None:
+    n_atoms = len(build_bed(params).positions)
+    segments = run_dir.manifest()["segments"] if (run_dir / "manifest.json").exists() else []
+    segments.append({"start_step": start_step, "steps": steps_done, "wall_time_s": wall,
+                     "atom_steps_per_s": n_atoms * steps_done / wall if wall > 0 else 0.0,
+                     "engine": engine, "n_procs": n_procs, "command_line": sys.argv})
+    run_dir.write_manifest({
+        "run_id": params.run_id, "lmpgran_version": __version__,
+        "lammps_version": lammps_env.lammps_version_string(), "lammps_version_date": lammps_env.lammps_version_date(),
+        "plugin_hash": plugin.source_hash(), "plugin_file": str(plugin_file), "seed": params.seed,
+        "n_atoms": n_atoms, "n_steps": params.n_steps, "wall_time_s": sum(s["wall_time_s"] for s in segments),
+        "atom_steps_per_s": segments[-1]["atom_steps_per_s"], "segments": segments,
+        "python": sys.version.split()[0],
+    })

@@ -1,0 +1,63 @@
+"""Shared fixtures: the plugin built once per session, and small LAMMPS set-ups."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lmpgran import deck, lammps_env, plugin
+from lmpgran.bed import Bed, write_data_file
+from lmpgran.params import SimulationParams
+
+#: CI runs the slow physics validation at this fraction of its full length
+SLOW_SCALE = float(os.environ.get("LMPGRAN_SLOW_SCALE", "1.0"))
+
+
+@pytest.fixture(scope="session")
+def plugin_file() -> Path:
+    return plugin.ensure_wheel_plugin()
+
+
+def write_run_files(directory: Path, params: SimulationParams, bed: Bed, plugin_file: Path) -> Path:
+    """Write bed.data and in.lammps for a hand-made bed; return the deck path."""
+    write_data_file(bed, params, directory / "bed.data")
+    deck_file = directory / deck.DECK_NAME
+    deck_file.write_text(deck.render_deck(params, plugin_file))
+    return deck_file
+
+
+def hand_bed(positions, velocities) -> Bed:
+    return Bed(positions=np.asarray(positions, float), velocities=np.asarray(velocities, float))
+
+
+def run_in_process(directory: Path, params: SimulationParams, bed: Bed, plugin_file: Path, steps: str = "${n_steps}"):
+    """Run the rendered deck of ``bed`` with the LAMMPS module in ``directory``; return the open instance."""
+    deck_file = write_run_files(directory, params, bed, plugin_file)
+    setup = deck.split_run_command(deck_file.read_text())
+    cwd = Path.cwd()
+    os.chdir(directory)
+    try:
+        lmp = lammps_env.open_lammps()
+        lammps_env.command(lmp, setup)
+        lammps_env.command(lmp, f"run {steps}")
+    finally:
+        os.chdir(cwd)
+    return lmp
+
+
+def read_text_dump(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Minimal reader for tests: (steps, frames) with frames[f, atom, (id x y z vx vy vz)], ids sorted."""
+    steps, frames = [], []
+    lines = Path(path).read_text().splitlines()
+    i = 0
+    while i < len(lines):
+        assert lines[i].startswith("ITEM: TIMESTEP")
+        steps.append(int(lines[i + 1]))
+        n = int(lines[i + 3])
+        assert lines[i + 8].startswith("ITEM: ATOMS id x y z vx vy vz")
+        frames.append(np.loadtxt(lines[i + 9:i + 9 + n], ndmin=2))
+        i += 9 + n
+    return np.array(steps), np.array(frames)
