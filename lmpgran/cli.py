@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import __version__, deck, plugin, runner
+from . import __version__, deck, plots, plugin, runner
 from .bed import build_bed, write_data_file
 from .errors import LmpgranError
 from .params import SimulationParams, field_docs
@@ -107,12 +107,17 @@ def _report(result: runner.RunResult) -> None:
     series = run_dir.series()
     late = series[series["time"] >= series["time"].iloc[-1] / 2]
     manifest = run_dir.manifest()
+    params = run_dir.params()
+    figure = plots.plot_series(series, run_dir / "series.png",
+                               f"a = {params.width:g} d, b = {params.bed_height:g} d, eta = {params.eta:g}, "
+                               f"g = {params.gravity:g}, e'b' = {params.inelasticity_times_height:.3g}")
     print(f"run directory: {run_dir.path}")
     print(f"  {manifest['n_atoms']} particles, {manifest['n_steps']} steps, {manifest['wall_time_s']:.1f} s, "
           f"{manifest['atom_steps_per_s']:.3g} atom-steps/s")
     print(f"  second half: <CM_y> = {late['cm_y'].mean():.2f} d, <L> = {late['L'].mean():.3f} d^2/tau, "
           f"bottom resets = {int(series['resets'].iloc[-1])}")
-    print(f"  series: {run_dir / 'series.parquet'}; deck: {run_dir / deck.DECK_NAME}; log: {run_dir / 'log.lammps'}")
+    print(f"  series: {run_dir / 'series.parquet'} (plot: {figure})")
+    print(f"  deck: {run_dir / deck.DECK_NAME}; log: {run_dir / 'log.lammps'}")
 
 
 def _run(args, base: dict | None = None) -> int:

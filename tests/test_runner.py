@@ -1,0 +1,159 @@
+"""Runs end to end: outputs, engines, crashes and resumes, errors."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import read_text_dump
+from lmpgran import deck, lammps_env, plugin, runner
+from lmpgran.errors import LammpsError, PluginBuildError
+from lmpgran.params import SimulationParams
+from lmpgran.rundir import RunDirectory
+
+SMALL = dict(width=9.0, bed_height=10.0, eta=1.0, gravity=0.004, sample_interval=0.5)
+
+
+def test_in_situ_series_equals_recomputation_from_dump(tmp_path):
+    """L = sum|x v_y|/N, CM_y and KE as LAMMPS computes them in-situ vs the same sums over the dump."""
+    params = SimulationParams(**SMALL, run_time=20.0, dump_interval=0.5)
+    result = runner.run(params, tmp_path, progress=False)
+    series = result.run_dir.series().set_index("step")
+    steps, frames = read_text_dump(result.run_dir / "dump.lammpstrj")
+    assert len(steps) == len(series) == 40
+    x, y, vx, vy = frames[..., 1], frames[..., 2], frames[..., 4], frames[..., 5]
+    n = frames.shape[1]
+    np.testing.assert_allclose(series.loc[steps, "L"], np.abs(x * vy).sum(axis=1) / n, rtol=1e-8)
+    np.testing.assert_allclose(series.loc[steps, "cm_y"], y.mean(axis=1), rtol=1e-9)
+    np.testing.assert_allclose(series.loc[steps, "ke"], 0.5 * (vx ** 2 + vy ** 2).sum(axis=1), rtol=1e-8)
+    assert series["resets"].is_monotonic_increasing and series["resets"].iloc[-1] > 0
+
+
+def test_run_directory_contents_and_noop_rerun(tmp_path):
+    params = SimulationParams(**SMALL, run_time=5.0)
+    first = runner.run(params, tmp_path, progress=False)
+    run_dir = first.run_dir
+    assert run_dir.path.name == params.run_id
+    for name in ("params.json", "bed.data", "in.lammps", "log.lammps", "series.dat", "series.parquet",
+                 "manifest.json", "status.json"):
+        assert (run_dir / name).exists(), name
+    manifest = run_dir.manifest()
+    assert manifest["n_atoms"] == 90 and manifest["n_steps"] == params.n_steps
+    assert manifest["lammps_version"] == "22 Jul 2025" and manifest["plugin_hash"] == plugin.source_hash()
+    assert json.loads((run_dir / "params.json").read_text())["params"] == params.to_dict()
+    log = (run_dir / "log.lammps").read_text()
+    assert "pair_style      gran/hooke" in log and "Loop time of" in log          # commands echoed, run done
+    mtime = (run_dir / "series.parquet").stat().st_mtime_ns
+    again = runner.run(params, tmp_path, progress=False)
+    assert again.already_complete and again.steps_done == 0
+    assert (run_dir / "series.parquet").stat().st_mtime_ns == mtime
+
+
+def test_python_engine_equals_lmp_executable(tmp_path):
+    """The chunked in-process run and one `lmp -in in.lammps` integrate the identical trajectory."""
+    params = SimulationParams(**SMALL, run_time=10.0)
+    in_process = runner.run(params, tmp_path / "py", progress=False).run_dir.series()
+    executable = runner.run(params, tmp_path / "lmp", engine="lmp", progress=False).run_dir.series()
+    pd.testing.assert_frame_equal(in_process, executable, check_exact=True)
+
+
+_KILLABLE_RUN = """
+import sys
+from lmpgran import runner
+from lmpgran.params import SimulationParams
+runner.run(SimulationParams(**{params!r}), {root!r}, progress=False)
+"""
+
+
+def test_killed_run_is_readable_and_resumes(tmp_path):
+    values = dict(SMALL, run_time=200.0, restart_interval=20.0)
+    params = SimulationParams(**values)
+    root = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-c", _KILLABLE_RUN.format(params=values, root=str(root))])
+    run_dir = RunDirectory.for_params(params, root)
+    deadline = time.time() + 120
+    while len(run_dir.restart_files()) < 2 and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert len(run_dir.restart_files()) >= 2, "the run ended before it could be killed"
+    assert run_dir.status()["state"] == "running" and not run_dir.is_complete
+    partial = run_dir.series()                                    # readable from the raw file
+    assert len(partial) > 0 and not (run_dir / "series.parquet").exists()
+
+    restart_step = run_dir.restart_files()[0][0]
+    resumed = runner.run(params, root, progress=False)
+    assert not resumed.already_complete and resumed.steps_done == params.n_steps - restart_step
+    assert (run_dir / "in.resume.lammps").exists()
+    series = run_dir.series()
+    sample_every = params.steps(params.sample_interval)
+    np.testing.assert_array_equal(series["step"], np.arange(len(series)) * sample_every)
+    assert series["step"].iloc[-1] > params.n_steps - sample_every
+    assert series["resets"].is_monotonic_increasing           # the reset counter survives the restart
+
+    straight = runner.run(params, tmp_path / "straight", progress=False).run_dir.series()
+    before = series["step"] < restart_step
+    pd.testing.assert_frame_equal(series[before], straight[straight["step"] < restart_step], check_exact=True)
+
+
+def test_lammps_error_is_an_exception_with_lammps_message(tmp_path):
+    lmp = lammps_env.open_lammps()
+    try:
+        lammps_env.command(lmp, f"plugin load {plugin.ensure_wheel_plugin()}\nunits lj\ndimension 2\n"
+                                "atom_style sphere\nregion r block 0 1 0 1 -0.5 0.5\ncreate_box 1 r")
+        with pytest.raises(LammpsError, match="vy must be > 0"):
+            lammps_env.command(lmp, "fix drive all bottom/reset ylo 0.0 vy -1.0")
+    finally:
+        lmp.close()
+
+
+@pytest.mark.parametrize("engine", runner.ENGINES)
+def test_failed_run_is_marked_with_the_error(tmp_path, monkeypatch, engine):
+    render = deck.render_deck
+
+    def broken_deck(params, plugin_file):
+        return render(params, plugin_file).replace(deck.RUN_COMMAND, "fix broken all no/such/style\n" + deck.RUN_COMMAND)
+
+    monkeypatch.setattr(deck, "render_deck", broken_deck)
+    params = SimulationParams(**SMALL, run_time=1.0)
+    with pytest.raises(LammpsError, match="no/such/style"):
+        runner.run(params, tmp_path, engine=engine, progress=False)
+    status = RunDirectory.for_params(params, tmp_path).status()
+    assert status["state"] == "failed" and "no/such/style" in status["error"]
+
+
+def test_missing_compiler_is_a_clear_error(tmp_path, monkeypatch):
+    monkeypatch.setenv("LMPGRAN_CACHE", str(tmp_path))
+    monkeypatch.setenv("CXX", "no-such-compiler-xyz")
+    with pytest.raises(PluginBuildError, match="no-such-compiler-xyz"):
+        plugin.ensure_wheel_plugin()
+
+
+@pytest.mark.mpi
+def test_bottom_reset_under_two_mpi_ranks(tmp_path, plugin_file):
+    """mpirun -np 2 lmp: each rank resets its own atom; both leave with V - g dt/2 (as with one rank)."""
+    from conftest import hand_bed, write_run_files
+    g = 0.01
+    params = SimulationParams(width=9.0, bed_height=1.0, gravity=g, run_time=3.0, restart_interval=3.0)
+    params = params.replace(dump_interval=params.time_step)
+    write_run_files(tmp_path, params, hand_bed([[-2.5, 3.0], [2.5, 3.0]], [[0.3, -1.0], [-0.3, -1.0]]),
+                    plugin_file)
+    cmd = [lammps_env.executable("mpirun"), "-np", "2", lammps_env.executable("lmp"), "-in", "in.lammps",
+           "-screen", "none", "-nocite"]
+    subprocess.run(cmd, cwd=tmp_path, check=True, timeout=300)
+    log = (tmp_path / "log.lammps").read_text()
+    assert "2 by 1 by 1 MPI processor grid" in log                  # one atom on each rank
+    _, frames = read_text_dump(tmp_path / "dump.lammpstrj")
+    for atom in range(2):
+        vy = frames[:, atom, 5]
+        bounce = np.flatnonzero((vy[:-1] < 0) & (vy[1:] > 0))
+        assert len(bounce) == 1
+        assert vy[bounce[0] + 1] == pytest.approx(2.0 - g * params.time_step / 2, abs=1e-9)
+    resets = np.loadtxt(tmp_path / "series.dat")[:, 4]
+    assert resets[-1] == 2                                           # summed over the two ranks
