@@ -75,7 +75,8 @@ def test_killed_run_is_readable_and_resumes(tmp_path):
     values = dict(SMALL, run_time=200.0, restart_interval=20.0)
     params = SimulationParams(**values)
     root = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-c", _KILLABLE_RUN.format(params=values, root=str(root))])
+    proc = subprocess.Popen([sys.executable, "-c", _KILLABLE_RUN.format(params=values, root=str(root))],
+                            cwd=tmp_path)      # not the checkout: import the installed package
     run_dir = RunDirectory.for_params(params, root)
     deadline = time.time() + 120
     while len(run_dir.restart_files()) < 2 and time.time() < deadline and proc.poll() is None:
