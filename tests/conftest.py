@@ -33,6 +33,17 @@ def hand_bed(positions, velocities) -> Bed:
     return Bed(positions=np.asarray(positions, float), velocities=np.asarray(velocities, float))
 
 
+def head_on_pair(dt: float):
+    """Two disks at y = 10 closing at relative speed 1 along x; first contact half-way through a step.
+
+    If a step lands on r = d to rounding, the dashpot acts for one extra step at zero overlap and
+    e' comes out ~2 eta dt / e' too large (4 % at k = 16000, eta = 1): a real feature of the
+    discrete model, but not the closed form's e.
+    """
+    half_gap = 0.5 + 0.25 * dt          # gap 1 + dt/2 at closing speed 1
+    return [[-0.5 - half_gap, 10.0], [0.5 + half_gap, 10.0]], [[0.5, 0.0], [-0.5, 0.0]]
+
+
 def run_in_process(directory: Path, params: SimulationParams, bed: Bed, plugin_file: Path, steps: str = "${n_steps}"):
     """Run the rendered deck of ``bed`` with the LAMMPS module in ``directory``; return the open instance."""
     deck_file = write_run_files(directory, params, bed, plugin_file)

@@ -9,7 +9,7 @@ conservation laws fix the elastic collision.
 import numpy as np
 import pytest
 
-from conftest import hand_bed, read_text_dump, run_in_process
+from conftest import hand_bed, head_on_pair, read_text_dump, run_in_process
 from lmpgran import contact
 from lmpgran.bed import build_bed, elastic_energy
 from lmpgran.params import SimulationParams
@@ -62,7 +62,7 @@ def test_head_on_restitution_matches_closed_form(tmp_path, plugin_file, eta):
     Measured here: e' within 0.2 % of the closed form at k = 8000 (the issue asks 5 %).
     """
     params = _params(width=30.0, eta=eta, run_time=2.0)
-    bed = hand_bed([[-1.0, 10.0], [1.0, 10.0]], [[0.5, 0.0], [-0.5, 0.0]])
+    bed = hand_bed(*head_on_pair(params.time_step))
     lmp = run_in_process(tmp_path, params, bed, plugin_file)
     v = lmp.numpy.extract_atom("v")[:2, :2].copy()
     ids = lmp.numpy.extract_atom("id")[:2].copy()
