@@ -45,7 +45,7 @@ class RunDirectory:
     """One run's directory under a runs root; paths and state, no simulation."""
 
     def __init__(self, path: str | Path):
-        self.path = Path(path)
+        self.path = Path(path).absolute()        # runs chdir into it: keep paths valid
 
     @classmethod
     def for_params(cls, params: SimulationParams, runs_root: str | Path = "runs") -> "RunDirectory":

@@ -35,9 +35,10 @@ def test_in_situ_series_equals_recomputation_from_dump(tmp_path):
     assert series["resets"].is_monotonic_increasing and series["resets"].iloc[-1] > 0
 
 
-def test_run_directory_contents_and_noop_rerun(tmp_path):
+def test_run_directory_contents_and_noop_rerun(tmp_path, monkeypatch):
     params = SimulationParams(**SMALL, run_time=5.0)
-    first = runner.run(params, tmp_path, progress=False)
+    monkeypatch.chdir(tmp_path)
+    first = runner.run(params, "runs", progress=False)       # a relative root, as the CLI default
     run_dir = first.run_dir
     assert run_dir.path.name == params.run_id
     for name in ("params.json", "bed.data", "in.lammps", "log.lammps", "series.dat", "series.parquet",
@@ -50,7 +51,7 @@ def test_run_directory_contents_and_noop_rerun(tmp_path):
     log = (run_dir / "log.lammps").read_text()
     assert "pair_style      gran/hooke" in log and "Loop time of" in log          # commands echoed, run done
     mtime = (run_dir / "series.parquet").stat().st_mtime_ns
-    again = runner.run(params, tmp_path, progress=False)
+    again = runner.run(params, "runs", progress=False)
     assert again.already_complete and again.steps_done == 0
     assert (run_dir / "series.parquet").stat().st_mtime_ns == mtime
 
