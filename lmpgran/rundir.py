@@ -108,6 +108,11 @@ class RunDirectory:
                 found.append((int(match.group(1)), entry))
         return sorted(found, reverse=True)
 
+    def prune_restarts(self, keep: int) -> None:
+        """Delete all but the ``keep`` latest restart files."""
+        for _, path in self.restart_files()[keep:]:
+            path.unlink(missing_ok=True)
+
     def truncate_outputs(self, before_step: int) -> None:
         """Drop series rows and dump frames at or after ``before_step`` (a resume rewrites them)."""
         series = self / "series.dat"

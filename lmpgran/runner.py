@@ -30,6 +30,8 @@ ENGINES = ("python", "lmp")
 CHUNK_SECONDS = 2.0
 #: steps of the first chunk, before the throughput is known
 FIRST_CHUNK_STEPS = 500
+#: restart files kept while a run goes on (the latest may be cut short by a crash)
+KEPT_RESTARTS = 2
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,7 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = 
             raise
         wall = time.perf_counter() - started
         run_dir.export_series()
+        run_dir.prune_restarts(keep=1)          # the final state, for continuing by hand (read_restart)
         steps_done = params.n_steps - start_step
         _write_manifest(run_dir, params, engine, n_procs, plugin_file, wall, steps_done, start_step)
         run_dir.set_status("complete", step=params.n_steps, engine=engine)
@@ -91,9 +94,10 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = 
 
 def _prepare(run_dir: RunDirectory, params: SimulationParams, plugin_file: Path) -> tuple[Path, int]:
     """Write what the run needs; return the deck to execute and the step it starts from."""
-    restarts = run_dir.restart_files()
-    if restarts:
-        step, restart = restarts[0]
+    for step, restart in run_dir.restart_files():
+        if not _readable_restart(restart):
+            restart.rename(restart.with_name(restart.name + ".unreadable"))   # e.g. killed while writing
+            continue
         run_dir.truncate_outputs(before_step=step)
         deck_file = run_dir / deck.RESUME_DECK_NAME
         deck_file.write_text(deck.render_resume_deck(params, plugin_file, restart.name))
@@ -104,6 +108,17 @@ def _prepare(run_dir: RunDirectory, params: SimulationParams, plugin_file: Path)
     deck_file = run_dir / deck.DECK_NAME
     deck_file.write_text(deck.render_deck(params, plugin_file))
     return deck_file, 0
+
+
+def _readable_restart(path: Path) -> bool:
+    lmp = lammps_env.open_lammps()
+    try:
+        lammps_env.command(lmp, f"read_restart {path}")
+        return True
+    except LammpsError:
+        return False
+    finally:
+        lmp.close()
 
 
 def _last_step(run_dir: RunDirectory, params: SimulationParams) -> int:
@@ -156,6 +171,7 @@ def _run_in_process(run_dir: RunDirectory, params: SimulationParams, deck_file: 
                     rate = (target - step) / max(time.perf_counter() - tick, 1e-9)
                     step, first, chunk = target, False, _chunk_steps(rate)
                     run_dir.set_status("running", step=step, engine="python", deck=deck_file.name)
+                    run_dir.prune_restarts(keep=KEPT_RESTARTS)
                     _show(bar, params, n_atoms, step, rate)
         finally:
             lmp.close()

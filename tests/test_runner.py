@@ -89,8 +89,10 @@ def test_killed_run_is_readable_and_resumes(tmp_path):
     partial = run_dir.series()                                    # readable from the raw file
     assert len(partial) > 0 and not (run_dir / "series.parquet").exists()
 
-    restart_step = run_dir.restart_files()[0][0]
+    (latest_step, latest), (restart_step, _) = run_dir.restart_files()[:2]
+    latest.write_bytes(latest.read_bytes()[:1000])          # as if killed while writing it
     resumed = runner.run(params, root, progress=False)
+    assert (run_dir / f"restart.{latest_step}.bin.unreadable").exists()   # set aside, the previous one used
     assert not resumed.already_complete and resumed.steps_done == params.n_steps - restart_step
     assert (run_dir / "in.resume.lammps").exists()
     series = run_dir.series()
@@ -159,3 +161,16 @@ def test_bottom_reset_under_two_mpi_ranks(tmp_path, plugin_file):
         assert vy[bounce[0] + 1] == pytest.approx(2.0 - g * params.time_step / 2, abs=1e-9)
     resets = np.loadtxt(tmp_path / "series.dat")[:, 4]
     assert resets[-1] == 2                                           # summed over the two ranks
+
+
+@pytest.mark.mpi
+def test_two_rank_run_through_the_runner(tmp_path):
+    """engine lmp, 2 ranks: same deck; early samples agree with one rank before chaos separates them."""
+    params = SimulationParams(**SMALL, run_time=5.0)
+    two = runner.run(params, tmp_path / "np2", engine="lmp", n_procs=2, progress=False)
+    assert two.run_dir.manifest()["segments"][-1]["n_procs"] == 2
+    one = runner.run(params, tmp_path / "np1", progress=False).run_dir.series()
+    both = two.run_dir.series()
+    assert len(both) == len(one)
+    early = one["time"] <= 1.0           # ~2000 steps: summation order differs only at rounding level
+    np.testing.assert_allclose(both[early][["L", "cm_y", "ke"]], one[early][["L", "cm_y", "ke"]], rtol=1e-6)
