@@ -41,8 +41,8 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--runs-root", default="runs", type=Path, metavar="DIR",
                         help="directory holding one sub-directory per run id (default runs)")
     parser.add_argument("--engine", choices=runner.ENGINES, default="python",
-                        help="python: the LAMMPS Python module in this process; lmp: the lmp executable "
-                             "(default python)")
+                        help="python: the LAMMPS Python module in this process; lmp: the lmp executable; "
+                             "reference: the NumPy reference simulator, into <run id>-reference (default python)")
     parser.add_argument("--np", dest="n_procs", type=int, default=1, metavar="N",
                         help="MPI ranks, with --engine lmp: mpirun -np N lmp (default 1)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")

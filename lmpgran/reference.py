@@ -29,7 +29,10 @@ velocities [d/tau], forces [m d/tau^2], with m = 1.
 
 from __future__ import annotations
 
+import dataclasses
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -277,6 +280,27 @@ def observables(state: ReferenceState) -> dict[str, float]:
     v = state.velocities
     return {"L": float(np.mean(np.abs(x * v[:, 1]))), "cm_y": float(np.mean(y)),
             "ke": float(0.5 * np.sum(v * v))}
+
+
+def save_state(state: ReferenceState, path: str | Path) -> None:
+    """Checkpoint ``state`` to an .npz file (written to a temporary name, then moved into place)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez(tmp, positions=state.positions, velocities=state.velocities, forces=state.forces,
+             step=state.step, time=state.time, bottom_resets=state.bottom_resets,
+             max_step_displacement=state.max_step_displacement)
+    os.replace(tmp, path)
+
+
+def load_state(path: str | Path, params: SimulationParams, skin: float = DEFAULT_SKIN) -> ReferenceState:
+    """The state saved by `save_state`, with its stored forces and a fresh neighbour list."""
+    with np.load(path) as saved:
+        fresh = initial_state(params, saved["positions"], saved["velocities"], skin=skin)
+        forces = np.array(saved["forces"])
+        forces.flags.writeable = False
+        return dataclasses.replace(fresh, forces=forces, step=int(saved["step"]), time=float(saved["time"]),
+                                   bottom_resets=int(saved["bottom_resets"]),
+                                   max_step_displacement=float(saved["max_step_displacement"]))
 
 
 def run_reference(params: SimulationParams, n_steps: int | None = None, sample_every: int | None = None,

@@ -9,12 +9,13 @@ Layout of ``runs/<run id>/``::
     series.dat         in-situ series as LAMMPS writes it (step L cm_y ke resets)
     series.parquet     the same with a time column, written when the run ends
     dump.lammpstrj     trajectory, if dumps were asked for
-    restart.<step>.bin restart files
+    restart.<step>.bin restart files (restart.<step>.npz: reference engine)
     status.json        state: running | interrupted | failed | complete
     manifest.json      versions, plugin hash, command line, timings
 
 The id is a hash of the canonical parameters, so the same parameters always
-map to the same directory.
+map to the same directory; runs of the NumPy reference engine go to
+``<run id>-reference`` with the same layout (no deck or log).
 """
 
 from __future__ import annotations
@@ -32,7 +33,8 @@ from .errors import RunDirectoryError
 from .params import SimulationParams
 
 SERIES_COLUMNS = ("step", "L", "cm_y", "ke", "resets")
-_RESTART = re.compile(r"^restart\.(\d+)\.bin$")
+#: LAMMPS restart files (.bin) and reference-engine checkpoints (.npz)
+_RESTART = re.compile(r"^restart\.(\d+)\.(bin|npz)$")
 
 
 def _write_json(path: Path, data) -> None:
@@ -48,8 +50,10 @@ class RunDirectory:
         self.path = Path(path).absolute()        # runs chdir into it: keep paths valid
 
     @classmethod
-    def for_params(cls, params: SimulationParams, runs_root: str | Path = "runs") -> "RunDirectory":
-        return cls(Path(runs_root) / params.run_id)
+    def for_params(cls, params: SimulationParams, runs_root: str | Path = "runs",
+                   reference: bool = False) -> "RunDirectory":
+        """``<root>/<run id>`` for LAMMPS, ``<root>/<run id>-reference`` for the NumPy reference engine."""
+        return cls(Path(runs_root) / (params.run_id + ("-reference" if reference else "")))
 
     def __truediv__(self, name: str) -> Path:
         return self.path / name
@@ -102,7 +106,7 @@ class RunDirectory:
     def restart_files(self) -> list[tuple[int, Path]]:
         """(step, path) of every restart file, latest first."""
         found = []
-        for entry in self.path.glob("restart.*.bin"):
+        for entry in self.path.glob("restart.*"):
             match = _RESTART.match(entry.name)
             if match:
                 found.append((int(match.group(1)), entry))

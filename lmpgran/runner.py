@@ -13,19 +13,21 @@ import os
 import subprocess
 import sys
 import time
+import zipfile
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 from tqdm import tqdm
 
-from . import __version__, deck, lammps_env, plugin
+from . import __version__, deck, dumps, lammps_env, plugin, reference
 from .bed import build_bed, write_data_file
 from .errors import LammpsError, ParameterError
 from .params import SimulationParams
+from .reference import ReferenceState
 from .rundir import RunDirectory, read_series_dat
 
-ENGINES = ("python", "lmp")
+ENGINES = ("python", "lmp", "reference")
 #: wall time aimed at for one chunk of the in-process engine [s]
 CHUNK_SECONDS = 2.0
 #: steps of the first chunk, before the throughput is known
@@ -55,28 +57,36 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = 
 
     Parameters
     ----------
-    engine : 'python' (LAMMPS Python module, in this process) or 'lmp' (the executable).
+    engine : 'python' (LAMMPS Python module, in this process), 'lmp' (the executable) or
+        'reference' (the NumPy reference simulator; its runs live in ``<run id>-reference``).
     n_procs : MPI ranks for the 'lmp' engine (``mpirun -np n_procs``).
     progress : show a progress bar (default: only on a terminal).
     """
     if engine not in ENGINES:
         raise ParameterError("engine", engine, "one of " + ", ".join(ENGINES))
-    if not (isinstance(n_procs, int) and n_procs >= 1) or (engine == "python" and n_procs != 1):
-        raise ParameterError("n_procs", n_procs, "1 with the python engine, a whole number >= 1 with lmp")
-    run_dir = RunDirectory.for_params(params, runs_root)
+    if not (isinstance(n_procs, int) and n_procs >= 1) or (engine != "lmp" and n_procs != 1):
+        raise ParameterError("n_procs", n_procs, "1, except with the lmp engine (a whole number >= 1)")
+    run_dir = RunDirectory.for_params(params, runs_root, reference=engine == "reference")
     if run_dir.is_complete:
         return RunResult(run_dir, 0.0, 0, already_complete=True)
     with run_dir.lock():
-        plugin_file = plugin.ensure_wheel_plugin()
         run_dir.write_params(params)
-        deck_file, start_step = _prepare(run_dir, params, plugin_file)
-        run_dir.set_status("running", step=start_step, engine=engine, deck=deck_file.name)
+        plugin_file = None
+        if engine == "reference":
+            state, start_step = _prepare_reference(run_dir, params)
+            run_dir.set_status("running", step=start_step, engine=engine)
+        else:
+            plugin_file = plugin.ensure_wheel_plugin()
+            deck_file, start_step = _prepare(run_dir, params, plugin_file)
+            run_dir.set_status("running", step=start_step, engine=engine, deck=deck_file.name)
         started = time.perf_counter()
         try:
             if engine == "python":
                 _run_in_process(run_dir, params, deck_file, start_step, progress)
-            else:
+            elif engine == "lmp":
                 _run_executable(run_dir, params, deck_file, start_step, n_procs, progress)
+            else:
+                _run_reference(run_dir, params, state, progress)
         except KeyboardInterrupt:
             run_dir.set_status("interrupted", step=_last_step(run_dir, params), engine=engine)
             raise
@@ -85,7 +95,7 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = 
             raise
         wall = time.perf_counter() - started
         run_dir.export_series()
-        run_dir.prune_restarts(keep=1)          # the final state, for continuing by hand (read_restart)
+        run_dir.prune_restarts(keep=1)          # the final state, for continuing by hand
         steps_done = params.n_steps - start_step
         _write_manifest(run_dir, params, engine, n_procs, plugin_file, wall, steps_done, start_step)
         run_dir.set_status("complete", step=params.n_steps, engine=engine)
@@ -198,6 +208,62 @@ def _run_executable(run_dir: RunDirectory, params: SimulationParams, deck_file: 
             raise
     if proc.returncode != 0:
         raise LammpsError(_lammps_error(run_dir / log_name, run_dir / "lmp.out", proc.returncode))
+
+
+def _prepare_reference(run_dir: RunDirectory, params: SimulationParams) -> tuple[ReferenceState, int]:
+    """The reference engine's state to start from: its latest checkpoint, else the bed."""
+    for step, checkpoint in run_dir.restart_files():
+        try:
+            state = reference.load_state(checkpoint, params)
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+            checkpoint.rename(checkpoint.with_name(checkpoint.name + ".unreadable"))
+            continue
+        run_dir.truncate_outputs(before_step=step)
+        return state, step
+    for stale in ("series.dat", "dump.lammpstrj"):
+        (run_dir / stale).unlink(missing_ok=True)
+    bed = build_bed(params)
+    write_data_file(bed, params, run_dir / "bed.data")
+    return reference.initial_state(params, bed.positions, bed.velocities), 0
+
+
+def _run_reference(run_dir: RunDirectory, params: SimulationParams, state: ReferenceState,
+                   progress: bool | None) -> None:
+    """Advance the reference simulator, writing the same series, dump and checkpoint files as LAMMPS."""
+    sample_every = params.steps(params.sample_interval)
+    dump_every = params.steps(params.dump_interval) if params.dump_interval else 0
+    restart_every = params.steps(params.restart_interval)
+    series_file = run_dir / "series.dat"
+    if not series_file.exists():
+        series_file.write_text("# reference engine: same columns as the LAMMPS deck's fix ave/time\n"
+                               "# TimeStep v_L v_cm_y c_ke f_bottom\n")
+    chunk = FIRST_CHUNK_STEPS
+    with open(series_file, "a") as series, _progress_bar(params, state.step, progress) as bar:
+        while True:
+            if state.step % sample_every == 0:
+                obs = reference.observables(state)
+                series.write(f"{state.step} {obs['L']:.12g} {obs['cm_y']:.12g} {obs['ke']:.12g} "
+                             f"{state.bottom_resets}\n")
+                series.flush()
+            if dump_every and state.step % dump_every == 0:
+                dumps.append_frame(run_dir / "dump.lammpstrj", state.step, state.positions, state.velocities,
+                                   params)
+            if state.step % restart_every == 0 and state.step > 0:
+                reference.save_state(state, run_dir / f"restart.{state.step}.npz")
+                run_dir.prune_restarts(keep=KEPT_RESTARTS)
+            if state.step >= params.n_steps:
+                break
+            events = [params.n_steps, state.step + chunk] + [
+                (state.step // every + 1) * every for every in (sample_every, dump_every, restart_every) if every]
+            target = min(events)
+            steps, tick = target - state.step, time.perf_counter()
+            state = reference.advance(state, params, steps)
+            rate = steps / max(time.perf_counter() - tick, 1e-9)
+            if steps == chunk:
+                chunk = _chunk_steps(rate)
+            run_dir.set_status("running", step=state.step, engine="reference")
+            _show(bar, params, state.n_atoms, state.step, rate)
+    reference.save_state(state, run_dir / f"restart.{state.step}.npz")
 
 
 def _lammps_error(*files_and_code) -> str:

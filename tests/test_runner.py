@@ -68,17 +68,19 @@ _KILLABLE_RUN = """
 import sys
 from lmpgran import runner
 from lmpgran.params import SimulationParams
-runner.run(SimulationParams(**{params!r}), {root!r}, progress=False)
+runner.run(SimulationParams(**{params!r}), {root!r}, engine={engine!r}, progress=False)
 """
 
 
-def test_killed_run_is_readable_and_resumes(tmp_path):
-    values = dict(SMALL, run_time=200.0, restart_interval=20.0)
+@pytest.mark.parametrize("engine", ["python", "reference"])
+def test_killed_run_is_readable_and_resumes(tmp_path, engine):
+    slower = engine == "reference"           # ~10x fewer atom-steps/s than LAMMPS at N = 90
+    values = dict(SMALL, run_time=40.0 if slower else 200.0, restart_interval=4.0 if slower else 20.0)
     params = SimulationParams(**values)
     root = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-c", _KILLABLE_RUN.format(params=values, root=str(root))],
+    proc = subprocess.Popen([sys.executable, "-c", _KILLABLE_RUN.format(params=values, root=str(root), engine=engine)],
                             cwd=tmp_path)      # not the checkout: import the installed package
-    run_dir = RunDirectory.for_params(params, root)
+    run_dir = RunDirectory.for_params(params, root, reference=engine == "reference")
     deadline = time.time() + 120
     while len(run_dir.restart_files()) < 2 and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
@@ -91,17 +93,17 @@ def test_killed_run_is_readable_and_resumes(tmp_path):
 
     (latest_step, latest), (restart_step, _) = run_dir.restart_files()[:2]
     latest.write_bytes(latest.read_bytes()[:1000])          # as if killed while writing it
-    resumed = runner.run(params, root, progress=False)
-    assert (run_dir / f"restart.{latest_step}.bin.unreadable").exists()   # set aside, the previous one used
+    resumed = runner.run(params, root, engine=engine, progress=False)
+    assert (run_dir / f"{latest.name}.unreadable").exists()   # set aside, the previous one used
     assert not resumed.already_complete and resumed.steps_done == params.n_steps - restart_step
-    assert (run_dir / "in.resume.lammps").exists()
+    assert engine == "reference" or (run_dir / "in.resume.lammps").exists()
     series = run_dir.series()
     sample_every = params.steps(params.sample_interval)
     np.testing.assert_array_equal(series["step"], np.arange(len(series)) * sample_every)
     assert series["step"].iloc[-1] > params.n_steps - sample_every
     assert series["resets"].is_monotonic_increasing           # the reset counter survives the restart
 
-    straight = runner.run(params, tmp_path / "straight", progress=False).run_dir.series()
+    straight = runner.run(params, tmp_path / "straight", engine=engine, progress=False).run_dir.series()
     before = series["step"] < restart_step
     pd.testing.assert_frame_equal(series[before], straight[straight["step"] < restart_step], check_exact=True)
 
@@ -117,7 +119,7 @@ def test_lammps_error_is_an_exception_with_lammps_message(tmp_path):
         lmp.close()
 
 
-@pytest.mark.parametrize("engine", runner.ENGINES)
+@pytest.mark.parametrize("engine", ["python", "lmp"])
 def test_failed_run_is_marked_with_the_error(tmp_path, monkeypatch, engine):
     render = deck.render_deck
 
@@ -174,3 +176,22 @@ def test_two_rank_run_through_the_runner(tmp_path):
     assert len(both) == len(one)
     early = one["time"] <= 1.0           # ~2000 steps: summation order differs only at rounding level
     np.testing.assert_allclose(both[early][["L", "cm_y", "ke"]], one[early][["L", "cm_y", "ke"]], rtol=1e-6)
+
+
+def test_reference_engine_fills_the_same_layout(tmp_path):
+    """engine reference: same files and series columns; early samples equal LAMMPS's before chaos."""
+    params = SimulationParams(**SMALL, run_time=5.0, dump_interval=0.5)
+    ref = runner.run(params, tmp_path, engine="reference", progress=False).run_dir
+    lmp = runner.run(params, tmp_path, progress=False).run_dir
+    assert ref.path.name == params.run_id + "-reference" and lmp.path.name == params.run_id
+    for name in ("params.json", "bed.data", "series.parquet", "dump.lammpstrj", "manifest.json"):
+        assert (ref / name).exists(), name
+    assert ref.manifest()["segments"][-1]["engine"] == "reference"
+    a, b = ref.series(), lmp.series()
+    assert list(a.columns) == list(b.columns) and len(a) == len(b)
+    early = a["time"] <= 0.5        # ~1000 steps; the cross-check tests measure the real horizon
+    np.testing.assert_allclose(a[early][["L", "cm_y", "ke"]], b[early][["L", "cm_y", "ke"]], rtol=1e-6)
+    steps_ref, frames_ref = read_text_dump(ref / "dump.lammpstrj")
+    steps_lmp, frames_lmp = read_text_dump(lmp / "dump.lammpstrj")
+    np.testing.assert_array_equal(steps_ref, steps_lmp)
+    np.testing.assert_allclose(frames_ref[0], frames_lmp[0], atol=1e-9)      # the same bed

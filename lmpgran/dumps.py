@@ -1,0 +1,29 @@
+"""LAMMPS text dumps of the pipe (``id x y z vx vy vz``, sorted by id)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .params import SimulationParams
+
+DUMP_COLUMNS = ("id", "x", "y", "z", "vx", "vy", "vz")
+
+
+def append_frame(path: str | Path, step: int, positions: np.ndarray, velocities: np.ndarray,
+                 params: SimulationParams) -> None:
+    """Append one frame in the format of the deck's dump (10 significant digits).
+
+    The box is the pipe, x in [-a/2, a/2], y from 0 to just above the highest disk [d].
+    """
+    n = len(positions)
+    top = float(positions[:, 1].max()) + params.diameter if n else params.diameter
+    table = np.column_stack([np.arange(1, n + 1), positions[:, 0], positions[:, 1], np.zeros(n),
+                             velocities[:, 0], velocities[:, 1], np.zeros(n)])
+    header = (f"ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS ff fm pp\n"
+              f"{-0.5 * params.width:.16e} {0.5 * params.width:.16e}\n0.0 {top:.16e}\n-0.5 0.5\n"
+              f"ITEM: ATOMS {' '.join(DUMP_COLUMNS)}\n")
+    with open(path, "a") as fh:
+        fh.write(header)
+        np.savetxt(fh, table, fmt=["%d"] + ["%.10g"] * 6)
