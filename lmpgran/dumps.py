@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +10,35 @@ import numpy as np
 from .params import SimulationParams
 
 DUMP_COLUMNS = ("id", "x", "y", "z", "vx", "vy", "vz")
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One snapshot of the pipe, atoms in id order.
+
+    Attributes
+    ----------
+    step : int
+        Time step of the snapshot.
+    ids : numpy.ndarray
+        Atom ids, shape (N,), ascending.
+    positions : numpy.ndarray
+        Centres (x, y), shape (N, 2) float64 [d]; x = 0 is the pipe's axis, y = 0 the bottom.
+    velocities : numpy.ndarray
+        (v_x, v_y), shape (N, 2) float64 [d/tau].
+    box : numpy.ndarray
+        [[xlo, xhi], [ylo, yhi]] of the simulation box [d].
+    """
+
+    step: int
+    ids: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    box: np.ndarray
+
+    @property
+    def n_atoms(self) -> int:
+        return len(self.ids)
 
 
 def append_frame(path: str | Path, step: int, positions: np.ndarray, velocities: np.ndarray,
