@@ -46,6 +46,17 @@ def _safe_path(name: str, value: str | Path) -> str:
     return text
 
 
+def profile_steps(params: SimulationParams) -> int:
+    """Steps between in-situ profile samples: a whole number of series samples (0: no profile).
+
+    Each profile sample then has the series' CM_y of the same step beside it.
+    """
+    if not params.profile_interval:
+        return 0
+    sample_every = params.steps(params.sample_interval)
+    return sample_every * max(1, round(params.profile_interval / params.sample_interval))
+
+
 def deck_values(params: SimulationParams, plugin_file: str | Path) -> dict[str, str]:
     """Every value a deck prints, as text, computed from ``params``."""
     n_steps = params.n_steps
@@ -58,10 +69,12 @@ def deck_values(params: SimulationParams, plugin_file: str | Path) -> dict[str, 
         "thermo_every": max(1, n_steps // _THERMO_LINES),
         "restart_every": params.steps(params.restart_interval),
         "dump_every": params.steps(params.dump_interval) if params.dump_interval else 0,
+        "profile_every": profile_steps(params), "diameter": params.diameter,
         "steps_per_contact": DEFAULT_STEPS_PER_CONTACT,
     }
     text = {key: _number(value) for key, value in values.items()}
-    text["dump_every"] = text["dump_every"] if values["dump_every"] else ""
+    for optional in ("dump_every", "profile_every"):      # 0: the block is left out of the deck
+        text[optional] = text[optional] if values[optional] else ""
     text.update(run_id=params.run_id, version=__version__,
                 plugin_file=_safe_path("plugin_file", plugin_file))
     return text

@@ -57,3 +57,18 @@ def append_frame(path: str | Path, step: int, positions: np.ndarray, velocities:
     with open(path, "a") as fh:
         fh.write(header)
         np.savetxt(fh, table, fmt=["%d"] + ["%.10g"] * 6)
+
+
+def truncate_dump(path: Path, before_step: int) -> None:
+    """Cut a LAMMPS text dump at the first frame whose timestep is >= ``before_step``."""
+    with open(path, "rb+") as fh:
+        while True:
+            start = fh.tell()
+            line = fh.readline()
+            if not line:
+                return
+            if line.startswith(b"ITEM: TIMESTEP"):
+                step_line = fh.readline()
+                if not step_line.strip() or int(step_line) >= before_step:
+                    fh.truncate(start)
+                    return

@@ -45,6 +45,8 @@ class SimulationParams:
     dt: float | None = _param(None, "tau", "time step, refused above t_c/10", "float_or_none", min_excl=0.0)
     run_time: float = _param(100.0, "tau", "simulated time of the run", "float", min_excl=0.0)
     sample_interval: float = _param(0.05, "tau", "interval of the in-situ series L, CM, KE", "float", min_excl=0.0)
+    profile_interval: float = _param(1.0, "tau", "interval of the in-situ row profile, a multiple of sample_interval "
+                                     "(0: none)", "float", min_incl=0.0)
     dump_interval: float = _param(0.0, "tau", "interval of trajectory dumps (0: no dumps)", "float", min_incl=0.0)
     restart_interval: float = _param(50.0, "tau", "interval of restart files", "float", min_excl=0.0)
     seed: int = _param(1, "-", "seed of the initial velocities", "int", min_incl=1, max_incl=2**31 - 1)
@@ -63,7 +65,7 @@ class SimulationParams:
                 "dt", self.dt,
                 f"dt <= t_c/{MIN_STEPS_PER_CONTACT} = {t_c / MIN_STEPS_PER_CONTACT:.6g} tau "
                 f"(contact time t_c = {t_c:.6g} tau)")
-        for name in ("sample_interval", "restart_interval", "dump_interval"):
+        for name in ("sample_interval", "restart_interval", "dump_interval", "profile_interval"):
             value = getattr(self, name)
             if value and value < self.time_step:
                 raise ParameterError(name, value, f"0 or at least one time step ({self.time_step:.6g} tau)")

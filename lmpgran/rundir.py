@@ -8,6 +8,7 @@ Layout of ``runs/<run id>/``::
     log.lammps         LAMMPS log (log.resume-<step>.lammps for lmp resumes)
     series.dat         in-situ series as LAMMPS writes it (step L cm_y ke resets)
     series.parquet     the same with a time column, written when the run ends
+    profile.dat        in-situ centre counts per row of d x d cells (profile.parquet at the end)
     dump.lammpstrj     trajectory, if dumps were asked for
     restart.<step>.bin restart files (restart.<step>.npz: reference engine)
     status.json        state: running | interrupted | failed | complete
@@ -29,10 +30,10 @@ from pathlib import Path
 
 import pandas as pd
 
+from . import dumps, insitu
 from .errors import RunDirectoryError
 from .params import SimulationParams
 
-SERIES_COLUMNS = ("step", "L", "cm_y", "ke", "resets")
 #: LAMMPS restart files (.bin) and reference-engine checkpoints (.npz)
 _RESTART = re.compile(r"^restart\.(\d+)\.(bin|npz)$")
 
@@ -118,15 +119,12 @@ class RunDirectory:
             path.unlink(missing_ok=True)
 
     def truncate_outputs(self, before_step: int) -> None:
-        """Drop series rows and dump frames at or after ``before_step`` (a resume rewrites them)."""
-        series = self / "series.dat"
-        if series.exists():
-            kept = [line for line in series.read_text().splitlines(keepends=True)
-                    if line.startswith("#") or (line.strip() and int(line.split()[0]) < before_step)]
-            series.write_text("".join(kept))
-        dump = self / "dump.lammpstrj"
-        if dump.exists():
-            _truncate_dump(dump, before_step)
+        """Drop series and profile samples and dump frames at or after ``before_step`` (a resume rewrites them)."""
+        for name in ("series.dat", "profile.dat"):
+            if (self / name).exists():
+                insitu.truncate_text_samples(self / name, before_step)
+        if (self / "dump.lammpstrj").exists():
+            dumps.truncate_dump(self / "dump.lammpstrj", before_step)
 
     # ----- results ---------------------------------------------------------
     def series(self) -> pd.DataFrame:
@@ -134,40 +132,18 @@ class RunDirectory:
         parquet = self / "series.parquet"
         if parquet.exists():
             return pd.read_parquet(parquet)
-        return read_series_dat(self / "series.dat", self.params().time_step)
+        return insitu.read_series(self / "series.dat", self.params().time_step)
 
-    def export_series(self) -> pd.DataFrame:
-        frame = read_series_dat(self / "series.dat", self.params().time_step)
-        frame.to_parquet(self / "series.parquet", index=False)
-        return frame
+    def profile(self) -> pd.DataFrame:
+        """The in-situ row profile (step, y, count, vy): Parquet if written, else the raw file."""
+        parquet = self / "profile.parquet"
+        if parquet.exists():
+            return pd.read_parquet(parquet)
+        return insitu.read_profile(self / "profile.dat")
 
-
-def read_series_dat(path: str | Path, time_step: float) -> pd.DataFrame:
-    """Read the fix ave/time output; a partly written last line (crash) is dropped."""
-    rows = []
-    with open(path) as fh:
-        for line in fh:
-            fields = line.split()
-            if line.startswith("#") or len(fields) != len(SERIES_COLUMNS) or not line.endswith("\n"):
-                continue
-            rows.append([int(fields[0])] + [float(v) for v in fields[1:]])
-    frame = pd.DataFrame(rows, columns=list(SERIES_COLUMNS))
-    frame = frame.drop_duplicates("step", keep="last").reset_index(drop=True)
-    frame["resets"] = frame["resets"].astype("int64")
-    frame.insert(1, "time", frame["step"] * time_step)
-    return frame
-
-
-def _truncate_dump(path: Path, before_step: int) -> None:
-    """Cut a LAMMPS text dump at the first frame whose timestep is >= ``before_step``."""
-    with open(path, "rb+") as fh:
-        while True:
-            start = fh.tell()
-            line = fh.readline()
-            if not line:
-                return
-            if line.startswith(b"ITEM: TIMESTEP"):
-                step_line = fh.readline()
-                if not step_line.strip() or int(step_line) >= before_step:
-                    fh.truncate(start)
-                    return
+    def export_outputs(self) -> None:
+        """Write series.parquet (and profile.parquet) from the raw in-situ files."""
+        insitu.read_series(self / "series.dat", self.params().time_step).to_parquet(
+            self / "series.parquet", index=False)
+        if (self / "profile.dat").exists():
+            insitu.read_profile(self / "profile.dat").to_parquet(self / "profile.parquet", index=False)

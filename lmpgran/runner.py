@@ -20,18 +20,20 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from . import __version__, deck, dumps, lammps_env, plugin, reference
+from . import __version__, deck, dumps, insitu, lammps_env, plugin, reference
 from .bed import build_bed, write_data_file
 from .errors import LammpsError, ParameterError
 from .params import SimulationParams
 from .reference import ReferenceState
-from .rundir import RunDirectory, read_series_dat
+from .rundir import RunDirectory
 
 ENGINES = ("python", "lmp", "reference")
 #: wall time aimed at for one chunk of the in-process engine [s]
 CHUNK_SECONDS = 2.0
 #: steps of the first chunk, before the throughput is known
 FIRST_CHUNK_STEPS = 500
+#: outputs of an earlier attempt that a fresh start must not append to
+STALE_OUTPUTS = ("series.dat", "profile.dat", "dump.lammpstrj")
 #: restart files kept while a run goes on (the latest may be cut short by a crash)
 KEPT_RESTARTS = 2
 
@@ -94,7 +96,7 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = 
             run_dir.set_status("failed", step=_last_step(run_dir, params), engine=engine, error=str(exc))
             raise
         wall = time.perf_counter() - started
-        run_dir.export_series()
+        run_dir.export_outputs()
         run_dir.prune_restarts(keep=1)          # the final state, for continuing by hand
         steps_done = params.n_steps - start_step
         _write_manifest(run_dir, params, engine, n_procs, plugin_file, wall, steps_done, start_step)
@@ -112,7 +114,7 @@ def _prepare(run_dir: RunDirectory, params: SimulationParams, plugin_file: Path)
         deck_file = run_dir / deck.RESUME_DECK_NAME
         deck_file.write_text(deck.render_resume_deck(params, plugin_file, restart.name))
         return deck_file, step
-    for stale in ("series.dat", "dump.lammpstrj"):
+    for stale in STALE_OUTPUTS:
         (run_dir / stale).unlink(missing_ok=True)
     write_data_file(build_bed(params), params, run_dir / "bed.data")
     deck_file = run_dir / deck.DECK_NAME
@@ -133,7 +135,7 @@ def _readable_restart(path: Path) -> bool:
 
 def _last_step(run_dir: RunDirectory, params: SimulationParams) -> int:
     try:
-        frame = read_series_dat(run_dir / "series.dat", params.time_step)
+        frame = insitu.read_series(run_dir / "series.dat", params.time_step)
     except FileNotFoundError:
         return 0
     return int(frame["step"].iloc[-1]) if len(frame) else 0
@@ -220,7 +222,7 @@ def _prepare_reference(run_dir: RunDirectory, params: SimulationParams) -> tuple
             continue
         run_dir.truncate_outputs(before_step=step)
         return state, step
-    for stale in ("series.dat", "dump.lammpstrj"):
+    for stale in STALE_OUTPUTS:
         (run_dir / stale).unlink(missing_ok=True)
     bed = build_bed(params)
     write_data_file(bed, params, run_dir / "bed.data")
@@ -233,18 +235,24 @@ def _run_reference(run_dir: RunDirectory, params: SimulationParams, state: Refer
     sample_every = params.steps(params.sample_interval)
     dump_every = params.steps(params.dump_interval) if params.dump_interval else 0
     restart_every = params.steps(params.restart_interval)
-    series_file = run_dir / "series.dat"
+    profile_every = deck.profile_steps(params)
+    series_file, profile_file = run_dir / "series.dat", run_dir / "profile.dat"
     if not series_file.exists():
-        series_file.write_text("# reference engine: same columns as the LAMMPS deck's fix ave/time\n"
-                               "# TimeStep v_L v_cm_y c_ke f_bottom\n")
+        series_file.write_text("# reference engine: the columns of the deck's fix ave/time\n" + insitu.SERIES_HEADER)
+    if profile_every and not profile_file.exists():
+        profile_file.write_text("# reference engine: the format of the deck's fix ave/chunk\n" + insitu.PROFILE_HEADER)
     chunk = FIRST_CHUNK_STEPS
     with open(series_file, "a") as series, _progress_bar(params, state.step, progress) as bar:
         while True:
             if state.step % sample_every == 0:
                 obs = reference.observables(state)
-                series.write(f"{state.step} {obs['L']:.12g} {obs['cm_y']:.12g} {obs['ke']:.12g} "
-                             f"{state.bottom_resets}\n")
+                series.write(insitu.format_series_row(state.step, obs["L"], obs["cm_y"], obs["ke"],
+                                                      state.bottom_resets))
                 series.flush()
+            if profile_every and state.step % profile_every == 0:
+                with open(profile_file, "a") as profile:
+                    profile.write(insitu.format_profile_sample(state.step, state.positions, state.velocities,
+                                                               params.diameter))
             if dump_every and state.step % dump_every == 0:
                 dumps.append_frame(run_dir / "dump.lammpstrj", state.step, state.positions, state.velocities,
                                    params)
@@ -254,7 +262,8 @@ def _run_reference(run_dir: RunDirectory, params: SimulationParams, state: Refer
             if state.step >= params.n_steps:
                 break
             events = [params.n_steps, state.step + chunk] + [
-                (state.step // every + 1) * every for every in (sample_every, dump_every, restart_every) if every]
+                (state.step // every + 1) * every
+                for every in (sample_every, profile_every, dump_every, restart_every) if every]
             target = min(events)
             steps, tick = target - state.step, time.perf_counter()
             state = reference.advance(state, params, steps)

@@ -35,6 +35,26 @@ def test_in_situ_series_equals_recomputation_from_dump(tmp_path):
     assert series["resets"].is_monotonic_increasing and series["resets"].iloc[-1] > 0
 
 
+@pytest.mark.parametrize("engine", ["python", "reference"])
+def test_in_situ_profile_equals_row_counts_of_the_dump(tmp_path, engine):
+    """profile.dat: centres per row [j d, (j+1) d) and their mean v_y, vs the same counts over the dump."""
+    params = SimulationParams(**SMALL, run_time=20.0, dump_interval=0.5, profile_interval=1.0)
+    run_dir = runner.run(params, tmp_path, engine=engine, progress=False).run_dir
+    profile = run_dir.profile()
+    steps, frames = read_text_dump(run_dir / "dump.lammpstrj")
+    profile_steps = np.unique(profile["step"])
+    assert len(profile_steps) == 20 and set(profile_steps) <= set(steps)
+    for step in profile_steps:
+        frame = frames[list(steps).index(step)]
+        rows = np.floor(frame[:, 2]).astype(int)                  # d = 1
+        occupied, counts = np.unique(rows, return_counts=True)
+        sample = profile[profile["step"] == step]
+        np.testing.assert_array_equal(sample["y"], occupied + 0.5)
+        np.testing.assert_array_equal(sample["count"], counts)
+        mean_vy = [frame[rows == row, 5].mean() for row in occupied]
+        np.testing.assert_allclose(sample["vy"], mean_vy, rtol=1e-6, atol=1e-9)
+
+
 def test_run_directory_contents_and_noop_rerun(tmp_path, monkeypatch):
     params = SimulationParams(**SMALL, run_time=5.0)
     monkeypatch.chdir(tmp_path)
@@ -102,6 +122,8 @@ def test_killed_run_is_readable_and_resumes(tmp_path, engine):
     np.testing.assert_array_equal(series["step"], np.arange(len(series)) * sample_every)
     assert series["step"].iloc[-1] > params.n_steps - sample_every
     assert series["resets"].is_monotonic_increasing           # the reset counter survives the restart
+    profile_steps = np.unique(run_dir.profile()["step"])
+    np.testing.assert_array_equal(profile_steps, np.arange(len(profile_steps)) * profile_steps[1])
 
     straight = runner.run(params, tmp_path / "straight", engine=engine, progress=False).run_dir.series()
     before = series["step"] < restart_step

@@ -1,0 +1,86 @@
+"""The in-situ outputs of a run, as the deck's fixes write them.
+
+``series.dat`` (fix ave/time): one line per sample, ``step L cm_y ke resets``.
+
+``profile.dat`` (fix ave/chunk over ``compute chunk/atom bin/1d y 0 d``, compressed to the
+rows holding atoms): per sample a line ``step n_rows total_count``, then one line per row
+``chunk orig_id y_centre count mean_vy``.  Rows are those of the paper's lattice of d x d
+cells, counted from the bottom.  The reference engine writes both files in the same format.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+SERIES_COLUMNS = ("step", "L", "cm_y", "ke", "resets")
+SERIES_HEADER = "# TimeStep v_L v_cm_y c_ke f_bottom\n"
+PROFILE_HEADER = "# Timestep Number-of-chunks Total-count\n# Chunk OrigID Coord1 Ncount vy\n"
+PROFILE_COLUMNS = ("step", "y", "count", "vy")
+
+
+def read_series(path: str | Path, time_step: float) -> pd.DataFrame:
+    """Series as a DataFrame (step, time [tau], L, cm_y, ke, resets); a partly written last line is dropped."""
+    rows = []
+    with open(path) as fh:
+        for line in fh:
+            fields = line.split()
+            if line.startswith("#") or len(fields) != len(SERIES_COLUMNS) or not line.endswith("\n"):
+                continue
+            rows.append([int(fields[0])] + [float(v) for v in fields[1:]])
+    frame = pd.DataFrame(rows, columns=list(SERIES_COLUMNS))
+    frame = frame.drop_duplicates("step", keep="last").reset_index(drop=True)
+    frame["resets"] = frame["resets"].astype("int64")
+    frame.insert(1, "time", frame["step"] * time_step)
+    return frame
+
+
+def format_series_row(step: int, L: float, cm_y: float, ke: float, resets: int) -> str:
+    return f"{step} {L:.12g} {cm_y:.12g} {ke:.12g} {resets}\n"
+
+
+def read_profile(path: str | Path) -> pd.DataFrame:
+    """Rows of every complete profile sample: step, y (row centre [d]), count, vy (row mean [d/tau])."""
+    records, block, expected, step = [], [], 0, None
+    with open(path) as fh:
+        for line in fh:
+            if line.startswith("#") or not line.endswith("\n"):
+                continue
+            fields = line.split()
+            if not line[0].isspace():                    # a sample header: step n_rows total
+                step, expected, block = int(fields[0]), int(fields[1]), []
+                if expected == 0:
+                    continue
+            elif len(fields) == 5 and step is not None:
+                block.append((step, float(fields[2]), int(float(fields[3])), float(fields[4])))
+                if len(block) == expected:
+                    records.extend(block)
+    frame = pd.DataFrame(records, columns=list(PROFILE_COLUMNS))
+    return frame.drop_duplicates(["step", "y"], keep="last").reset_index(drop=True)
+
+
+def format_profile_sample(step: int, positions: np.ndarray, velocities: np.ndarray, diameter: float) -> str:
+    """One sample of profile.dat for given centres [d] and velocities [d/tau] (rows of height d from y = 0)."""
+    rows = np.floor(positions[:, 1] / diameter).astype(np.int64)
+    occupied, counts = np.unique(rows, return_counts=True)
+    mean_vy = np.bincount(np.searchsorted(occupied, rows), weights=velocities[:, 1]) / counts
+    lines = [f"{step} {len(occupied)} {len(rows)}\n"]
+    lines += [f"  {i + 1} {row + 1} {(row + 0.5) * diameter:.12g} {count} {vy:.12g}\n"
+              for i, (row, count, vy) in enumerate(zip(occupied, counts, mean_vy))]
+    return "".join(lines)
+
+
+def truncate_text_samples(path: Path, before_step: int) -> None:
+    """Drop the samples of series.dat or profile.dat at or after ``before_step``."""
+    kept, keep = [], True
+    for line in path.read_text().splitlines(keepends=True):
+        if line.startswith("#"):
+            kept.append(line)
+            continue
+        if line.strip() and not line[0].isspace():   # a series row or a profile sample header
+            keep = line.endswith("\n") and int(line.split()[0]) < before_step
+        if keep:
+            kept.append(line)
+    path.write_text("".join(kept))
