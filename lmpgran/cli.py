@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from . import __version__, deck, plots, plugin, runner
+from . import __version__, calibrate, deck, plots, plugin, runner
 from .bed import build_bed, write_data_file
 from .errors import LmpgranError
 from .params import SimulationParams, field_docs
@@ -72,6 +72,28 @@ def build_parser() -> argparse.ArgumentParser:
                                description="Run the built-in demo, about a minute on one core, and summarise it.")
     _add_run_options(demo)
 
+    cal = commands.add_parser(
+        "calibrate", help="find g giving a target CM_y in a narrow pipe",
+        description="Find the gravity g for which the steady CM_y of a narrow pipe (a << b; default a = 9 d) "
+                    "matches a target (default 60 d), as the paper does for each (eta, b). Every probe starts "
+                    "from the lattice bed at rest and is an ordinary run under --runs-root (reused when repeated).")
+    cal.add_argument("params_file", nargs="?", type=Path, help="TOML file of parameters (name = value)")
+    cal.add_argument("--target-cm", type=float, default=60.0, metavar="d", help="target steady CM_y [d] (default 60)")
+    cal.add_argument("--g-start", type=float, default=None, metavar="d/tau^2",
+                     help="first probe's g [d/tau^2] (default: the gravity parameter)")
+    cal.add_argument("--transient-time", type=float, default=1000.0, metavar="tau",
+                     help="start of every probe never averaged [tau] (default 1000)")
+    cal.add_argument("--average-time", type=float, default=2000.0, metavar="tau",
+                     help="averaging window of every probe [tau] (default 2000)")
+    cal.add_argument("--tolerance", type=float, default=0.02, metavar="FRACTION",
+                     help="accept |CM - target| <= tolerance * target, or within 2 standard errors (default 0.02)")
+    cal.add_argument("--max-probes", type=int, default=12, metavar="N", help="most probes to run (default 12)")
+    cal.add_argument("--runs-root", type=Path, default=Path("runs/calibration"), metavar="DIR",
+                     help="where the probe runs go (default runs/calibration)")
+    cal.add_argument("--table", type=Path, default=Path("runs/calibrations.csv"), metavar="CSV",
+                     help="calibration table the result is added to (default runs/calibrations.csv)")
+    _add_param_options(cal)
+
     plug = commands.add_parser("plugin", help="build the bottom/reset LAMMPS plugin")
     plug_commands = plug.add_subparsers(dest="plugin_command", required=True)
     build = plug_commands.add_parser(
@@ -127,6 +149,23 @@ def _run(args, base: dict | None = None) -> int:
     return 0
 
 
+def _calibrate(args) -> int:
+    base = _params_from_args(args)
+    print(f"calibrating g for eta = {base.eta}, b = {base.bed_height} d, k = {base.k}, V = {base.bottom_velocity}, "
+          f"a = {base.width} d: target CM_y = {args.target_cm} d")
+
+    def show(probe: calibrate.Probe) -> None:
+        flag = "" if probe.steady else "  (halves disagree: not steady)"
+        print(f"  g = {probe.gravity:.6g}: CM_y = {probe.cm:.2f} +- {probe.cm_error:.2f} d{flag}")
+
+    result = calibrate.calibrate(base, args.target_cm, args.g_start, args.transient_time, args.average_time,
+                                 args.tolerance, args.max_probes, args.runs_root, args.table, progress=show)
+    verdict = "converged" if result.converged else "NOT converged (best probe shown)"
+    print(f"g = {result.gravity:.6g} d/tau^2: CM_y = {result.cm:.2f} +- {result.cm_error:.2f} d, {verdict}; "
+          f"{len(result.probes)} probes, {result.atom_steps:.3g} atom-steps, {result.wall_time:.0f} s; table {args.table}")
+    return 0 if result.converged else 1
+
+
 def _plugin_build(args) -> int:
     if not args.include:
         print(plugin.ensure_wheel_plugin(args.compiler))
@@ -144,6 +183,8 @@ def main(argv: list[str] | None = None) -> int:
             return _render(args)
         if args.command == "run":
             return _run(args)
+        if args.command == "calibrate":
+            return _calibrate(args)
         if args.command == "demo":
             args.params_file = None
             for name, *_ in field_docs():

@@ -1,0 +1,102 @@
+"""Gravity calibration: the search, the steady-state statistics, the table."""
+
+import numpy as np
+import pytest
+from scipy.signal import lfilter
+
+from lmpgran import calibrate, timeseries
+from lmpgran.calibrate import Probe, find_gravity
+from lmpgran.params import SimulationParams
+
+
+def _synthetic(cm_of_g):
+    calls = []
+
+    def measure(g):
+        calls.append(g)
+        return Probe(g, cm_of_g(g), 0.1, True, f"g{g}", 1.0, 0.0)
+    return measure, calls
+
+
+@pytest.mark.parametrize("exponent", [0.8, 3.0])
+def test_search_finds_the_analytic_root(exponent):
+    """CM(g) = 60 (0.003/g)^p crosses 60 d exactly at g = 0.003 (p = 3 mimics the steep real curve)."""
+    measure, calls = _synthetic(lambda g: 60.0 * (0.003 / g) ** exponent)
+    g, best, converged, probes = find_gravity(measure, 60.0, g_start=0.02, tolerance=0.01)
+    assert converged and abs(best.cm - 60.0) <= 0.6
+    assert g == pytest.approx(0.003, rel=0.01 / exponent + 1e-3)
+    assert len(probes) == len(calls) <= 8
+
+
+def test_search_reports_failure_when_out_of_probes():
+    measure, _ = _synthetic(lambda g: 60.0 * (0.003 / g) ** 3)
+    g, best, converged, probes = find_gravity(measure, 60.0, g_start=0.5, max_probes=3)
+    assert not converged and len(probes) == 3
+    assert best == min(probes, key=lambda p: abs(p.cm - 60.0))
+
+
+def test_mser_cuts_an_exponential_transient():
+    """x = 100 exp(-t/T) + unit noise: the bias drops below the noise at t = T ln 100 ~ 4.6 T."""
+    rng = np.random.default_rng(3)
+    t = np.arange(20000)
+    relaxation = 1000.0
+    x = 100.0 * np.exp(-t / relaxation) + rng.normal(size=t.size)
+    cut = timeseries.mser_truncation(x)
+    assert 2 * relaxation < cut < 8 * relaxation
+
+
+def test_batch_means_error_of_ar1_matches_theory():
+    """AR(1), phi = 0.9, unit innovations: var x = 1/(1-phi^2), SE^2 = var/n (1+phi)/(1-phi)."""
+    rng = np.random.default_rng(7)
+    phi, n = 0.9, 2 ** 17
+    x = lfilter([1.0], [1.0, -phi], rng.normal(size=n))[1000:]      # drop the start-up of the filter
+    n = len(x)
+    expected = np.sqrt(1 / (1 - phi ** 2) / n * (1 + phi) / (1 - phi))
+    error, block = timeseries.batch_means_error(x)
+    assert error == pytest.approx(expected, rel=0.2)
+    assert block >= 16                  # blocks longer than the correlation time 2/(1-phi) ~ 19
+
+
+def test_steady_mean_flags_a_drift():
+    rng = np.random.default_rng(1)
+    drifting = np.linspace(0.0, 10.0, 4000) + rng.normal(size=4000)
+    assert not timeseries.steady_mean(drifting).halves_agree
+    flat = rng.normal(size=4000) + 5.0
+    stats = timeseries.steady_mean(flat)
+    assert stats.halves_agree and abs(stats.mean - 5.0) < 4 * stats.error
+
+
+def test_calibration_refuses_a_wide_pipe_and_a_bad_target():
+    with pytest.raises(calibrate.CalibrationError, match="not narrow"):
+        calibrate.calibrate(SimulationParams(width=40.0, bed_height=30.0))
+    with pytest.raises(calibrate.CalibrationError, match="target_cm"):
+        calibrate.calibrate(SimulationParams(), target_cm=-1.0)
+
+
+def test_table_round_trip_replaces_the_same_key(tmp_path):
+    table = tmp_path / "calibrations.csv"
+    base = SimulationParams(eta=0.6, bed_height=20.0)
+    key = {name: getattr(base, name) for name in calibrate.KEY_FIELDS}
+    probe = Probe(0.003, 59.0, 1.0, True, "x", 10.0, 1.0)
+    for g in (0.003, 0.0031):
+        calibrate.append_to_table(calibrate.Calibration(key, 60.0, g, 59.0, 1.0, True, [probe]), table)
+    assert calibrate.lookup_gravity(table, base.replace(width=30.0)) == 0.0031
+    with pytest.raises(calibrate.CalibrationError, match="no converged calibration"):
+        calibrate.lookup_gravity(table, base.replace(eta=1.0))
+
+
+@pytest.mark.slow
+def test_calibrated_gravity_reproduces_its_target(tmp_path):
+    """A real calibration (a = 9, b = 10, eta = 1, target 20 d), then an independent run (another
+    seed) at the found g: its steady CM_y must match the target within the tolerance plus three
+    combined standard errors. Shortened in CI by SLOW_SCALE (the averaging window only)."""
+    from conftest import SLOW_SCALE
+    base = SimulationParams(width=9.0, bed_height=10.0, eta=1.0, gravity=0.004, sample_interval=0.5)
+    average = max(300.0, 1000.0 * SLOW_SCALE)
+    result = calibrate.calibrate(base, target_cm=20.0, transient_time=300.0, average_time=average,
+                                 tolerance=0.03, runs_root=tmp_path / "probes", table=tmp_path / "table.csv")
+    assert result.converged, result.probes
+    check = calibrate.probe_params(base.replace(seed=2), result.gravity, 300.0, average)
+    probe = calibrate.run_probe(check, 300.0, tmp_path / "check")
+    allowed = 0.03 * 20.0 + 3.0 * np.hypot(probe.cm_error, result.cm_error)
+    assert abs(probe.cm - 20.0) <= allowed
