@@ -1,10 +1,12 @@
-"""Run a deck: in-process through the LAMMPS Python module, or through ``lmp``.
+"""Run one simulation into its run directory, with any of three engines.
 
-Both engines run the identical rendered deck in the run directory.  The
-in-process engine issues the deck's closing ``run ${n_steps} upto`` as a
-sequence of shorter ``run ... upto`` commands so that it can show progress
-and record the step reached; LAMMPS's own restart files make an interrupted
-run resumable either way.
+``python`` and ``lmp`` run the identical rendered deck, in-process through the
+LAMMPS Python module or as the ``lmp`` executable (optionally under mpirun).
+The in-process engine issues the deck's closing ``run ${n_steps} upto`` as a
+sequence of shorter ``run ... upto`` commands so that it can show progress and
+record the step reached; LAMMPS's own restart files make an interrupted run
+resumable either way.  ``reference`` advances the NumPy reference simulator
+and writes the same series, profile and dump files, with .npz checkpoints.
 """
 
 from __future__ import annotations
@@ -71,6 +73,7 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = 
     run_dir = RunDirectory.for_params(params, runs_root, reference=engine == "reference")
     if run_dir.is_complete:
         return RunResult(run_dir, 0.0, 0, already_complete=True)
+    n_atoms = build_bed(params).n_atoms
     with run_dir.lock():
         run_dir.write_params(params)
         plugin_file = None
@@ -84,9 +87,9 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = 
         started = time.perf_counter()
         try:
             if engine == "python":
-                _run_in_process(run_dir, params, deck_file, start_step, progress)
+                _run_in_process(run_dir, params, n_atoms, deck_file, start_step, progress)
             elif engine == "lmp":
-                _run_executable(run_dir, params, deck_file, start_step, n_procs, progress)
+                _run_executable(run_dir, params, n_atoms, deck_file, start_step, n_procs, progress)
             else:
                 _run_reference(run_dir, params, state, progress)
         except KeyboardInterrupt:
@@ -99,7 +102,7 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = 
         run_dir.export_outputs()
         run_dir.prune_restarts(keep=1)          # the final state, for continuing by hand
         steps_done = params.n_steps - start_step
-        _write_manifest(run_dir, params, engine, n_procs, plugin_file, wall, steps_done, start_step)
+        _write_manifest(run_dir, params, n_atoms, engine, n_procs, plugin_file, wall, steps_done, start_step)
         run_dir.set_status("complete", step=params.n_steps, engine=engine)
     return RunResult(run_dir, wall, steps_done, already_complete=False)
 
@@ -166,10 +169,9 @@ def _chunk_steps(rate_steps: float) -> int:
     return max(FIRST_CHUNK_STEPS, int(rate_steps * CHUNK_SECONDS))
 
 
-def _run_in_process(run_dir: RunDirectory, params: SimulationParams, deck_file: Path, start_step: int,
-                    progress: bool | None) -> None:
+def _run_in_process(run_dir: RunDirectory, params: SimulationParams, n_atoms: int, deck_file: Path,
+                    start_step: int, progress: bool | None) -> None:
     setup = deck.split_run_command(deck_file.read_text())
-    n_atoms = len(build_bed(params).positions)
     with _working_directory(run_dir.path):
         lmp = lammps_env.open_lammps(log_file="log.lammps")
         try:
@@ -189,13 +191,12 @@ def _run_in_process(run_dir: RunDirectory, params: SimulationParams, deck_file: 
             lmp.close()
 
 
-def _run_executable(run_dir: RunDirectory, params: SimulationParams, deck_file: Path, start_step: int,
-                    n_procs: int, progress: bool | None) -> None:
+def _run_executable(run_dir: RunDirectory, params: SimulationParams, n_atoms: int, deck_file: Path,
+                    start_step: int, n_procs: int, progress: bool | None) -> None:
     log_name = "log.lammps" if start_step == 0 else f"log.resume-{start_step}.lammps"
     command = [lammps_env.executable("lmp"), "-in", deck_file.name, "-log", log_name, "-screen", "none", "-nocite"]
     if n_procs > 1:
         command = [lammps_env.executable("mpirun"), "-np", str(n_procs)] + command
-    n_atoms = len(build_bed(params).positions)
     with open(run_dir / "lmp.out", "ab") as out, _progress_bar(params, start_step, progress) as bar:
         proc = subprocess.Popen(command, cwd=run_dir.path, stdout=out, stderr=subprocess.STDOUT)
         tick = time.perf_counter()
@@ -286,9 +287,8 @@ def _lammps_error(*files_and_code) -> str:
     return f"lmp exited with code {code} and wrote no ERROR line"
 
 
-def _write_manifest(run_dir: RunDirectory, params: SimulationParams, engine: str, n_procs: int,
-                    plugin_file: Path, wall: float, steps_done: int, start_step: int) -> None:
-    n_atoms = len(build_bed(params).positions)
+def _write_manifest(run_dir: RunDirectory, params: SimulationParams, n_atoms: int, engine: str, n_procs: int,
+                    plugin_file: Path | None, wall: float, steps_done: int, start_step: int) -> None:
     segments = run_dir.manifest()["segments"] if (run_dir / "manifest.json").exists() else []
     segments.append({"start_step": start_step, "steps": steps_done, "wall_time_s": wall,
                      "atom_steps_per_s": n_atoms * steps_done / wall if wall > 0 else 0.0,
@@ -296,7 +296,8 @@ def _write_manifest(run_dir: RunDirectory, params: SimulationParams, engine: str
     run_dir.write_manifest({
         "run_id": params.run_id, "lmpgran_version": __version__,
         "lammps_version": lammps_env.lammps_version_string(), "lammps_version_date": lammps_env.lammps_version_date(),
-        "plugin_hash": plugin.source_hash(), "plugin_file": str(plugin_file), "seed": params.seed,
+        "plugin_hash": plugin.source_hash() if plugin_file else None,
+        "plugin_file": str(plugin_file) if plugin_file else None, "seed": params.seed,
         "n_atoms": n_atoms, "n_steps": params.n_steps, "wall_time_s": sum(s["wall_time_s"] for s in segments),
         "atom_steps_per_s": segments[-1]["atom_steps_per_s"], "segments": segments,
         "python": sys.version.split()[0],
