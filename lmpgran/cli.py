@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
-from . import __version__, calibrate, deck, plots, plugin, runner
+from . import __version__, calibrate, crosscheck, deck, plots, plugin, runner
 from .bed import build_bed, write_data_file
 from .errors import LmpgranError
 from .params import SimulationParams, field_docs
@@ -94,6 +95,22 @@ def build_parser() -> argparse.ArgumentParser:
                      help="calibration table the result is added to (default runs/calibrations.csv)")
     _add_param_options(cal)
 
+    xc = commands.add_parser(
+        "crosscheck", help="compare LAMMPS with the NumPy reference simulator",
+        description="Cross-check LAMMPS against the independent NumPy reference on one parameter set: contact "
+                    "forces of random overlapping configurations, trajectories from one identical state, and "
+                    "the statistics (mean CM_y, mean L, P(L)) of independent runs with different seeds.")
+    xc.add_argument("params_file", nargs="?", type=Path, help="TOML file of parameters (name = value)")
+    xc.add_argument("--configs", type=int, default=20, metavar="N", help="random configurations for forces (default 20)")
+    xc.add_argument("--steps", type=int, default=2000, metavar="N", help="steps of the trajectory comparison (default 2000)")
+    xc.add_argument("--seeds", type=int, default=2, metavar="N",
+                    help="independent runs per engine for the statistics (default 2; 0 skips them)")
+    xc.add_argument("--discard-time", type=float, default=None, metavar="tau",
+                    help="transient dropped from each run of the statistics [tau] (default: a quarter of run_time)")
+    xc.add_argument("--output", type=Path, default=Path("runs/crosscheck"), metavar="DIR",
+                    help="directory for the runs of the statistics and the report (default runs/crosscheck)")
+    _add_param_options(xc)
+
     plug = commands.add_parser("plugin", help="build the bottom/reset LAMMPS plugin")
     plug_commands = plug.add_subparsers(dest="plugin_command", required=True)
     build = plug_commands.add_parser(
@@ -166,6 +183,46 @@ def _calibrate(args) -> int:
     return 0 if result.converged else 1
 
 
+def _crosscheck(args) -> int:
+    params = _params_from_args(args)
+    out = args.output / params.run_id
+    out.mkdir(parents=True, exist_ok=True)
+    forces = crosscheck.force_parity(params, n_configs=args.configs)
+    print(f"forces ({forces.n_configs} configurations, {forces.n_contacts} contacts, {forces.n_grazing} grazing): "
+          f"max relative difference {forces.max_rel_diff_capped:.2g} with the gran/hooke cap reproduced, "
+          f"{forces.max_rel_diff_exact_unbound:.2g} where the cap does not bind "
+          f"({forces.n_cap_binding} contacts where it does): {'pass' if forces.passed else 'FAIL'}")
+    path = crosscheck.trajectory_parity(params, n_steps=args.steps)
+    horizon = f"all {path.n_steps} steps" if path.horizon is None else f"{path.horizon} steps"
+    print(f"trajectories ({path.n_atoms} disks, {path.n_steps} steps after {path.warmup_steps}): positions within "
+          f"{path.tolerance:g} d for {horizon} (e-folding of the difference every {path.e_folding_steps:.0f} steps): "
+          f"{'pass' if path.passed else 'FAIL'}")
+    passed = forces.passed and path.passed
+    report = {"run_id": params.run_id, "params": params.to_dict(),
+              "forces": {k: v for k, v in vars(forces).items()},
+              "trajectory": {"horizon": path.horizon, "horizon_exact": path.horizon_exact,
+                             "e_folding_steps": path.e_folding_steps, "passed": path.passed}}
+    if args.seeds:
+        stats = crosscheck.statistical_parity(params, tuple(range(1, args.seeds + 1)),
+                                              tuple(range(101, 101 + args.seeds)), args.discard_time, out / "runs")
+        for comparison in (stats.cm_y, stats.L):
+            print(f"mean {comparison.name}: LAMMPS {comparison.lammps.mean:.4g} +- {comparison.lammps.error:.2g}, "
+                  f"reference {comparison.reference.mean:.4g} +- {comparison.reference.error:.2g} {comparison.unit}: "
+                  f"z = {comparison.z:.2f} (< {comparison.threshold:g}: {'pass' if comparison.passed else 'FAIL'})")
+        print(f"P(L): KS p = {stats.ks_pvalue:.3g} (> {stats.p_threshold:g}: "
+              f"{'pass' if stats.ks_pvalue > stats.p_threshold else 'FAIL'})")
+        figure = plots.plot_distributions(stats.histogram_edges, {"LAMMPS": stats.density_lammps,
+                                                                  "reference": stats.density_reference},
+                                          out / "p_of_L.png", r"$L$ [$d^2/\tau$]")
+        print(f"P(L) of both engines: {figure}")
+        report["statistics"] = {"cm_z": stats.cm_y.z, "L_z": stats.L.z, "ks_pvalue": stats.ks_pvalue,
+                                "passed": stats.passed}
+        passed = passed and stats.passed
+    (out / "crosscheck.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
+    print(f"report: {out / 'crosscheck.json'}")
+    return 0 if passed else 1
+
+
 def _plugin_build(args) -> int:
     if not args.include:
         print(plugin.ensure_wheel_plugin(args.compiler))
@@ -183,6 +240,8 @@ def main(argv: list[str] | None = None) -> int:
             return _render(args)
         if args.command == "run":
             return _run(args)
+        if args.command == "crosscheck":
+            return _crosscheck(args)
         if args.command == "calibrate":
             return _calibrate(args)
         if args.command == "demo":

@@ -10,8 +10,10 @@ from __future__ import annotations
 import ctypes
 import datetime
 import functools
+import os
 import shutil
 import sys
+from contextlib import contextmanager
 from importlib import metadata
 from pathlib import Path
 
@@ -75,6 +77,17 @@ def executable(name: str) -> str:
     if not found:
         raise LammpsError(f"command '{name}' not found beside {sys.executable} nor on PATH")
     return found
+
+
+@contextmanager
+def working_directory(path: str | Path):
+    """Run LAMMPS inside ``path``: it resolves a deck's relative file names against the process's directory."""
+    previous = Path.cwd()
+    os.chdir(path)
+    try:
+        yield
+    finally:
+        os.chdir(previous)
 
 
 def open_lammps(log_file: str | Path | None = None):

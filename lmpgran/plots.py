@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
+import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 
@@ -21,6 +22,24 @@ def plot_series(series: pd.DataFrame, path: str | Path, title: str = "") -> Path
     axes[-1].set_xlabel(r"time [$\tau$]")
     if title:
         axes[0].set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_distributions(edges: np.ndarray, densities: dict[str, np.ndarray], path: str | Path, xlabel: str) -> Path:
+    """Histogram densities sharing ``edges``, linear and semi-log side by side."""
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    for label, density in densities.items():
+        for ax in axes:
+            ax.step(centres, density, where="mid", label=label)
+    axes[1].set_yscale("log")
+    for ax in axes:
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("probability density")
+    axes[0].legend()
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -119,7 +119,8 @@ class ReferenceState:
 
 
 def initial_state(params: SimulationParams, positions: np.ndarray | None = None,
-                  velocities: np.ndarray | None = None, skin: float = DEFAULT_SKIN) -> ReferenceState:
+                  velocities: np.ndarray | None = None, skin: float = DEFAULT_SKIN,
+                  coulomb_cap: float | None = None) -> ReferenceState:
     """State at step 0: the bed of ``params`` unless positions and velocities are given.
 
     Parameters
@@ -130,6 +131,8 @@ def initial_state(params: SimulationParams, positions: np.ndarray | None = None,
         Shape (N, 2) [d] and [d/tau]; both or neither.
     skin : float
         Verlet-list skin [d].
+    coulomb_cap : float, optional
+        See `advance`; applied to the initial forces too.
 
     Returns
     -------
@@ -150,7 +153,7 @@ def initial_state(params: SimulationParams, positions: np.ndarray | None = None,
     z = _as_complex(positions)
     w = _as_complex(velocities)
     neighbours = _build_neighbours(z, params.diameter, skin)
-    f = _total_forces(z, w, neighbours, params)
+    f = _total_forces(z, w, neighbours, params, coulomb_cap)
     return _freeze(z, w, f, 0, 0.0, 0, 0.0, neighbours)
 
 
@@ -336,7 +339,7 @@ def run_reference(params: SimulationParams, n_steps: int | None = None, sample_e
         (cumulative), with the velocities at the end of each sampled step.
     """
     if state is None:
-        state = initial_state(params, skin=skin)
+        state = initial_state(params, skin=skin, coulomb_cap=coulomb_cap)
     if n_steps is None:
         n_steps = max(0, params.n_steps - state.step)
     if sample_every is None:

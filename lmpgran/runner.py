@@ -11,12 +11,10 @@ and writes the same series, profile and dump files, with .npz checkpoints.
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
 import zipfile
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -154,17 +152,6 @@ def _show(bar: tqdm, params: SimulationParams, n_atoms: int, step: int, rate_ste
     bar.set_postfix_str(f"t={step * params.time_step:.1f} tau, {rate_steps * n_atoms:.3g} atom-steps/s")
 
 
-@contextmanager
-def _working_directory(path: Path):
-    """LAMMPS resolves the deck's relative file names against the process's directory."""
-    previous = Path.cwd()
-    os.chdir(path)
-    try:
-        yield
-    finally:
-        os.chdir(previous)
-
-
 def _chunk_steps(rate_steps: float) -> int:
     return max(FIRST_CHUNK_STEPS, int(rate_steps * CHUNK_SECONDS))
 
@@ -172,7 +159,7 @@ def _chunk_steps(rate_steps: float) -> int:
 def _run_in_process(run_dir: RunDirectory, params: SimulationParams, n_atoms: int, deck_file: Path,
                     start_step: int, progress: bool | None) -> None:
     setup = deck.split_run_command(deck_file.read_text())
-    with _working_directory(run_dir.path):
+    with lammps_env.working_directory(run_dir.path):
         lmp = lammps_env.open_lammps(log_file="log.lammps")
         try:
             lammps_env.command(lmp, setup)

@@ -48,14 +48,10 @@ def run_in_process(directory: Path, params: SimulationParams, bed: Bed, plugin_f
     """Run the rendered deck of ``bed`` with the LAMMPS module in ``directory``; return the open instance."""
     deck_file = write_run_files(directory, params, bed, plugin_file)
     setup = deck.split_run_command(deck_file.read_text())
-    cwd = Path.cwd()
-    os.chdir(directory)
-    try:
+    with lammps_env.working_directory(directory):
         lmp = lammps_env.open_lammps()
         lammps_env.command(lmp, setup)
         lammps_env.command(lmp, f"run {steps}")
-    finally:
-        os.chdir(cwd)
     return lmp
 
 

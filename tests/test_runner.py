@@ -1,7 +1,6 @@
 """Runs end to end: outputs, engines, crashes and resumes, errors."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
