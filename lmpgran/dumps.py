@@ -1,4 +1,8 @@
-"""LAMMPS text dumps of the pipe (``id x y z vx vy vz``, sorted by id)."""
+"""LAMMPS text dumps of the pipe (``id x y z vx vy vz``, sorted by id): writer and readers.
+
+:func:`iter_frames` is the fast streaming reader (pandas); :func:`iter_frames_mdanalysis` gives
+the same frames through MDAnalysis, to float32 precision, for cross-checks.
+"""
 
 from __future__ import annotations
 
@@ -300,8 +304,9 @@ def _check_slice(start, stop, step) -> None:
 def iter_frames(path: str | Path, start: int = 0, stop: int | None = None, step: int = 1) -> Iterator[Frame]:
     """Stream the frames of a LAMMPS text dump (NumPy/pandas, no MDAnalysis).
 
-    Memory stays about one frame plus READ_CHUNK_BYTES whatever the file size.  Each frame's atom
-    lines are parsed by one pandas C-engine call; values are float64, exactly as written.
+    Memory stays about READ_CHUNK_BYTES + BATCH_BYTES + one frame, whatever the file size.  The
+    atom lines of consecutive frames, up to BATCH_BYTES (or one larger frame), are parsed by one
+    pandas C-engine call, not line by line; values are the float64 nearest to the text written.
 
     Parameters
     ----------
@@ -395,7 +400,7 @@ def iter_frames_mdanalysis(path: str | Path, start: int = 0, stop: int | None = 
     headers = [(raw.line, raw.step, raw.n_atoms, raw.box, raw.columns) for raw in _raw_frames(path)]
     if not headers:
         return
-    line0, step0, n0 = headers[0][:3]
+    _, step0, n0 = headers[0][:3]
     for line, at_step, n_atoms, _, columns in headers:
         if n_atoms != n0:
             raise DumpFormatError(
@@ -407,7 +412,7 @@ def iter_frames_mdanalysis(path: str | Path, start: int = 0, stop: int | None = 
                                   f"{' '.join(DUMP_COLUMNS)}; missing {' '.join(missing)} (iter_frames does not)")
     with warnings.catch_warnings():           # it guesses masses and types, which a dump lacks
         warnings.filterwarnings("ignore", r"(Guessed all Masses|Set all atom types)", UserWarning)
-        universe = MDAnalysis.Universe(str(path), format="LAMMPSDUMP", dt=1.0)
+        universe = MDAnalysis.Universe(str(path), format="LAMMPSDUMP", dt=1.0)   # dt unused: no warning
     ids = universe.atoms.ids.astype(np.int64)
     stop = len(headers) if stop is None else min(stop, len(headers))
     for ts in universe.trajectory[start:stop:step]:

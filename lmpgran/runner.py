@@ -74,7 +74,7 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = 
     n_atoms = build_bed(params).n_atoms
     with run_dir.lock():
         run_dir.write_params(params)
-        plugin_file = None
+        plugin_file, engine_facts = None, {}
         if engine == "reference":
             state, start_step = _prepare_reference(run_dir, params)
             run_dir.set_status("running", step=start_step, engine=engine)
@@ -89,7 +89,8 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = 
             elif engine == "lmp":
                 _run_executable(run_dir, params, n_atoms, deck_file, start_step, n_procs, progress)
             else:
-                _run_reference(run_dir, params, state, progress)
+                state = _run_reference(run_dir, params, state, progress)
+                engine_facts = {"max_step_displacement": state.max_step_displacement}
         except KeyboardInterrupt:
             run_dir.set_status("interrupted", step=_last_step(run_dir, params), engine=engine)
             raise
@@ -100,7 +101,8 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = 
         run_dir.export_outputs()
         run_dir.prune_restarts(keep=1)          # the final state, for continuing by hand
         steps_done = params.n_steps - start_step
-        _write_manifest(run_dir, params, n_atoms, engine, n_procs, plugin_file, wall, steps_done, start_step)
+        _write_manifest(run_dir, params, n_atoms, engine, n_procs, plugin_file, wall, steps_done, start_step,
+                        engine_facts)
         run_dir.set_status("complete", step=params.n_steps, engine=engine)
     return RunResult(run_dir, wall, steps_done, already_complete=False)
 
@@ -218,8 +220,11 @@ def _prepare_reference(run_dir: RunDirectory, params: SimulationParams) -> tuple
 
 
 def _run_reference(run_dir: RunDirectory, params: SimulationParams, state: ReferenceState,
-                   progress: bool | None) -> None:
-    """Advance the reference simulator, writing the same series, dump and checkpoint files as LAMMPS."""
+                   progress: bool | None) -> ReferenceState:
+    """Advance the reference simulator, writing the same series, dump and checkpoint files as LAMMPS.
+
+    Returns the final state (its ``max_step_displacement`` is the paper's bound max |v| dt [d]).
+    """
     sample_every = params.steps(params.sample_interval)
     dump_every = params.steps(params.dump_interval) if params.dump_interval else 0
     restart_every = params.steps(params.restart_interval)
@@ -261,6 +266,7 @@ def _run_reference(run_dir: RunDirectory, params: SimulationParams, state: Refer
             run_dir.set_status("running", step=state.step, engine="reference")
             _show(bar, params, state.n_atoms, state.step, rate)
     reference.save_state(state, run_dir / f"restart.{state.step}.npz")
+    return state
 
 
 def _lammps_error(*files_and_code) -> str:
@@ -275,11 +281,12 @@ def _lammps_error(*files_and_code) -> str:
 
 
 def _write_manifest(run_dir: RunDirectory, params: SimulationParams, n_atoms: int, engine: str, n_procs: int,
-                    plugin_file: Path | None, wall: float, steps_done: int, start_step: int) -> None:
+                    plugin_file: Path | None, wall: float, steps_done: int, start_step: int,
+                    engine_facts: dict) -> None:
     segments = run_dir.manifest()["segments"] if (run_dir / "manifest.json").exists() else []
     segments.append({"start_step": start_step, "steps": steps_done, "wall_time_s": wall,
                      "atom_steps_per_s": n_atoms * steps_done / wall if wall > 0 else 0.0,
-                     "engine": engine, "n_procs": n_procs, "command_line": sys.argv})
+                     "engine": engine, "n_procs": n_procs, "command_line": sys.argv, **engine_facts})
     run_dir.write_manifest({
         "run_id": params.run_id, "lmpgran_version": __version__,
         "lammps_version": lammps_env.lammps_version_string(), "lammps_version_date": lammps_env.lammps_version_date(),

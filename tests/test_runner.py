@@ -207,7 +207,10 @@ def test_reference_engine_fills_the_same_layout(tmp_path):
     assert ref.path.name == params.run_id + "-reference" and lmp.path.name == params.run_id
     for name in ("params.json", "bed.data", "series.parquet", "dump.lammpstrj", "manifest.json"):
         assert (ref / name).exists(), name
-    assert ref.manifest()["segments"][-1]["engine"] == "reference"
+    segment = ref.manifest()["segments"][-1]
+    assert segment["engine"] == "reference"
+    # the fastest disk moves at about V = 2 d/tau plus what collisions add (measured 2.15 d/tau)
+    assert 2.0 * params.time_step <= segment["max_step_displacement"] <= 3.0 * params.time_step
     a, b = ref.series(), lmp.series()
     assert list(a.columns) == list(b.columns) and len(a) == len(b)
     early = a["time"] <= 0.5        # ~1000 steps; the cross-check tests measure the real horizon
