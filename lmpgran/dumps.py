@@ -197,7 +197,7 @@ def _raw_frames(path: Path):
     """Yield the complete frames of ``path`` in file order; warn and stop at a truncated last one."""
     with open(path, "rb") as fh:
         lines = _Lines(fh)
-        index, first, step = 0, 1, None
+        index, first, step, n_atoms = 0, 1, None, 0
 
         def need() -> bytes:
             line = lines.next_line()
