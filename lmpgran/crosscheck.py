@@ -41,6 +41,7 @@ from . import deck, lammps_env, plugin, reference
 from .bed import Bed, build_bed, write_data_file
 from .errors import LammpsError
 from .params import SimulationParams
+from .timeseries import integrated_autocorrelation_time, thin
 
 #: xmu of the deck's ``pair_style gran/hooke ... 1.0e4 1`` [-]
 GRAN_HOOKE_XMU = 1.0e4
@@ -54,10 +55,6 @@ MIN_HORIZON_STEPS = 1000
 Z_THRESHOLD = 3.0
 #: smallest two-sample KS p-value of the thinned L samples accepted by :func:`statistical_parity`
 P_THRESHOLD = 0.01
-#: window constant of Sokal's automatic windowing for the integrated autocorrelation time
-SOKAL_WINDOW = 5.0
-#: separation of retained samples in units of the integrated autocorrelation time
-THINNING_FACTOR = 2.0
 #: relative overlap of the grazing pairs of :func:`contact_configurations`, r = d (1 -+ GRAZING)
 GRAZING = 1e-9
 #: accepted |F_L - F_R| / |F_R| of a grazing pair: 4 ulps of r in k (d - r), i.e. 4 eps d / (d - r) [-].
@@ -637,41 +634,6 @@ def trajectory_parity(params: SimulationParams, n_steps: int = 2000, warmup_step
 
 # ----- statistical parity ---------------------------------------------------------------
 
-def integrated_autocorrelation_time(series: np.ndarray, window: float = SOKAL_WINDOW) -> float:
-    """tau_int = 1 + 2 sum_{t=1}^{M} rho(t) in samples, with Sokal's window M >= window tau_int(M).
-
-    rho is the (biased, FFT) autocorrelation estimate.  The variance of the mean of n
-    samples is var tau_int / n (Sokal, "Monte Carlo methods in statistical mechanics", 1997).
-    A series shorter than the window needs returns the last estimate (an underestimate).
-
-    Parameters
-    ----------
-    series : numpy.ndarray
-        Equally spaced samples, shape (n,).
-    window : float
-        Sokal's c (5 for roughly exponential decay).
-
-    Returns
-    -------
-    float
-        tau_int in units of the sampling interval (>= 1 for a positively correlated series).
-    """
-    x = np.asarray(series, dtype=np.float64)
-    n = len(x)
-    if n < 2:
-        raise ValueError(f"series of {n} samples is refused: expected >= 2")
-    x = x - x.mean()
-    variance = float(np.dot(x, x)) / n
-    if variance == 0.0:
-        return 1.0
-    spectrum = np.fft.rfft(x, 2 * n)
-    rho = np.fft.irfft(spectrum * np.conj(spectrum))[:n] / (n * variance)
-    tau = 1.0 + 2.0 * np.cumsum(rho[1:])
-    windows = np.arange(1, n)
-    reached = np.flatnonzero(windows >= window * tau)
-    return float(max(tau[reached[0]] if len(reached) else tau[-1], 1.0))
-
-
 def mean_and_error(series: np.ndarray) -> tuple[float, float, float]:
     """Mean, its standard error sqrt(var tau_int / n), and tau_int [samples] of one series."""
     x = np.asarray(series, dtype=np.float64)
@@ -718,11 +680,7 @@ def _compare_means(name: str, unit: str, lammps_runs, reference_runs, sample_int
 
 def _thinned(runs: list[np.ndarray]) -> np.ndarray:
     """Every run thinned to samples THINNING_FACTOR tau_int apart, pooled."""
-    kept = []
-    for run in runs:
-        stride = max(1, int(math.ceil(THINNING_FACTOR * integrated_autocorrelation_time(run))))
-        kept.append(run[::stride])
-    return np.concatenate(kept)
+    return np.concatenate([thin(run)[0] for run in runs])
 
 
 def statistical_parity(params: SimulationParams, seeds_lammps=(1, 2), seeds_reference=(101, 102),

@@ -29,8 +29,9 @@ from types import SimpleNamespace
 import diptest
 import numpy as np
 
-from .order_parameter import (THINNING_FACTOR, OrderParameterSeries, is_number, check_setting, density_modes,
-                              reflected_density, silverman_bandwidth, thin)
+from .analysis import check_setting, is_number
+from .order_parameter import OrderParameterSeries, density_modes, reflected_density, silverman_bandwidth
+from .timeseries import THINNING_FACTOR, thin
 
 STATES = ("1D", "2D", "bistable")
 

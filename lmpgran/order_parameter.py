@@ -7,10 +7,6 @@ mean 0.28 and std 0.03 d^2/tau, while |sum_i x_i v_yi| / N (``definition="net"``
 only) peaked at 0 with alpha = 2.6 [1.8, 3.9], the paper's exp(-gamma0 L^2).  The analyses
 take either; the in-situ series holds the printed one.
 
-Also the pieces the other analyses share: a minimal MDAnalysis-style driver
-(:class:`AnalysisBase`), the integrated autocorrelation time, thinning and the
-moving-block bootstrap over time.
-
 Fits of the shape of P(L) (paper, Fig. 6), all maximum likelihood on L >= 0:
 
 * half-normal, ``p(L) = 2 sqrt(gamma0/pi) exp(-gamma0 L^2)``: the log-likelihood
@@ -34,10 +30,8 @@ Units: L [d^2/tau], gamma0 [tau^2/d^4], gamma1 [tau/d^2], alpha [-].
 
 from __future__ import annotations
 
-import itertools
 import math
-import warnings
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable
 from types import SimpleNamespace
 
 import numpy as np
@@ -45,187 +39,19 @@ import pandas as pd
 from scipy import ndimage, optimize, signal, special
 
 from .dumps import Frame
+from .analysis import AnalysisBase, check_bootstrap_settings, check_setting, is_number
 from .errors import ParameterError
+from .timeseries import (BLOCK_FACTOR, block_indices, block_length, bootstrap_ready, integrated_autocorrelation_time,
+                         moving_block_starts, percentile_interval)
 
 #: forms of L computed from frames: sum|x v_y|/N as printed, |sum x v_y|/N (see order_parameter)
 DEFINITIONS = ("printed", "net")
-#: Sokal's window constant c of the integrated autocorrelation time (M >= c tau_int)
-SOKAL_WINDOW = 5.0
-#: separation of thinned samples [integrated autocorrelation times]
-THINNING_FACTOR = 2.0
-#: length of the bootstrap blocks [integrated autocorrelation times]
-BLOCK_FACTOR = 5.0
 #: search range of the generalised-normal exponent alpha [-]
 ALPHA_RANGE = (0.2, 20.0)
 #: grid points of the smoothed density per bandwidth
 KDE_POINTS_PER_BANDWIDTH = 8
 #: the kernel is cut this many bandwidths away from its centre
 KDE_TRUNCATE = 4.0
-
-
-# ----- driver ------------------------------------------------------------------------
-
-class AnalysisBase:
-    """Settings in ``__init__``, per-frame work in ``_single_frame``, the rest in ``_conclude``.
-
-    ``run(start, stop, step)`` selects frames like a slice (a one-pass iterable takes
-    only non-negative values), resets ``results`` and returns ``self``.
-    """
-
-    def __init__(self, frames: Iterable):
-        self._frames = frames
-        self.results = SimpleNamespace()
-
-    def run(self, start: int | None = None, stop: int | None = None, step: int | None = None):
-        """Analyse the frames selected like ``frames[start:stop:step]``.
-
-        Returns
-        -------
-        self
-            With everything computed in ``self.results`` (a types.SimpleNamespace).
-        """
-        self.results = SimpleNamespace()
-        self._prepare()
-        for frame in _select(self._frames, start, stop, step):
-            self._single_frame(frame)
-        self._conclude()
-        return self
-
-    def _prepare(self) -> None:
-        """Reset the per-run accumulators."""
-
-    def _single_frame(self, frame) -> None:
-        raise NotImplementedError
-
-    def _conclude(self) -> None:
-        raise NotImplementedError
-
-
-def _select(frames: Iterable, start, stop, step) -> Iterable:
-    for name, value in (("start", start), ("stop", stop), ("step", step)):
-        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer))):
-            raise ParameterError(name, value, "None or an integer")
-    if step is not None and step <= 0:
-        raise ParameterError("step", step, "None or an integer >= 1")
-    if isinstance(frames, (Sequence, np.ndarray)):
-        return frames[slice(start, stop, step)]
-    for name, value in (("start", start), ("stop", stop)):
-        if value is not None and value < 0:
-            raise ParameterError(name, value, "None or an integer >= 0 (the frames are a one-pass iterable)")
-    return itertools.islice(frames, start, stop, step)
-
-
-def check_setting(name: str, value, accepted: str, ok) -> None:
-    """Raise ParameterError(name, value, accepted) unless ``ok(value)`` holds."""
-    try:
-        good = bool(ok(value))
-    except (TypeError, ValueError):
-        good = False
-    if not good:
-        raise ParameterError(name, value, accepted)
-
-
-def is_number(value) -> bool:
-    """True for a finite int or float (not a bool)."""
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool) \
-        and math.isfinite(value)
-
-
-def check_bootstrap_settings(n_bootstrap, block_factor, confidence) -> None:
-    """Validate the three settings every bootstrapping analysis takes."""
-    check_setting("n_bootstrap", n_bootstrap, "an integer >= 0 (0: no bootstrap)",
-                  lambda v: isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 0)
-    check_setting("block_factor", block_factor, "a number >= 1 [integrated autocorrelation times]",
-                  lambda v: is_number(v) and v >= 1)
-    check_setting("confidence", confidence, "a number in (0, 1)", lambda v: is_number(v) and 0 < v < 1)
-
-
-# ----- decorrelation ------------------------------------------------------------------
-
-def integrated_autocorrelation_time(series, window: float = SOKAL_WINDOW) -> float:
-    """tau_int = 1 + 2 sum_{t=1}^{M} rho(t), with Sokal's window: the first M >= window * tau_int(M).
-
-    Parameters
-    ----------
-    series : array_like
-        Equally spaced samples, shape (n,), n >= 2.
-    window : float
-        Sokal's c [-]; 5 suits a roughly exponential decay.
-
-    Returns
-    -------
-    float
-        tau_int [samples], at least 1; the variance of the mean of n samples is var * tau_int / n.
-        A series too short for the window gives its last partial sum (an underestimate).
-    """
-    x = np.asarray(series, dtype=np.float64)
-    if x.ndim != 1 or len(x) < 2:
-        raise ParameterError("series", f"shape {x.shape}", "a 1D series of >= 2 samples")
-    x = x - x.mean()
-    n = len(x)
-    power = float(np.dot(x, x))
-    if power == 0.0:
-        return 1.0
-    spectrum = np.fft.rfft(x, 2 * n)
-    rho = np.fft.irfft(np.abs(spectrum) ** 2)[:n] / power
-    tau = 1.0 + 2.0 * np.cumsum(rho[1:])
-    reached = np.flatnonzero(np.arange(1, n) >= window * tau)
-    return float(max(tau[reached[0]] if len(reached) else tau[-1], 1.0))
-
-
-def thinning_stride(series, factor: float = THINNING_FACTOR) -> int:
-    """Stride ceil(factor * tau_int) [samples] that leaves nearly independent samples."""
-    return max(1, int(math.ceil(factor * integrated_autocorrelation_time(series))))
-
-
-def thin(series, factor: float = THINNING_FACTOR) -> tuple[np.ndarray, int]:
-    """Every ``thinning_stride``-th sample of ``series`` and that stride [samples]."""
-    x = np.asarray(series, dtype=np.float64)
-    stride = thinning_stride(x, factor)
-    return x[::stride], stride
-
-
-def block_length(tau_int: float, factor: float = BLOCK_FACTOR) -> int:
-    """Bootstrap block length ceil(factor * tau_int) [samples]."""
-    return max(1, int(math.ceil(factor * tau_int)))
-
-
-def moving_block_starts(n: int, block: int, n_replicates: int, rng: np.random.Generator) -> Iterator[np.ndarray]:
-    """Start indices of the blocks of each moving-block bootstrap replicate (Kuensch 1989).
-
-    A replicate is ``max(1, round(n / block))`` blocks ``[s, s + block)`` with s uniform
-    in ``[0, n - block]``, so about n samples with the series' correlations kept within blocks.
-    """
-    n_blocks = max(1, round(n / block))
-    for _ in range(n_replicates):
-        yield rng.integers(0, n - block + 1, size=n_blocks)
-
-
-def block_indices(starts: np.ndarray, block: int) -> np.ndarray:
-    """Sample indices of a replicate made of the blocks starting at ``starts``."""
-    return (starts[:, None] + np.arange(block)).ravel()
-
-
-def bootstrap_ready(n: int, block: int, n_bootstrap: int, what: str) -> bool:
-    """True if ``n`` samples hold at least two blocks; warn (and give NaN errors) otherwise."""
-    if n_bootstrap == 0:
-        return False
-    if n < 2 * block:
-        warnings.warn(f"{what}: {n} samples hold fewer than two bootstrap blocks of {block}; "
-                      "errors and intervals are NaN (run longer)", stacklevel=3)
-        return False
-    return True
-
-
-def percentile_interval(values: np.ndarray, confidence: float) -> tuple[float, float]:
-    """Central ``confidence`` percentile interval of the finite ``values`` (NaNs if none)."""
-    finite = np.asarray(values, dtype=np.float64)
-    finite = finite[np.isfinite(finite)]
-    if len(finite) == 0:
-        return (math.nan, math.nan)
-    tail = 50.0 * (1.0 - confidence)
-    lo, hi = np.percentile(finite, [tail, 100.0 - tail])
-    return (float(lo), float(hi))
 
 
 # ----- L of one frame, shape fits ---------------------------------------------------------

@@ -60,9 +60,9 @@ from scipy import ndimage, optimize
 
 from .dumps import Frame
 from .errors import ParameterError
-from .order_parameter import (BLOCK_FACTOR, AnalysisBase, is_number, block_length, bootstrap_ready,
-                              check_bootstrap_settings, check_setting, integrated_autocorrelation_time,
-                              moving_block_starts, percentile_interval)
+from .analysis import AnalysisBase, check_bootstrap_settings, check_setting, is_number
+from .timeseries import (BLOCK_FACTOR, block_length, bootstrap_ready, integrated_autocorrelation_time,
+                         moving_block_starts, percentile_interval)
 
 #: paper, Eq. (4): sigma'/b' = C2/(e'b')^2 + C1/(e'b') + C0
 PAPER_CLUSTER_COEFFICIENTS = (0.0255, -0.105, 0.98)

@@ -1,15 +1,26 @@
-"""Statistics of correlated time series: transients, steady means and their errors."""
+"""Statistics of correlated time series: transients, steady means, autocorrelation, block bootstrap."""
 
 from __future__ import annotations
 
+import math
+import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
+
+from .errors import ParameterError
 
 #: batch size of the MSER-5 rule (White 1997; the size recommended by Spratt 1998)
 MSER_BATCH = 5
 #: fewest blocks a batch-means error is computed from
 MIN_BLOCKS = 8
+#: Sokal's window constant c of the integrated autocorrelation time (M >= c tau_int)
+SOKAL_WINDOW = 5.0
+#: separation of thinned samples [integrated autocorrelation times]
+THINNING_FACTOR = 2.0
+#: length of the bootstrap blocks [integrated autocorrelation times]
+BLOCK_FACTOR = 5.0
 
 
 def mser_truncation(values: np.ndarray, batch: int = MSER_BATCH) -> int:
@@ -78,3 +89,89 @@ def steady_mean(values: np.ndarray, min_truncation: int = 0) -> SteadyMean:
     e1, e2 = batch_means_error(first)[0], batch_means_error(second)[0]
     agree = abs(first.mean() - second.mean()) <= 3.0 * np.hypot(e1, e2)
     return SteadyMean(float(kept.mean()), error, cut, len(kept), block, bool(agree))
+
+
+def integrated_autocorrelation_time(series, window: float = SOKAL_WINDOW) -> float:
+    """tau_int = 1 + 2 sum_{t=1}^{M} rho(t), with Sokal's window: the first M >= window * tau_int(M).
+
+    Parameters
+    ----------
+    series : array_like
+        Equally spaced samples, shape (n,), n >= 2.
+    window : float
+        Sokal's c [-]; 5 suits a roughly exponential decay.
+
+    Returns
+    -------
+    float
+        tau_int [samples], at least 1; the variance of the mean of n samples is var * tau_int / n.
+        A series too short for the window gives its last partial sum (an underestimate).
+    """
+    x = np.asarray(series, dtype=np.float64)
+    if x.ndim != 1 or len(x) < 2:
+        raise ParameterError("series", f"shape {x.shape}", "a 1D series of >= 2 samples")
+    x = x - x.mean()
+    n = len(x)
+    power = float(np.dot(x, x))
+    if power == 0.0:
+        return 1.0
+    spectrum = np.fft.rfft(x, 2 * n)
+    rho = np.fft.irfft(np.abs(spectrum) ** 2)[:n] / power
+    tau = 1.0 + 2.0 * np.cumsum(rho[1:])
+    reached = np.flatnonzero(np.arange(1, n) >= window * tau)
+    return float(max(tau[reached[0]] if len(reached) else tau[-1], 1.0))
+
+
+def thinning_stride(series, factor: float = THINNING_FACTOR) -> int:
+    """Stride ceil(factor * tau_int) [samples] that leaves nearly independent samples."""
+    return max(1, int(math.ceil(factor * integrated_autocorrelation_time(series))))
+
+
+def thin(series, factor: float = THINNING_FACTOR) -> tuple[np.ndarray, int]:
+    """Every ``thinning_stride``-th sample of ``series`` and that stride [samples]."""
+    x = np.asarray(series, dtype=np.float64)
+    stride = thinning_stride(x, factor)
+    return x[::stride], stride
+
+
+def block_length(tau_int: float, factor: float = BLOCK_FACTOR) -> int:
+    """Bootstrap block length ceil(factor * tau_int) [samples]."""
+    return max(1, int(math.ceil(factor * tau_int)))
+
+
+def moving_block_starts(n: int, block: int, n_replicates: int, rng: np.random.Generator) -> Iterator[np.ndarray]:
+    """Start indices of the blocks of each moving-block bootstrap replicate (Kuensch 1989).
+
+    A replicate is ``max(1, round(n / block))`` blocks ``[s, s + block)`` with s uniform
+    in ``[0, n - block]``, so about n samples with the series' correlations kept within blocks.
+    """
+    n_blocks = max(1, round(n / block))
+    for _ in range(n_replicates):
+        yield rng.integers(0, n - block + 1, size=n_blocks)
+
+
+def block_indices(starts: np.ndarray, block: int) -> np.ndarray:
+    """Sample indices of a replicate made of the blocks starting at ``starts``."""
+    return (starts[:, None] + np.arange(block)).ravel()
+
+
+def bootstrap_ready(n: int, block: int, n_bootstrap: int, what: str) -> bool:
+    """True if ``n`` samples hold at least two blocks; warn (and give NaN errors) otherwise."""
+    if n_bootstrap == 0:
+        return False
+    if n < 2 * block:
+        warnings.warn(f"{what}: {n} samples hold fewer than two bootstrap blocks of {block}; "
+                      "errors and intervals are NaN (run longer)", stacklevel=3)
+        return False
+    return True
+
+
+def percentile_interval(values: np.ndarray, confidence: float) -> tuple[float, float]:
+    """Central ``confidence`` percentile interval of the finite ``values`` (NaNs if none)."""
+    finite = np.asarray(values, dtype=np.float64)
+    finite = finite[np.isfinite(finite)]
+    if len(finite) == 0:
+        return (math.nan, math.nan)
+    tail = 50.0 * (1.0 - confidence)
+    lo, hi = np.percentile(finite, [tail, 100.0 - tail])
+    return (float(lo), float(hi))

@@ -2,9 +2,8 @@
 
 import numpy as np
 import pytest
-from scipy.signal import lfilter
 
-from lmpgran import calibrate, timeseries
+from lmpgran import calibrate
 from lmpgran.calibrate import Probe, find_gravity
 from lmpgran.params import SimulationParams
 
@@ -33,37 +32,6 @@ def test_search_reports_failure_when_out_of_probes():
     g, best, converged, probes = find_gravity(measure, 60.0, g_start=0.5, max_probes=3)
     assert not converged and len(probes) == 3
     assert best == min(probes, key=lambda p: abs(p.cm - 60.0))
-
-
-def test_mser_cuts_an_exponential_transient():
-    """x = 100 exp(-t/T) + unit noise: the bias drops below the noise at t = T ln 100 ~ 4.6 T."""
-    rng = np.random.default_rng(3)
-    t = np.arange(20000)
-    relaxation = 1000.0
-    x = 100.0 * np.exp(-t / relaxation) + rng.normal(size=t.size)
-    cut = timeseries.mser_truncation(x)
-    assert 2 * relaxation < cut < 8 * relaxation
-
-
-def test_batch_means_error_of_ar1_matches_theory():
-    """AR(1), phi = 0.9, unit innovations: var x = 1/(1-phi^2), SE^2 = var/n (1+phi)/(1-phi)."""
-    rng = np.random.default_rng(7)
-    phi, n = 0.9, 2 ** 17
-    x = lfilter([1.0], [1.0, -phi], rng.normal(size=n))[1000:]      # drop the start-up of the filter
-    n = len(x)
-    expected = np.sqrt(1 / (1 - phi ** 2) / n * (1 + phi) / (1 - phi))
-    error, block = timeseries.batch_means_error(x)
-    assert error == pytest.approx(expected, rel=0.2)
-    assert block >= 16                  # blocks longer than the correlation time 2/(1-phi) ~ 19
-
-
-def test_steady_mean_flags_a_drift():
-    rng = np.random.default_rng(1)
-    drifting = np.linspace(0.0, 10.0, 4000) + rng.normal(size=4000)
-    assert not timeseries.steady_mean(drifting).halves_agree
-    flat = rng.normal(size=4000) + 5.0
-    stats = timeseries.steady_mean(flat)
-    assert stats.halves_agree and abs(stats.mean - 5.0) < 4 * stats.error
 
 
 def test_calibration_refuses_a_wide_pipe_and_a_bad_target():

@@ -103,19 +103,6 @@ def test_positions_agree_for_1000_steps_of_a_kicked_dense_bed(plugin_file, width
 
 # ----- statistics -----------------------------------------------------------------
 
-def test_integrated_autocorrelation_time_of_ar1():
-    """AR(1) x_t = phi x_{t-1} + noise has tau_int = (1 + phi) / (1 - phi) = 19 at phi = 0.9 (closed form)."""
-    rng = np.random.default_rng(5)
-    phi, n = 0.9, 200_000
-    noise = rng.normal(size=n)
-    x = np.empty(n)
-    x[0] = noise[0]
-    for t in range(1, n):
-        x[t] = phi * x[t - 1] + noise[t]
-    assert xc.integrated_autocorrelation_time(x) == pytest.approx(19.0, rel=0.1)
-    assert xc.integrated_autocorrelation_time(rng.normal(size=10_000)) == pytest.approx(1.0, abs=0.1)
-
-
 def test_steady_state_statistics_agree(tmp_path):
     """Short version: a = 9, b = 10, g = 0.5 (N = 90, steady after ~10 tau), 2 runs of 60 tau per engine.
 

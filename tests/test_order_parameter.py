@@ -12,6 +12,7 @@ import pytest
 from scipy import stats
 
 from lmpgran import order_parameter as op
+from lmpgran import timeseries
 from lmpgran.dumps import Frame
 from lmpgran.errors import ParameterError
 
@@ -75,13 +76,13 @@ def test_run_selects_frames_like_a_slice():
 
 def test_integrated_autocorrelation_time_of_ar1():
     rng = np.random.default_rng(2)
-    tau = op.integrated_autocorrelation_time(ar1(200_000, 0.8, rng))
+    tau = timeseries.integrated_autocorrelation_time(ar1(200_000, 0.8, rng))
     # (1 + 0.8)/(1 - 0.8) = 9; the estimator's relative error is ~sqrt(2 (2M + 1)/n) ~ 3 % at M ~ 5 tau
     assert tau == pytest.approx(9.0, rel=0.12)
-    assert op.integrated_autocorrelation_time(rng.normal(size=50_000)) == pytest.approx(1.0, abs=0.1)
+    assert timeseries.integrated_autocorrelation_time(rng.normal(size=50_000)) == pytest.approx(1.0, abs=0.1)
     x = ar1(50_000, 0.8, rng)
-    thinned, stride = op.thin(x)
-    assert stride == int(np.ceil(2.0 * op.integrated_autocorrelation_time(x)))   # 2 tau_int apart
+    thinned, stride = timeseries.thin(x)
+    assert stride == int(np.ceil(2.0 * timeseries.integrated_autocorrelation_time(x)))   # 2 tau_int apart
     np.testing.assert_array_equal(thinned, x[::stride])
 
 
