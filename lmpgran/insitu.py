@@ -1,6 +1,7 @@
 """The in-situ outputs of a run, as the deck's fixes write them.
 
-``series.dat`` (fix ave/time): one line per sample, ``step L cm_y ke resets``.
+``series.dat`` (fix ave/time): one line per sample, ``step L L_net cm_y ke resets``, with
+``L = sum_i |x_i v_yi| / N`` as the paper prints it and ``L_net = |sum_i x_i v_yi| / N``.
 
 ``profile.dat`` (fix ave/chunk over ``compute chunk/atom bin/1d y 0 d``, compressed to the
 rows holding atoms): per sample a line ``step n_rows total_count``, then one line per row
@@ -15,14 +16,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-SERIES_COLUMNS = ("step", "L", "cm_y", "ke", "resets")
-SERIES_HEADER = "# TimeStep v_L v_cm_y c_ke f_bottom\n"
+SERIES_COLUMNS = ("step", "L", "L_net", "cm_y", "ke", "resets")
+SERIES_HEADER = "# TimeStep v_L v_L_net v_cm_y c_ke f_bottom\n"
 PROFILE_HEADER = "# Timestep Number-of-chunks Total-count\n# Chunk OrigID Coord1 Ncount vy\n"
 PROFILE_COLUMNS = ("step", "y", "count", "vy")
 
 
 def read_series(path: str | Path, time_step: float) -> pd.DataFrame:
-    """Series as a DataFrame (step, time [tau], L, cm_y, ke, resets); a partly written last line is dropped."""
+    """Series as a DataFrame (step, time [tau], L, L_net, cm_y, ke, resets); a partly written last line is dropped."""
     rows = []
     with open(path) as fh:
         for line in fh:
@@ -37,8 +38,8 @@ def read_series(path: str | Path, time_step: float) -> pd.DataFrame:
     return frame
 
 
-def format_series_row(step: int, L: float, cm_y: float, ke: float, resets: int) -> str:
-    return f"{step} {L:.12g} {cm_y:.12g} {ke:.12g} {resets}\n"
+def format_series_row(step: int, L: float, L_net: float, cm_y: float, ke: float, resets: int) -> str:
+    return f"{step} {L:.12g} {L_net:.12g} {cm_y:.12g} {ke:.12g} {resets}\n"
 
 
 def read_profile(path: str | Path) -> pd.DataFrame:

@@ -3,9 +3,9 @@
 The printed L is a sum of positive terms: its distribution sits at L > 0 even without
 convection, so it cannot peak at L = 0 as the paper's Fig. 2a does.  In a LAMMPS run of the
 narrow pipe (a = 9 d, b = 30 d, eta = 1, g = 0.004, k = 8000; 350 frames over 700 tau) it had
-mean 0.28 and std 0.03 d^2/tau, while |sum_i x_i v_yi| / N (``definition="net"``, frames
-only) peaked at 0 with alpha = 2.6 [1.8, 3.9], the paper's exp(-gamma0 L^2).  The analyses
-take either; the in-situ series holds the printed one.
+mean 0.28 and std 0.03 d^2/tau, while |sum_i x_i v_yi| / N (``definition="net"``) peaked at
+0 with alpha = 2.6 [1.8, 3.9], the paper's exp(-gamma0 L^2).  The analyses take either; the
+in-situ series holds both (columns L and L_net).
 
 Fits of the shape of P(L) (paper, Fig. 6), all maximum likelihood on L >= 0:
 
@@ -44,8 +44,10 @@ from .errors import ParameterError
 from .timeseries import (BLOCK_FACTOR, block_indices, block_length, bootstrap_ready, integrated_autocorrelation_time,
                          moving_block_starts, percentile_interval)
 
-#: forms of L computed from frames: sum|x v_y|/N as printed, |sum x v_y|/N (see order_parameter)
+#: forms of L: sum|x v_y|/N as printed, |sum x v_y|/N (see order_parameter)
 DEFINITIONS = ("printed", "net")
+#: the column of a run's series holding each form
+SERIES_COLUMN = {"printed": "L", "net": "L_net"}
 #: search range of the generalised-normal exponent alpha [-]
 ALPHA_RANGE = (0.2, 20.0)
 #: grid points of the smoothed density per bandwidth
@@ -182,8 +184,8 @@ class OrderParameterSeries(AnalysisBase):
         Duration of one step [tau]; times of frames (or of a series without ``time``)
         are ``step * time_step``, in [step] when it is not given.
     definition : str
-        Form of L computed from frames, one of :data:`DEFINITIONS` (see
-        :func:`order_parameter`); a series' column L is taken as it is.
+        Form of L, one of :data:`DEFINITIONS` (see :func:`order_parameter`): computed from
+        frames, or read from the series column :data:`SERIES_COLUMN` names (L or L_net).
 
     Notes
     -----
@@ -201,15 +203,16 @@ class OrderParameterSeries(AnalysisBase):
         if time_step is not None:
             check_setting("time_step", time_step, "None or a number > 0 [tau]", lambda v: is_number(v) and v > 0)
         if isinstance(source, pd.DataFrame):
-            if "L" not in source.columns or not ({"time", "step"} & set(source.columns)):
+            column = SERIES_COLUMN[definition]
+            if column not in source.columns or not ({"time", "step"} & set(source.columns)):
                 raise ParameterError("source", f"DataFrame with columns {list(source.columns)}",
-                                     "a DataFrame with a column 'L' and a column 'time' or 'step'")
+                                     f"a DataFrame with a column '{column}' and a column 'time' or 'step'")
             if "time" in source.columns:
                 time, self._time_unit = source["time"].to_numpy(np.float64), "tau"
             else:
                 time = source["step"].to_numpy(np.float64) * (time_step or 1.0)
                 self._time_unit = "tau" if time_step else "step"
-            frames = np.column_stack([time, source["L"].to_numpy(np.float64)])
+            frames = np.column_stack([time, source[column].to_numpy(np.float64)])
             self._sample = lambda row: (row[0], row[1])
         elif isinstance(source, Frame) or not isinstance(source, Iterable):
             raise ParameterError("source", type(source).__name__,

@@ -45,7 +45,7 @@ from .params import SimulationParams
 INTEGRATORS = {"verlet": (0.5, 0.5), "symplectic_euler": (1.0, 0.0)}
 #: default Verlet-list skin, the deck's ``neighbor 0.3 bin`` [d]
 DEFAULT_SKIN = 0.3
-SERIES_COLUMNS = ("step", "time", "L", "cm_y", "ke", "resets")
+SERIES_COLUMNS = ("step", "time", "L", "L_net", "cm_y", "ke", "resets")
 
 
 @dataclass(frozen=True)
@@ -278,10 +278,11 @@ def check_displacement(state: ReferenceState, delta_x: float) -> float:
 
 
 def observables(state: ReferenceState) -> dict[str, float]:
-    """L = sum |x v_y| / N [d^2/tau], cm_y = mean y [d], ke = sum v^2/2 [m d^2/tau^2] of a state."""
+    """L = sum |x v_y| / N and L_net = |sum x v_y| / N [d^2/tau], cm_y = mean y [d], ke = sum v^2/2 [m d^2/tau^2]."""
     x, y = state.positions.T
     v = state.velocities
-    return {"L": float(np.mean(np.abs(x * v[:, 1]))), "cm_y": float(np.mean(y)),
+    x_vy = x * v[:, 1]
+    return {"L": float(np.mean(np.abs(x_vy))), "L_net": float(abs(np.mean(x_vy))), "cm_y": float(np.mean(y)),
             "ke": float(0.5 * np.sum(v * v))}
 
 
@@ -335,7 +336,7 @@ def run_reference(params: SimulationParams, n_steps: int | None = None, sample_e
     state : ReferenceState
         Final state.
     series : pandas.DataFrame
-        Columns step, time [tau], L [d^2/tau], cm_y [d], ke [m d^2/tau^2] and resets
+        Columns step, time [tau], L and L_net [d^2/tau], cm_y [d], ke [m d^2/tau^2] and resets
         (cumulative), with the velocities at the end of each sampled step.
     """
     if state is None:

@@ -239,7 +239,7 @@ def _run_reference(run_dir: RunDirectory, params: SimulationParams, state: Refer
         while True:
             if state.step % sample_every == 0:
                 obs = reference.observables(state)
-                series.write(insitu.format_series_row(state.step, obs["L"], obs["cm_y"], obs["ke"],
+                series.write(insitu.format_series_row(state.step, obs["L"], obs["L_net"], obs["cm_y"], obs["ke"],
                                                       state.bottom_resets))
                 series.flush()
             if profile_every and state.step % profile_every == 0:

@@ -232,7 +232,7 @@ def test_run_reference_series():
     params = SimulationParams(width=6.0, bed_height=6.0, gravity=0.05, run_time=1.0, sample_interval=0.1)
     every = params.steps(params.sample_interval)
     final, series = ref.run_reference(params, n_steps=10 * every)
-    assert list(series.columns) == ["step", "time", "L", "cm_y", "ke", "resets"]
+    assert list(series.columns) == ["step", "time", "L", "L_net", "cm_y", "ke", "resets"]
     assert final.step == 10 * every
     np.testing.assert_array_equal(series["step"], np.arange(0, 10 * every + 1, every))
     np.testing.assert_allclose(series["time"], series["step"] * params.time_step, rtol=1e-12)
@@ -244,6 +244,7 @@ def test_run_reference_series():
     vx, vy = final.velocities.T
     last = series.iloc[-1]
     assert last["L"] == pytest.approx(np.mean(np.abs(x * vy)), rel=1e-14)
+    assert last["L_net"] == pytest.approx(abs(np.mean(x * vy)), rel=1e-12)
     assert last["cm_y"] == pytest.approx(np.mean(y), rel=1e-14)
     assert last["ke"] == pytest.approx(0.5 * np.sum(vx ** 2 + vy ** 2), rel=1e-14)
     # by default the run goes up to step params.n_steps (the deck's "run N upto")

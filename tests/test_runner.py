@@ -20,7 +20,10 @@ SMALL = dict(width=9.0, bed_height=10.0, eta=1.0, gravity=0.004, sample_interval
 
 
 def test_in_situ_series_equals_recomputation_from_dump(tmp_path):
-    """L = sum|x v_y|/N, CM_y and KE as LAMMPS computes them in-situ vs the same sums over the dump."""
+    """L = sum|x v_y|/N, L_net = |sum x v_y|/N, CM_y and KE in-situ vs the same sums over the dump.
+
+    L_net is a sum of terms of both signs: its rounding is absolute (10 dumped digits of each term).
+    """
     params = SimulationParams(**SMALL, run_time=20.0, dump_interval=0.5)
     result = runner.run(params, tmp_path, progress=False)
     series = result.run_dir.series().set_index("step")
@@ -29,6 +32,8 @@ def test_in_situ_series_equals_recomputation_from_dump(tmp_path):
     x, y, vx, vy = frames[..., 1], frames[..., 2], frames[..., 4], frames[..., 5]
     n = frames.shape[1]
     np.testing.assert_allclose(series.loc[steps, "L"], np.abs(x * vy).sum(axis=1) / n, rtol=1e-8)
+    net = np.abs((x * vy).sum(axis=1)) / n
+    np.testing.assert_allclose(series.loc[steps, "L_net"], net, rtol=1e-6, atol=1e-9 * np.abs(x * vy).max())
     np.testing.assert_allclose(series.loc[steps, "cm_y"], y.mean(axis=1), rtol=1e-9)
     np.testing.assert_allclose(series.loc[steps, "ke"], 0.5 * (vx ** 2 + vy ** 2).sum(axis=1), rtol=1e-8)
     assert series["resets"].is_monotonic_increasing and series["resets"].iloc[-1] > 0
@@ -182,7 +187,7 @@ def test_bottom_reset_under_two_mpi_ranks(tmp_path, plugin_file):
         bounce = np.flatnonzero((vy[:-1] < 0) & (vy[1:] > 0))
         assert len(bounce) == 1
         assert vy[bounce[0] + 1] == pytest.approx(2.0 - g * params.time_step / 2, abs=1e-9)
-    resets = np.loadtxt(tmp_path / "series.dat")[:, 4]
+    resets = np.loadtxt(tmp_path / "series.dat")[:, 5]
     assert resets[-1] == 2                                           # summed over the two ranks
 
 
