@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from . import __version__, calibrate, crosscheck, deck, plots, plugin, runner
+from . import __version__, analyze, calibrate, crosscheck, deck, plots, plugin, runner
 from .bed import build_bed, write_data_file
 from .errors import LmpgranError
 from .params import SimulationParams, field_docs
@@ -72,6 +72,19 @@ def build_parser() -> argparse.ArgumentParser:
     demo = commands.add_parser("demo", help="run a small built-in case (a = 9 d, b = 30 d, eta = 1)",
                                description="Run the built-in demo, about a minute on one core, and summarise it.")
     _add_run_options(demo)
+
+    ana = commands.add_parser(
+        "analyze", help="P(L), 1D/2D state, packing profile, h and sigma of a run",
+        description="Analyse a finished run directory and write analysis/ into it: summary.json, Parquet "
+                    "tables and one PNG per analysis. The transient is dropped first (MSER-5 on CM_y, at "
+                    "least 10 %% of the run, or --discard-time).")
+    ana.add_argument("run_dir", type=Path, help="run directory (runs/<run id>)")
+    ana.add_argument("--definition", choices=("net", "printed"), default="net",
+                     help="L = |sum x v_y|/N (net, default: the form that vanishes without convection) or "
+                          "sum |x v_y|/N (printed in the paper)")
+    ana.add_argument("--discard-time", type=float, default=None, metavar="tau",
+                     help="start of the analysed window [tau] (default: end of the transient)")
+    ana.add_argument("--bootstrap", type=int, default=200, metavar="N", help="bootstrap replicates (default 200)")
 
     cal = commands.add_parser(
         "calibrate", help="find g giving a target CM_y in a narrow pipe",
@@ -166,6 +179,20 @@ def _run(args, base: dict | None = None) -> int:
     return 0
 
 
+def _analyze(args) -> int:
+    run_dir = RunDirectory(args.run_dir)
+    if not (run_dir / "params.json").exists():
+        raise LmpgranError(f"{args.run_dir} is not a run directory (no params.json)")
+    if not run_dir.is_complete:
+        print(f"lmpgran: note: {args.run_dir} is not complete ({run_dir.status()['state']}); "
+              "analysing what was written so far", file=sys.stderr)
+    summary = analyze.analyze_run(args.run_dir, args.definition, args.discard_time, args.bootstrap)
+    print(analyze.format_summary(summary))
+    print(f"written: {run_dir.path / 'analysis'} (summary.json, " + ", ".join(
+        Path(f).name for f in summary["figures"].values()) + ")")
+    return 0
+
+
 def _calibrate(args) -> int:
     base = _params_from_args(args)
     print(f"calibrating g for eta = {base.eta}, b = {base.bed_height} d, k = {base.k}, V = {base.bottom_velocity}, "
@@ -240,6 +267,8 @@ def main(argv: list[str] | None = None) -> int:
             return _render(args)
         if args.command == "run":
             return _run(args)
+        if args.command == "analyze":
+            return _analyze(args)
         if args.command == "crosscheck":
             return _crosscheck(args)
         if args.command == "calibrate":

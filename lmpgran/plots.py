@@ -44,3 +44,72 @@ def plot_distributions(edges: np.ndarray, densities: dict[str, np.ndarray], path
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
+
+
+def plot_order_parameter(results, path: str | Path, definition: str) -> Path:
+    """P(L) with its smoothed density and the half-normal and exponential fits, linear and semi-log."""
+    hist = results.histogram
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    L = np.linspace(0.0, hist.edges[-1], 200)
+    gamma0, gamma1 = results.half_normal.gamma0, results.exponential.gamma1
+    curves = {r"$2\sqrt{\gamma_0/\pi}\,e^{-\gamma_0 L^2}$": 2 * np.sqrt(gamma0 / np.pi) * np.exp(-gamma0 * L ** 2),
+              r"$\gamma_1 e^{-\gamma_1 L}$": gamma1 * np.exp(-gamma1 * L)}
+    for ax in axes:
+        ax.errorbar(hist.centres, hist.density, yerr=hist.error, fmt=".", ms=3, lw=0.6, label="P(L)")
+        ax.plot(results.density.grid, results.density.value, lw=1, label="smoothed")
+        for label, curve in curves.items():
+            ax.plot(L, curve, lw=0.8, ls="--", label=label)
+        for peak in results.peaks:
+            ax.axvline(peak, color="grey", lw=0.5)
+        ax.set_xlabel(r"$L$ [$d^2/\tau$] (" + (r"$|\sum x v_y|/N$" if definition == "net" else r"$\sum|x v_y|/N$") + ")")
+        ax.set_ylabel(r"$P(L)$")
+    axes[1].set_yscale("log")
+    positive = hist.density[hist.density > 0]
+    if len(positive):
+        axes[1].set_ylim(positive.min() / 3, positive.max() * 3)
+    axes[0].legend(fontsize=8)
+    axes[0].set_title(rf"$\alpha$ = {results.gennorm.alpha:.2f}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_state(series: pd.DataFrame, results, column: str, path: str | Path) -> Path:
+    """L(t) with the two-state segmentation when the run is bistable."""
+    fig, ax = plt.subplots(figsize=(9, 3.5))
+    ax.plot(series["time"], series[column], lw=0.5)
+    seg = results.segmentation
+    if seg is not None:
+        for threshold in seg.thresholds:
+            ax.axhline(threshold, color="grey", lw=0.6, ls=":")
+    ax.set_xlabel(r"time [$\tau$]")
+    ax.set_ylabel(rf"{column} [$d^2/\tau$]")
+    ax.set_title(f"state: {results.state} (dip test p = {results.dip_pvalue:.3g})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_packing_profile(cells, path: str | Path) -> Path:
+    """Packing fraction against y - y_CM, with the flat region and the inflection points."""
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.fill_between(cells.offset, cells.value - cells.error, cells.value + cells.error, alpha=0.3, lw=0)
+    ax.plot(cells.offset, cells.value, lw=0.8, label="d x d cells")
+    ax.plot(cells.offset, cells.smoothed, lw=1.2, label=f"smoothed ({cells.smoothing:g} d)")
+    if cells.h > 0:
+        ax.axvspan(*cells.plateau, color="tab:green", alpha=0.15, label=f"flat region h = {cells.h:.2f} d")
+    for x in cells.inflections:
+        ax.axvline(x, color="tab:red", lw=0.8, ls="--")
+    ax.plot([], [], color="tab:red", ls="--", label=rf"inflections: $\sigma$ = {cells.sigma:.2f} d")
+    occupied = cells.offset[cells.value > 1e-3 * cells.value.max()]
+    if len(occupied):
+        ax.set_xlim(occupied[0] - 5.0, occupied[-1] + 5.0)
+    ax.set_xlabel(r"$y - y_{CM}$ [$d$]")
+    ax.set_ylabel("packing fraction (centres per cell)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
