@@ -277,7 +277,12 @@ def main(argv: list[str] | None = None) -> int:
             args.params_file = None
             for name, *_ in field_docs():
                 setattr(args, name, None)
-            return _run(args, DEMO_PARAMS)
+            _run(args, DEMO_PARAMS)
+            run_dir = RunDirectory.for_params(SimulationParams.from_mapping(DEMO_PARAMS), args.runs_root)
+            summary = analyze.analyze_run(run_dir.path)
+            print("analysis (lmpgran analyze):\n  " + analyze.format_summary(summary).replace("\n", "\n  "))
+            print(f"  figures: {run_dir.path / 'analysis'}")
+            return 0
         return _plugin_build(args)
     except LmpgranError as exc:
         print(f"lmpgran: error: {exc}", file=sys.stderr)
