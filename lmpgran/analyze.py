@@ -112,6 +112,15 @@ def analyze_run(path: str | Path, definition: str = "net", discard: float | None
     return summary
 
 
+def load_or_analyze(path: str | Path) -> dict:
+    """The run's analysis/summary.json if it is newer than its series, else a fresh default analysis."""
+    run_dir = RunDirectory(path)
+    stored, series = run_dir / "analysis" / "summary.json", run_dir / "series.parquet"
+    if stored.exists() and series.exists() and stored.stat().st_mtime >= series.stat().st_mtime:
+        return json.loads(stored.read_text())
+    return analyze_run(path)
+
+
 def format_summary(summary: dict) -> str:
     """A few lines for the terminal."""
     lines = [f"state: {summary['state']} (dip test p = {summary['dip_pvalue']:.3g}; "

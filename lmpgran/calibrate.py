@@ -28,7 +28,7 @@ from typing import Callable
 import pandas as pd
 
 from . import runner
-from .errors import LmpgranError
+from .errors import CalibrationError
 from .params import SimulationParams
 from .timeseries import SteadyMean, steady_mean
 
@@ -36,10 +36,6 @@ from .timeseries import SteadyMean, steady_mean
 KEY_FIELDS = ("eta", "bed_height", "k", "bottom_velocity", "diameter", "width")
 #: the search stops when the bracket is narrower than this in log g (0.1 % in g)
 MIN_LOG_BRACKET = 1e-3
-
-
-class CalibrationError(LmpgranError, RuntimeError):
-    """No g reaching the target was found within the allowed probes."""
 
 
 @dataclass(frozen=True)

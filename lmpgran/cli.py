@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from . import __version__, analyze, calibrate, crosscheck, deck, plots, plugin, runner
+from . import __version__, analyze, calibrate, crosscheck, deck, plots, plugin, runner, slurm, sweep
 from .bed import build_bed, write_data_file
 from .errors import LmpgranError
 from .params import SimulationParams, field_docs
@@ -47,6 +47,83 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--np", dest="n_procs", type=int, default=1, metavar="N",
                         help="MPI ranks, with --engine lmp: mpirun -np N lmp (default 1)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _add_sweep_parser(commands) -> None:
+    parser = commands.add_parser(
+        "sweep", help="parameter sweeps: run locally, or export/submit/collect a Slurm job array",
+        description="A sweep file (TOML) holds [base] parameters and a [grid] of lists; its points are their "
+                    "Cartesian product, one run directory each. See docs/sweeps.md.")
+    sub = parser.add_subparsers(dest="sweep_command", required=True)
+    run = sub.add_parser("run", help="run every point not yet complete, in parallel worker processes",
+                         description="Run the points of a sweep locally; complete points are skipped, interrupted "
+                                     "ones resumed, failed ones recorded (they never stop the others).")
+    run.add_argument("sweep_file", type=Path, help="TOML sweep file ([base], [grid], optional name)")
+    run.add_argument("--sweeps-root", type=Path, default=Path("sweeps"), metavar="DIR",
+                     help="directory of the sweep directories: <DIR>/<sweep name>/ (default sweeps)")
+    run.add_argument("--runs-root", type=Path, default=None, metavar="DIR",
+                     help="directory of the run directories (default <sweep directory>/runs)")
+    run.add_argument("--workers", type=int, default=None, metavar="N",
+                     help="points run at the same time, one core each (default: all cores)")
+    run.add_argument("--engine", choices=runner.ENGINES, default="python",
+                     help="engine of every point, as for 'lmpgran run' (default python)")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    export = sub.add_parser("export", help="write a self-contained Slurm job-array directory",
+                            description="Write decks, beds, the plugin source with build_plugin.sh, submit.sbatch "
+                                        "and README.txt into a directory to copy to a cluster.")
+    export.add_argument("sweep_file", type=Path, help="TOML sweep file ([base], [grid], optional name)")
+    export.add_argument("-o", "--output", type=Path, required=True, metavar="DIR", help="directory to write")
+    export.add_argument("--lmp", default="lmp", metavar="COMMAND", help="LAMMPS executable on the cluster (default lmp)")
+    export.add_argument("--plugin-path", default=None, metavar="PATH",
+                        help="a plugin already built on the cluster (default: DIR/plugin/, built by build_plugin.sh)")
+    export.add_argument("--mpi", dest="srun_mpi", default=None, metavar="TYPE",
+                        help="srun --mpi type: pmi2 for MPICH (also the LAMMPS wheel's), pmix for Open MPI "
+                             "(default: the cluster's MpiDefault)")
+    export.add_argument("--ntasks", type=int, default=1, metavar="N", help="MPI ranks per point (default 1)")
+    export.add_argument("--partition", default=None, help="Slurm partition (default: the cluster's default)")
+    export.add_argument("--time", dest="time_limit", default=None, metavar="HH:MM:SS",
+                        help="time limit of each array task (default: the partition's)")
+    submit = sub.add_parser("submit", help="sbatch an exported directory's job array (and wait for it)",
+                            description="Submit DIR/submit.sbatch from DIR; by default wait until every task ended.")
+    submit.add_argument("directory", type=Path, metavar="DIR", help="directory written by 'lmpgran sweep export'")
+    submit.add_argument("--no-wait", action="store_true", help="return after submitting")
+    collect = sub.add_parser("collect", help="summary table of an exported sweep's results",
+                             description="Read what the array tasks left in DIR into DIR/sweep_summary.parquet "
+                                         "and .csv.")
+    collect.add_argument("directory", type=Path, metavar="DIR", help="directory written by 'lmpgran sweep export'")
+
+
+def _print_sweep_summary(summary, directory: Path) -> int:
+    counts = ", ".join(f"{n} {status}" for status, n in summary["status"].value_counts().items())
+    print(f"{len(summary)} points: {counts}; summary: {directory / sweep.SUMMARY_CSV}")
+    for row in summary[summary["status"] != "complete"].itertuples():
+        print(f"  point {row.point} ({row.run_id}): {row.status}"
+              + (f": {str(row.error).splitlines()[0]}" if isinstance(row.error, str) else ""))
+    return 0 if (summary["status"] == "complete").all() else 1
+
+
+def _sweep(args) -> int:
+    if args.sweep_command == "run":
+        swept = sweep.Sweep.from_toml(args.sweep_file)
+        summary = sweep.run_sweep(swept, args.sweeps_root, args.runs_root, args.workers, args.engine,
+                                  progress=False if args.no_progress else None)
+        return _print_sweep_summary(summary, args.sweeps_root / swept.name)
+    if args.sweep_command == "export":
+        directory = slurm.export_slurm(sweep.Sweep.from_toml(args.sweep_file), args.output, args.lmp,
+                                       args.plugin_path, args.srun_mpi, args.ntasks, args.partition, args.time_limit)
+        print(f"wrote {directory}; on the cluster: plugin/build_plugin.sh LAMMPS_SRC 'VERSION' && "
+              f"sbatch {slurm.SBATCH_FILE} (see {directory / 'README.txt'})")
+        return 0
+    if args.sweep_command == "submit":
+        job = slurm.submit(args.directory, wait=not args.no_wait)
+        print(f"submitted job {job.job_id}")
+        if job.exit_codes is None:
+            return 0
+        failed = {task: code for task, code in job.exit_codes.items() if code}
+        print(f"{len(job.exit_codes)} tasks ended, {len(failed)} with a non-zero exit code {failed or ''}; "
+              f"summary: lmpgran sweep collect {args.directory}")
+        return 1 if failed else 0
+    return _print_sweep_summary(slurm.collect(args.directory), args.directory)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -123,6 +200,8 @@ def build_parser() -> argparse.ArgumentParser:
     xc.add_argument("--output", type=Path, default=Path("runs/crosscheck"), metavar="DIR",
                     help="directory for the runs of the statistics and the report (default runs/crosscheck)")
     _add_param_options(xc)
+
+    _add_sweep_parser(commands)
 
     plug = commands.add_parser("plugin", help="build the bottom/reset LAMMPS plugin")
     plug_commands = plug.add_subparsers(dest="plugin_command", required=True)
@@ -283,6 +362,8 @@ def main(argv: list[str] | None = None) -> int:
             print("analysis (lmpgran analyze):\n  " + analyze.format_summary(summary).replace("\n", "\n  "))
             print(f"  figures: {run_dir.path / 'analysis'}")
             return 0
+        if args.command == "sweep":
+            return _sweep(args)
         return _plugin_build(args)
     except LmpgranError as exc:
         print(f"lmpgran: error: {exc}", file=sys.stderr)

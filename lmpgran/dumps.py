@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .errors import LmpgranError, ParameterError
+from .errors import DumpFormatError, ParameterError
 from .params import SimulationParams
 
 DUMP_COLUMNS = ("id", "x", "y", "z", "vx", "vy", "vz")
@@ -93,10 +93,6 @@ BATCH_BYTES = 1 << 18
 NEEDED_COLUMNS = ("id", "x", "y", "vx", "vy")
 #: pandas >= 3 parses floats exactly (round trip) by default; older pandas must be asked to
 _EXACT_FLOATS = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
-
-
-class DumpFormatError(LmpgranError, ValueError):
-    """A file is not a LAMMPS text dump the readers accept; the message names the file and line."""
 
 
 class TruncatedDumpWarning(UserWarning):

@@ -29,3 +29,19 @@ class PluginBuildError(LmpgranError, RuntimeError):
 
 class RunDirectoryError(LmpgranError, RuntimeError):
     """A run directory is in a state that forbids the requested action."""
+
+
+class SweepError(LmpgranError, ValueError):
+    """A sweep file is malformed or one of its points is refused; the message names the point and field."""
+
+
+class SlurmError(LmpgranError, RuntimeError):
+    """sbatch, squeue or scontrol failed, or a job did not finish in time."""
+
+
+class DumpFormatError(LmpgranError, ValueError):
+    """A file is not a LAMMPS text dump the readers accept; the message names the file and line."""
+
+
+class CalibrationError(LmpgranError, RuntimeError):
+    """No g reaching the target was found within the allowed probes."""
