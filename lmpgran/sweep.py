@@ -11,6 +11,10 @@ A sweep file (TOML) holds base parameters and a grid; every parameter may be swe
     width = [9, 20]
     seed = [1, 2]
 
+``gravity = "calibrated"`` (in [base] or among the grid values) takes each point's g from the
+calibration table of ``lmpgran calibrate`` (keyed by eta, b, k, V, d; any width), set by an
+optional ``[calibration]`` table: ``table = "runs/calibrations.csv"``, ``target_cm = 60.0``.
+
 Point i is the i-th element of the product in the order the grid lists its names (the last
 name varies fastest).  Layout of ``<sweeps root>/<name>/``::
 
@@ -42,7 +46,8 @@ import pandas as pd
 from tqdm import tqdm
 
 from . import analyze, plugin, runner
-from .errors import LmpgranError, ParameterError, SweepError
+from .calibrate import lookup_gravity
+from .errors import CalibrationError, LmpgranError, ParameterError, SweepError
 from .params import SimulationParams
 from .rundir import RunDirectory
 
@@ -53,6 +58,29 @@ SUMMARY_CSV = "sweep_summary.csv"
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
 #: error recorded for a point whose worker process died (crash, out of memory, kill)
 WORKER_DIED = "the worker process running this point died (crash or kill); rerun the sweep to resume it"
+
+
+#: the gravity value that asks for the calibrated g of each point's (eta, b, k, V, d)
+CALIBRATED = "calibrated"
+#: defaults of a sweep file's [calibration] table
+CALIBRATION_DEFAULTS = {"table": "runs/calibrations.csv", "target_cm": 60.0}
+
+
+def _calibration_settings(table: dict, source: str) -> dict:
+    unknown = set(table) - set(CALIBRATION_DEFAULTS)
+    if unknown:
+        raise SweepError(f"{source}: unknown [calibration] keys {sorted(unknown)}; expected table, target_cm")
+    return {**CALIBRATION_DEFAULTS, **table}
+
+
+def _calibrated_gravity(values: dict, calibration: dict) -> float:
+    """g from the calibration table for the point's parameters (any width: calibrations use a narrow pipe)."""
+    probe = SimulationParams.from_mapping({**values, "gravity": 0.0})
+    if not Path(calibration["table"]).exists():
+        raise CalibrationError(f"gravity = 'calibrated' but the calibration table {calibration['table']} does "
+                               f"not exist: run lmpgran calibrate --eta {probe.eta} --bed-height {probe.bed_height} "
+                               f"--target-cm {calibration['target_cm']} first")
+    return lookup_gravity(calibration["table"], probe, calibration["target_cm"])
 
 
 @dataclass(frozen=True)
@@ -81,9 +109,11 @@ class Sweep:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise SweepError(f"{source}: not valid TOML ({exc})") from None
-        unknown = set(data) - {"name", "base", "grid"}
+        unknown = set(data) - {"name", "base", "grid", "calibration"}
         if unknown:
-            raise SweepError(f"{source}: unknown top-level keys {sorted(unknown)}; expected name, [base], [grid]")
+            raise SweepError(f"{source}: unknown top-level keys {sorted(unknown)}; "
+                             "expected name, [base], [grid], [calibration]")
+        calibration = _calibration_settings(data.get("calibration", {}), source)
         base, grid = dict(data.get("base", {})), dict(data.get("grid", {}))
         for key, value in base.items():
             if isinstance(value, list):
@@ -96,9 +126,12 @@ class Sweep:
         points, seen = [], {}
         for index, combination in enumerate(itertools.product(*grid.values())):
             swept = dict(zip(grid, combination))
+            values = {**base, **swept}
             try:
-                params = SimulationParams.from_mapping({**base, **swept})
-            except ParameterError as exc:
+                if values.get("gravity") == CALIBRATED:
+                    values["gravity"] = _calibrated_gravity(values, calibration)
+                params = SimulationParams.from_mapping(values)
+            except (ParameterError, CalibrationError) as exc:
                 raise SweepError(f"{source}: grid point {index} ({_describe(swept)}): {exc}") from exc
             if params.run_id in seen:
                 raise SweepError(f"{source}: grid points {seen[params.run_id]} and {index} ({_describe(swept)}) "

@@ -129,3 +129,20 @@ def test_crashed_worker_fails_its_point_only_and_a_rerun_resumes_it(tmp_path):
     series = pd.read_parquet(first_run / "series.parquet")
     assert series["step"].is_monotonic_increasing and series["step"].iloc[-1] == s.points[0].n_steps - (
         s.points[0].n_steps % s.points[0].steps(s.points[0].sample_interval))
+
+
+def test_calibrated_gravity_comes_from_the_table(tmp_path):
+    """gravity = "calibrated": each point takes the g lmpgran calibrate stored for its (eta, b, k, V, d)."""
+    from lmpgran import calibrate
+    table = tmp_path / "calibrations.csv"
+    for eta, g in ((0.25, 0.0021), (1.0, 0.0032)):
+        key = {name: getattr(SimulationParams(eta=eta, bed_height=30.0), name) for name in calibrate.KEY_FIELDS}
+        calibrate.append_to_table(calibrate.Calibration(key, 60.0, g, 60.0, 1.0, True, []), table)
+    text = (f'[calibration]\ntable = "{table}"\n[base]\nbed_height = 30.0\ngravity = "calibrated"\n'
+            "[grid]\neta = [0.25, 1.0]\nwidth = [9.0, 40.0]\n")
+    swept = Sweep.from_text(text)
+    assert [p.gravity for p in swept.points] == [0.0021, 0.0021, 0.0032, 0.0032]
+    with pytest.raises(sweep.SweepError, match="no converged calibration"):
+        Sweep.from_text(text.replace("eta = [0.25, 1.0]", "eta = [0.6]"))
+    with pytest.raises(sweep.SweepError, match="run lmpgran calibrate"):
+        Sweep.from_text(text.replace(str(table), str(tmp_path / "none.csv")))
