@@ -224,3 +224,22 @@ def test_reference_engine_fills_the_same_layout(tmp_path):
     steps_lmp, frames_lmp = read_text_dump(lmp / "dump.lammpstrj")
     np.testing.assert_array_equal(steps_ref, steps_lmp)
     np.testing.assert_allclose(frames_ref[0], frames_lmp[0], atol=1e-9)      # the same bed
+
+
+def test_rendered_deck_takes_var_overrides_and_a_site_built_plugin(tmp_path, capsys):
+    """The deck runs unchanged under lmp; -var overrides its index variables (here the run length
+    and the plugin, built the way a cluster would: lmpgran plugin build --include ...)."""
+    from lmpgran import cli
+    site_plugin = tmp_path / "site" / plugin.PLUGIN_FILE
+    assert cli.main(["plugin", "build", "--include", str(lammps_env.lammps_include_dir()),
+                     "--include", str(lammps_env.mpi_include_dir()), "--compiler", "g++",
+                     "--lammps-version", lammps_env.lammps_version_string(), "-o", str(site_plugin)]) == 0
+    assert str(site_plugin) in capsys.readouterr().out
+    out = tmp_path / "deck"
+    assert cli.main(["render", "-o", str(out), "--plugin-file", "/nowhere/bottomresetplugin.so",
+                     "--bed-height", "5", "--run-time", "10"]) == 0
+    subprocess.run([lammps_env.executable("lmp"), "-in", "in.lammps", "-var", "n_steps", "1007",
+                    "-var", "plugin_file", str(site_plugin), "-screen", "none", "-nocite"],
+                   cwd=out, check=True, timeout=120)
+    log = (out / "log.lammps").read_text()
+    assert "Loop time of" in log and "for 1007 steps with 45 atoms" in log
