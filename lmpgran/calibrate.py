@@ -155,8 +155,15 @@ def calibrate(base: SimulationParams, target_cm: float = 60.0, g_start: float | 
 
     ``g_start`` defaults to ``base.gravity``.  The result is appended to ``table`` (CSV) if given.
     """
-    if not target_cm > 0 or not math.isfinite(target_cm):
-        raise CalibrationError(f"target_cm = {target_cm!r} is refused: expected a positive number of d")
+    checks = (("target_cm", target_cm, target_cm > 0, "a number > 0 [d]"),
+              ("tolerance", tolerance, 0 < tolerance < 1, "a fraction in (0, 1)"),
+              ("transient_time", transient_time, transient_time >= 0, "a number >= 0 [tau]"),
+              ("average_time", average_time, average_time > 0, "a number > 0 [tau]"),
+              ("max_probes", max_probes, max_probes >= 2, "a whole number >= 2"),
+              ("g_start", g_start, g_start is None or g_start > 0, "None or a number > 0 [d/tau^2]"))
+    for name, value, ok, accepted in checks:
+        if not ok or (isinstance(value, float) and not math.isfinite(value)):
+            raise CalibrationError(f"{name} = {value!r} is refused: expected {accepted}")
     if base.width >= base.bed_height:
         raise CalibrationError(f"width = {base.width} d is not narrow: calibrate in a pipe with a << b "
                                f"(b = {base.bed_height} d; the paper uses a = 9 d)")

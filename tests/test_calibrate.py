@@ -37,8 +37,10 @@ def test_search_reports_failure_when_out_of_probes():
 def test_calibration_refuses_a_wide_pipe_and_a_bad_target():
     with pytest.raises(calibrate.CalibrationError, match="not narrow"):
         calibrate.calibrate(SimulationParams(width=40.0, bed_height=30.0))
-    with pytest.raises(calibrate.CalibrationError, match="target_cm"):
-        calibrate.calibrate(SimulationParams(), target_cm=-1.0)
+    for bad in (dict(target_cm=-1.0), dict(target_cm=float("nan")), dict(tolerance=0.0), dict(max_probes=1),
+                dict(average_time=0.0), dict(g_start=-0.1)):
+        with pytest.raises(calibrate.CalibrationError, match=next(iter(bad))):
+            calibrate.calibrate(SimulationParams(), **bad)
 
 
 def test_table_round_trip_replaces_the_same_key(tmp_path):
