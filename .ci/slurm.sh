@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Single-node Slurm (Debian 12, slurm-wlm 22.05) for CI and the test suite, without systemd.
-# Recipe and pitfalls: /work/shared/slurm-local.md.
+# Recipe and pitfalls: slurm-local.md in the project's shared notes (beside the repository).
 #
 # Usage (as root): .ci/slurm.sh install|start|stop|status
 #   install  apt-get the daemons, munge and libpmix-dev (before slurmd ever starts: pitfall 2)
@@ -13,6 +13,7 @@ set -euo pipefail
 
 AUTH=${SLURM_AUTH:-munge}
 CONF=/etc/slurm/slurm.conf
+MARKER="# written by lmpgran .ci/slurm.sh"
 PIDFILES=(/run/slurmd.pid /run/slurmctld.pid /run/munge/munged.pid)
 
 install() {
@@ -31,7 +32,12 @@ write_conf() {
   mem=$(( mem * 95 / 100 ))        # never drained for "Low RealMemory"
   mkdir -p /etc/slurm /var/spool/slurmctld /var/spool/slurmd /var/log/slurm
   # batch_sched_delay=0: array tasks that wait for a free CPU start ~1 s after one ends, not ~3 s
+  if [ -e "$CONF" ] && ! grep -q "^$MARKER" "$CONF"; then
+    echo "$CONF exists and was not written by this script: not touching it" >&2
+    return 1
+  fi
   cat > "$CONF" <<EOC
+$MARKER
 ClusterName=ci
 SlurmctldHost=${node}(127.0.0.1)
 SlurmUser=root

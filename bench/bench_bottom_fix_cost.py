@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lmpgran import deck, lammps_env, plugin
+from lmpgran import deck, insitu, lammps_env, plugin
 from lmpgran.bed import Bed, build_bed, write_data_file
 from lmpgran.params import SimulationParams
 
@@ -131,16 +131,17 @@ def main() -> None:
         print(f"fluidised bed: N = {n_atoms}, {args.steps} steps per run from the plugin state at "
               f"{args.fluidise_time:g} tau")
         series = compare("fluidised", *decks(args.steps), state, args.pairs, scratch)
-        for name, rows in series.items():  # columns: step L cm_y ke [resets]
-            resets = f", {rows[-1, 4]:.0f} bottom resets" if rows.shape[1] > 4 else ""
-            print(f"  {name:12s} window: CM_y {rows[0, 2]:.2f} -> {rows[-1, 2]:.2f}, "
-                  f"KE {rows[0, 3]:.1f} -> {rows[-1, 3]:.1f}{resets}")
+        cm, ke, reset = (insitu.SERIES_COLUMNS.index(name) for name in ("cm_y", "ke", "resets"))
+        for name, rows in series.items():  # columns as insitu.SERIES_COLUMNS (wall/reflect: no resets)
+            resets = f", {rows[-1, reset]:.0f} bottom resets" if rows.shape[1] > reset else ""
+            print(f"  {name:12s} window: CM_y {rows[0, cm]:.2f} -> {rows[-1, cm]:.2f}, "
+                  f"KE {rows[0, ke]:.1f} -> {rows[-1, ke]:.1f}{resets}")
 
         print(f"contact-free: N = {n_atoms} disks at rest from y = 1000 d, {args.dilute_steps} steps per run")
         lattice = dilute_lattice(base, scratch / "dilute.data")
         series = compare("contact-free", *decks(args.dilute_steps), lattice, args.pairs, scratch)
-        same = np.array_equal(series["plugin"][:, :4], series["wall_reflect"][:, :4])
-        print(f"  same trajectory: {'yes' if same else 'NO'}, {series['plugin'][-1, 4]:.0f} bottom resets")
+        same = np.array_equal(series["plugin"][:, :reset], series["wall_reflect"][:, :reset])
+        print(f"  same trajectory: {'yes' if same else 'NO'}, {series['plugin'][-1, reset]:.0f} bottom resets")
 
 
 if __name__ == "__main__":

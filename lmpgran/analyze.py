@@ -25,6 +25,8 @@ from .timeseries import mser_truncation
 
 #: smallest fraction of a run treated as transient
 MIN_DISCARD = 0.1
+#: the settings of analyze_run's defaults, as its summaries record them
+DEFAULT_SETTINGS = {"definition": "net", "discard": None, "n_bootstrap": 200}
 
 
 def discard_time(series: pd.DataFrame, requested: float | None = None) -> float:
@@ -48,8 +50,8 @@ def _number(value):
     return None if math.isnan(value) else value
 
 
-def analyze_run(path: str | Path, definition: str = "net", discard: float | None = None,
-                n_bootstrap: int = 200) -> dict:
+def analyze_run(path: str | Path, definition: str = DEFAULT_SETTINGS["definition"], discard: float | None = None,
+                n_bootstrap: int = DEFAULT_SETTINGS["n_bootstrap"]) -> dict:
     """Analyse the run at ``path``; returns the summary also written to analysis/summary.json."""
     run_dir = RunDirectory(path)
     params = run_dir.params()
@@ -78,7 +80,8 @@ def analyze_run(path: str | Path, definition: str = "net", discard: float | None
 
     inelasticity = measured_inelasticity(params)
     summary = {
-        "run_id": params.run_id, "definition": definition, "discard_time": start,
+        "run_id": params.run_id, "settings": {"definition": definition, "discard": discard, "n_bootstrap": n_bootstrap},
+        "definition": definition, "discard_time": start,
         "window": [float(window["time"].iloc[0]), float(window["time"].iloc[-1])],
         "inelasticity_measured": inelasticity, "inelasticity_closed_form": params.inelasticity,
         "state": state.results.state, "bimodal": bool(state.results.bimodal),
@@ -113,28 +116,37 @@ def analyze_run(path: str | Path, definition: str = "net", discard: float | None
 
 
 def load_or_analyze(path: str | Path) -> dict:
-    """The run's analysis/summary.json if it is newer than its series, else a fresh default analysis."""
+    """The run's analysis/summary.json if it is newer than its series and made with the default
+    settings, else a fresh default analysis (so that tables of many runs never mix settings)."""
     run_dir = RunDirectory(path)
     stored, series = run_dir / "analysis" / "summary.json", run_dir / "series.parquet"
     if stored.exists() and series.exists() and stored.stat().st_mtime >= series.stat().st_mtime:
-        return json.loads(stored.read_text())
+        summary = json.loads(stored.read_text())
+        if summary.get("settings") == DEFAULT_SETTINGS:
+            return summary
     return analyze_run(path)
+
+
+def _fmt(value, spec: str) -> str:
+    """``value`` formatted, or 'n/a' where an analysis could not give it (None)."""
+    return "n/a" if value is None else format(value, spec)
 
 
 def format_summary(summary: dict) -> str:
     """A few lines for the terminal."""
-    lines = [f"state: {summary['state']} (dip test p = {summary['dip_pvalue']:.3g}; "
+    interval = summary["alpha_interval"]
+    lines = [f"state: {summary['state']} (dip test p = {_fmt(summary['dip_pvalue'], '.3g')}; "
              f"L = {'|sum x v_y|/N' if summary['definition'] == 'net' else 'sum|x v_y|/N'})",
              f"window: {summary['window'][0]:.0f}-{summary['window'][1]:.0f} tau; <CM_y> = {summary['mean_cm_y']:.2f} d",
              "peaks of P(L): " + ", ".join(f"{p:.3g}" for p in summary["peaks_of_P"]) + " d^2/tau; "
-             f"generalised-normal exponent alpha = {summary['alpha']:.2f} "
-             f"[{summary['alpha_interval'][0]:.2f}, {summary['alpha_interval'][1]:.2f}]"]
+             f"generalised-normal exponent alpha = {_fmt(summary['alpha'], '.2f')} "
+             f"[{_fmt(interval[0], '.2f')}, {_fmt(interval[1], '.2f')}]"]
     if "h" in summary:
         def pm(value, error):
-            return f"{value:.2f}" + (f" +- {error:.2f}" if error is not None else "")
+            return _fmt(value, ".2f") + (f" +- {error:.2f}" if error is not None else "")
         lines.append(f"packing profile ({summary['profile_source']}, {summary['n_profile_frames']} frames): "
                      f"h = {pm(summary['h'], summary['h_error'])} d, sigma = {pm(summary['sigma'], summary['sigma_error'])} d "
                      f"(smoothing {summary['smoothing']:g} d); e'b' = {summary['eb']:.3f}, "
-                     f"h'/b'^2 = {summary['h_over_b2']:.4f}, sigma'/b' = {summary['sigma_over_b']:.3f}")
+                     f"h'/b'^2 = {_fmt(summary['h_over_b2'], '.4f')}, sigma'/b' = {_fmt(summary['sigma_over_b'], '.3f')}")
     lines.append(f"e' measured {summary['inelasticity_measured']:.5f} (closed form {summary['inelasticity_closed_form']:.5f})")
     return "\n".join(lines)

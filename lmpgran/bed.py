@@ -40,10 +40,10 @@ def build_bed(params: SimulationParams) -> Bed:
     n_col = params.n_columns
     spacing = (params.width - d) / (n_col - 1) if n_col > 1 else 0.0
     x_left = -params.wall_centre_x
-    # triangular rows: neighbours in adjacent rows exactly d apart, plus 1e-9 d so that
-    # rounding never makes them overlap (gran/hooke would then damp their velocities)
-    half = 0.5 * min(spacing, d) if n_col > 1 else 0.0
-    row_gap = np.sqrt(d * d - half * half) * (1.0 + 1e-9)
+    # triangular rows: sqrt(3)/2 d apart, so that neighbours in adjacent rows are at least d
+    # apart (exactly d when the column spacing is d), plus 1e-9 d so that rounding never makes
+    # them overlap (gran/hooke would then damp their velocities)
+    row_gap = (np.sqrt(0.75) * d if n_col > 1 else d) * (1.0 + 1e-9)
     rows = []
     for j in range(params.n_rows):
         if params.bed_layout == "square":

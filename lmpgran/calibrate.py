@@ -18,8 +18,10 @@ Probes are ordinary runs under ``runs_root``, so a repeated calibration reuses t
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
+import os
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -28,12 +30,15 @@ from typing import Callable
 import pandas as pd
 
 from . import runner
+from .analysis import check_setting, is_number
 from .errors import CalibrationError
 from .params import SimulationParams
 from .timeseries import SteadyMean, steady_mean
 
 #: the parameters a calibrated g depends on (its key in the calibration table)
 KEY_FIELDS = ("eta", "bed_height", "k", "bottom_velocity", "diameter", "width")
+#: fewest series samples in a probe's averaging window (timeseries.steady_mean needs 2 x 8 blocks)
+MIN_SAMPLES = 64
 #: the search stops when the bracket is narrower than this in log g (0.1 % in g)
 MIN_LOG_BRACKET = 1e-3
 
@@ -83,7 +88,10 @@ def run_probe(params: SimulationParams, transient_time: float, runs_root: str | 
     result = runner.run(params, runs_root, progress=False)
     series = result.run_dir.series()
     skip = int((series["time"] < transient_time).sum())
-    stats: SteadyMean = steady_mean(series["cm_y"].to_numpy(), min_truncation=skip)
+    try:
+        stats: SteadyMean = steady_mean(series["cm_y"].to_numpy(), min_truncation=skip)
+    except ValueError as exc:
+        raise CalibrationError(f"probe {params.run_id} at g = {params.gravity}: {exc}") from None
     manifest = result.run_dir.manifest()
     return Probe(params.gravity, stats.mean, stats.error, stats.halves_agree, params.run_id,
                  float(manifest["n_atoms"] * manifest["n_steps"]), float(manifest["wall_time_s"]))
@@ -155,15 +163,15 @@ def calibrate(base: SimulationParams, target_cm: float = 60.0, g_start: float | 
 
     ``g_start`` defaults to ``base.gravity``.  The result is appended to ``table`` (CSV) if given.
     """
-    checks = (("target_cm", target_cm, target_cm > 0, "a number > 0 [d]"),
-              ("tolerance", tolerance, 0 < tolerance < 1, "a fraction in (0, 1)"),
-              ("transient_time", transient_time, transient_time >= 0, "a number >= 0 [tau]"),
-              ("average_time", average_time, average_time > 0, "a number > 0 [tau]"),
-              ("max_probes", max_probes, max_probes >= 2, "a whole number >= 2"),
-              ("g_start", g_start, g_start is None or g_start > 0, "None or a number > 0 [d/tau^2]"))
-    for name, value, ok, accepted in checks:
-        if not ok or (isinstance(value, float) and not math.isfinite(value)):
-            raise CalibrationError(f"{name} = {value!r} is refused: expected {accepted}")
+    for name, value, ok, accepted in (
+            ("target_cm", target_cm, lambda v: is_number(v) and v > 0, "a number > 0 [d]"),
+            ("tolerance", tolerance, lambda v: is_number(v) and 0 < v < 1, "a fraction in (0, 1)"),
+            ("transient_time", transient_time, lambda v: is_number(v) and v >= 0, "a number >= 0 [tau]"),
+            ("average_time", average_time, lambda v: is_number(v) and v >= MIN_SAMPLES * base.sample_interval,
+             f">= {MIN_SAMPLES} sample intervals = {MIN_SAMPLES * base.sample_interval:g} tau"),
+            ("max_probes", max_probes, lambda v: isinstance(v, int) and v >= 2, "a whole number >= 2"),
+            ("g_start", g_start, lambda v: v is None or (is_number(v) and v > 0), "None or a number > 0 [d/tau^2]")):
+        check_setting(name, value, accepted, ok)
     if base.width >= base.bed_height:
         raise CalibrationError(f"width = {base.width} d is not narrow: calibrate in a pipe with a << b "
                                f"(b = {base.bed_height} d; the paper uses a = 9 d)")
@@ -190,12 +198,16 @@ def append_to_table(result: Calibration, table: str | Path) -> None:
            "atom_steps": result.atom_steps, "wall_time_s": result.wall_time,
            "probes": json.dumps([asdict(p) for p in result.probes]), "date": time.strftime("%Y-%m-%d %H:%M")}
     path = Path(table)
-    frame = pd.read_csv(path) if path.exists() else pd.DataFrame()
-    if len(frame):
-        same = (frame[list(KEY_FIELDS)] == pd.Series(result.key)).all(axis=1) & (frame["target_cm"] == result.target_cm)
-        frame = frame[~same]
     path.parent.mkdir(parents=True, exist_ok=True)
-    pd.concat([frame, pd.DataFrame([row])], ignore_index=True).to_csv(path, index=False)
+    with open(path.with_name(path.name + ".lock"), "w") as lock:      # calibrations may run side by side
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        frame = pd.read_csv(path) if path.exists() else pd.DataFrame()
+        if len(frame):
+            same = (frame[list(KEY_FIELDS)] == pd.Series(result.key)).all(axis=1) & (frame["target_cm"] == result.target_cm)
+            frame = frame[~same]
+        tmp = path.with_name(path.name + ".tmp")
+        pd.concat([frame, pd.DataFrame([row])], ignore_index=True).to_csv(tmp, index=False)
+        os.replace(tmp, path)
 
 
 def lookup_gravity(table: str | Path, params: SimulationParams, target_cm: float = 60.0) -> float:

@@ -27,7 +27,8 @@ def measured_inelasticity(params: SimulationParams, plugin_file: str | Path | No
     """e' = 1 - e of a head-on pair with the k, eta, d and dt of ``params`` (no gravity, far from walls)."""
     d = params.diameter
     probe = params.replace(width=max(params.width, 30.0 * d), gravity=0.0, run_time=1.0, dump_interval=0.0,
-                           profile_interval=0.0)
+                           profile_interval=0.0, sample_interval=min(params.sample_interval, 1.0),
+                           restart_interval=max(params.restart_interval, 1.0))
     approach = APPROACH_STEPS + 0.5                              # contact half-way through a step
     half = 0.5 * (d + approach * probe.time_step * APPROACH_SPEED)
     bed = Bed(positions=np.array([[-half, 10.0 * d], [half, 10.0 * d]]),

@@ -26,8 +26,3 @@ def contact_time(k: float, eta: float) -> float:
 def restitution(k: float, eta: float) -> float:
     """Normal restitution coefficient ``e = exp(-pi eta / sqrt(2k - eta^2))`` [-]."""
     return math.exp(-math.pi * eta / _check_underdamped(k, eta))
-
-
-def tangential_decay(k: float, eta: float) -> float:
-    """Factor by which one contact scales the tangential relative velocity, ``exp(-2 eta t_c) = e^2`` [-]."""
-    return math.exp(-2.0 * eta * contact_time(k, eta))

@@ -39,7 +39,7 @@ from scipy.spatial import cKDTree
 
 from . import deck, lammps_env, plugin, reference
 from .bed import Bed, build_bed, write_data_file
-from .errors import LammpsError
+from .errors import LammpsError, ParameterError
 from .params import SimulationParams
 from .timeseries import integrated_autocorrelation_time, thin
 
@@ -581,8 +581,8 @@ def trajectory_parity(params: SimulationParams, n_steps: int = 2000, warmup_step
     TrajectoryParity
     """
     if n_steps < 1 or check_every < 1 or warmup_steps < 0:
-        raise ValueError(f"n_steps = {n_steps}, check_every = {check_every} (both >= 1) and "
-                         f"warmup_steps = {warmup_steps} (>= 0) are required")
+        raise ParameterError("n_steps", n_steps, f">= 1, with check_every = {check_every} >= 1 and "
+                             f"warmup_steps = {warmup_steps} >= 0")
     start_bed = build_bed(params)
     with lammps_session(params, start_bed, plugin_file=plugin_file) as warmup:
         warmup.run(warmup_steps)
@@ -732,12 +732,12 @@ def statistical_parity(params: SimulationParams, seeds_lammps=(1, 2), seeds_refe
 
     seeds_lammps, seeds_reference = tuple(seeds_lammps), tuple(seeds_reference)
     if set(seeds_lammps) & set(seeds_reference) or not seeds_lammps or not seeds_reference:
-        raise ValueError(f"seeds {seeds_lammps} and {seeds_reference} are refused: expected two non-empty, "
-                         "disjoint sets (runs of one seed share their start and are not independent)")
+        raise ParameterError("seeds", (seeds_lammps, seeds_reference),
+                             "two non-empty, disjoint sets (runs of one seed share their start and are not independent)")
     if discard_time is None:
         discard_time = 0.25 * params.run_time
     if not 0.0 <= discard_time < params.run_time:
-        raise ValueError(f"discard_time = {discard_time} is refused: expected 0 <= it < run_time = {params.run_time}")
+        raise ParameterError("discard_time", discard_time, f"0 <= discard_time < run_time = {params.run_time} [tau]")
 
     def steady(series):
         return series[series["time"] >= discard_time]

@@ -10,7 +10,7 @@ class LmpgranError(Exception):
 
 
 class ParameterError(LmpgranError, ValueError):
-    """A simulation parameter is missing, of the wrong type or out of range."""
+    """A parameter or setting (of a simulation, an analysis, a command) is of the wrong type or out of range."""
 
     def __init__(self, field: str, value, accepted: str):
         self.field = field
@@ -44,4 +44,4 @@ class DumpFormatError(LmpgranError, ValueError):
 
 
 class CalibrationError(LmpgranError, RuntimeError):
-    """No g reaching the target was found within the allowed probes."""
+    """A calibration cannot be made or found: a pipe that is not narrow, a missing table or entry."""

@@ -38,7 +38,23 @@ def read_series(path: str | Path, time_step: float) -> pd.DataFrame:
     return frame
 
 
+def last_sample_step(path: str | Path, default: int = 0) -> int:
+    """Step of the last complete line of series.dat, reading only the file's tail (cheap while a run writes)."""
+    try:
+        with open(path, "rb") as fh:
+            fh.seek(0, 2)
+            fh.seek(max(0, fh.tell() - 4096))
+            lines = fh.read().split(b"\n")[:-1]            # the last piece is incomplete or empty
+    except OSError:
+        return default
+    for line in reversed(lines):
+        if line and not line.startswith(b"#"):
+            return int(line.split()[0])
+    return default
+
+
 def format_series_row(step: int, L: float, L_net: float, cm_y: float, ke: float, resets: int) -> str:
+    """One series.dat line: L, L_net [d^2/tau], cm_y [d], ke [m d^2/tau^2], resets [-]."""
     return f"{step} {L:.12g} {L_net:.12g} {cm_y:.12g} {ke:.12g} {resets}\n"
 
 

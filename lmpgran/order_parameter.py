@@ -4,7 +4,7 @@ The printed L is a sum of positive terms: its distribution sits at L > 0 even wi
 convection, so it cannot peak at L = 0 as the paper's Fig. 2a does.  In a LAMMPS run of the
 narrow pipe (a = 9 d, b = 30 d, eta = 1, g = 0.004, k = 8000; 350 frames over 700 tau) it had
 mean 0.28 and std 0.03 d^2/tau, while |sum_i x_i v_yi| / N (``definition="net"``) peaked at
-0 with alpha = 2.6 [1.8, 3.9], the paper's exp(-gamma0 L^2).  The analyses take either; the
+0 with alpha ~ 2 (2.02 [1.82, 2.44] over 2300 tau of the demo), the paper's exp(-gamma0 L^2).  The analyses take either; the
 in-situ series holds both (columns L and L_net).
 
 Fits of the shape of P(L) (paper, Fig. 6), all maximum likelihood on L >= 0:

@@ -279,6 +279,8 @@ class PackingProfile(AnalysisBase):
             if not needed <= set(table.columns):
                 raise ParameterError(name, f"DataFrame with columns {list(table.columns)}",
                                      "a DataFrame with columns " + ", ".join(sorted(needed)))
+        if profile.empty:
+            raise ParameterError("profile", "no rows", "at least one profile sample in the analysed window")
         d = float(settings.get("diameter", 1.0))
         rows = np.rint(profile["y"].to_numpy(np.float64) / d - 0.5).astype(np.int64)
         steps, sample = np.unique(profile["step"].to_numpy(), return_inverse=True)

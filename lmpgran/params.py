@@ -45,8 +45,8 @@ class SimulationParams:
     dt: float | None = _param(None, "tau", "time step, refused above t_c/10", "float_or_none", min_excl=0.0)
     run_time: float = _param(100.0, "tau", "simulated time of the run", "float", min_excl=0.0)
     sample_interval: float = _param(0.05, "tau", "interval of the in-situ series L, CM, KE", "float", min_excl=0.0)
-    profile_interval: float = _param(1.0, "tau", "interval of the in-situ row profile, a multiple of sample_interval "
-                                     "(0: none)", "float", min_incl=0.0)
+    profile_interval: float = _param(1.0, "tau", "interval of the in-situ row profile, rounded to a whole number "
+                                     "of sample_interval (0: none)", "float", min_incl=0.0)
     dump_interval: float = _param(0.0, "tau", "interval of trajectory dumps (0: no dumps)", "float", min_incl=0.0)
     restart_interval: float = _param(50.0, "tau", "interval of restart files", "float", min_excl=0.0)
     seed: int = _param(1, "-", "seed of the initial velocities", "int", min_incl=1, max_incl=2**31 - 1)
@@ -181,18 +181,22 @@ class SimulationParams:
     @classmethod
     def from_toml(cls, path: str | Path) -> "SimulationParams":
         """Load from a TOML file of ``name = value`` lines (top level only)."""
-        with open(path, "rb") as fh:
-            try:
+        try:
+            with open(path, "rb") as fh:
                 values = tomllib.load(fh)
-            except tomllib.TOMLDecodeError as exc:
-                raise ParameterError("<file>", str(path), f"valid TOML ({exc})") from None
+        except OSError as exc:
+            raise ParameterError("<file>", str(path), f"a readable TOML file ({exc.strerror})") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ParameterError("<file>", str(path), f"valid TOML ({exc})") from None
         return cls.from_mapping(values)
 
     @classmethod
     def from_json(cls, path: str | Path) -> "SimulationParams":
         """Load a params.json written by a run (its 'params' section)."""
-        data = json.loads(Path(path).read_text())
-        return cls.from_mapping(data["params"])
+        try:
+            return cls.from_mapping(json.loads(Path(path).read_text())["params"])
+        except (OSError, ValueError, KeyError) as exc:
+            raise ParameterError("<file>", str(path), f"a params.json written by lmpgran ({exc})") from None
 
     def replace(self, **changes) -> "SimulationParams":
         """A copy with some fields changed (validated again)."""

@@ -25,7 +25,6 @@ from .errors import PluginBuildError
 PLUGIN_FILE = "bottomresetplugin.so"
 SOURCES = ("fix_bottom_reset.cpp", "bottom_reset_plugin.cpp")
 HEADERS = ("fix_bottom_reset.h",)
-FIX_STYLE = "bottom/reset"
 
 
 def source_dir() -> Path:
@@ -43,7 +42,8 @@ def source_hash() -> str:
 
 
 def cache_dir() -> Path:
-    return Path(os.environ.get("LMPGRAN_CACHE", Path.home() / ".cache" / "lmpgran"))
+    """``$LMPGRAN_CACHE`` or ``~/.cache/lmpgran``, absolute (decks run inside their run directory)."""
+    return Path(os.environ.get("LMPGRAN_CACHE", Path.home() / ".cache" / "lmpgran")).expanduser().absolute()
 
 
 def _compiler(requested: str | None) -> str:
@@ -57,7 +57,7 @@ def _compiler(requested: str | None) -> str:
 
 
 def build_plugin(output: str | Path, include_dirs: list[str | Path], lammps_version: str,
-                 compiler: str | None = None, extra_flags: tuple[str, ...] = ()) -> Path:
+                 compiler: str | None = None) -> Path:
     """Compile the plugin to ``output`` (written atomically) and return its path.
 
     ``lammps_version`` is the text LAMMPS reports, e.g. '22 Jul 2025'.
@@ -69,7 +69,7 @@ def build_plugin(output: str | Path, include_dirs: list[str | Path], lammps_vers
         target = Path(tmp) / PLUGIN_FILE
         cmd = [cxx, "-O2", "-std=c++17", "-fPIC", "-shared", "-DLAMMPS_SMALLBIG",
                f'-DLMPGRAN_LAMMPS_VERSION="{lammps_version}"',
-               *[f"-I{d}" for d in include_dirs], *extra_flags,
+               *[f"-I{d}" for d in include_dirs],
                *[str(source_dir() / s) for s in SOURCES], "-o", str(target)]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:

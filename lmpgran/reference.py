@@ -222,11 +222,6 @@ def verlet_step(state: ReferenceState, params: SimulationParams) -> ReferenceSta
     return advance(state, params, 1, "verlet")
 
 
-def symplectic_euler_step(state: ReferenceState, params: SimulationParams) -> ReferenceState:
-    """One semi-implicit Euler step: v += dt F(x, v); x += dt v; walls and bottom."""
-    return advance(state, params, 1, "symplectic_euler")
-
-
 def contact_forces(positions: np.ndarray, velocities: np.ndarray, params: SimulationParams,
                    coulomb_cap: float | None = None) -> np.ndarray:
     """Contact forces on each disk (no gravity), for parity tests against LAMMPS.

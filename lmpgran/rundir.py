@@ -6,11 +6,12 @@ Layout of ``runs/<run id>/``::
     bed.data           initial bed (LAMMPS data file)
     in.lammps          the deck; in.resume.lammps when a run was resumed
     log.lammps         LAMMPS log (log.resume-<step>.lammps for lmp resumes)
-    series.dat         in-situ series as LAMMPS writes it (step L cm_y ke resets)
+    series.dat         in-situ series as LAMMPS writes it (step L L_net cm_y ke resets)
     series.parquet     the same with a time column, written when the run ends
     profile.dat        in-situ centre counts per row of d x d cells (profile.parquet at the end)
     dump.lammpstrj     trajectory, if dumps were asked for
-    restart.<step>.bin restart files (restart.<step>.npz: reference engine)
+    restart.<step>.bin restart files (restart.<step>.npz: reference engine); a complete run keeps
+                       the latest, at the last multiple of restart_interval
     status.json        state: running | interrupted | failed | complete
     manifest.json      versions, plugin hash, command line, timings
 

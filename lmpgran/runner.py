@@ -47,11 +47,6 @@ class RunResult:
     steps_done: int       # steps integrated by this invocation
     already_complete: bool
 
-    @property
-    def atom_steps_per_second(self) -> float:
-        n_atoms = self.run_dir.manifest()["n_atoms"]
-        return n_atoms * self.steps_done / self.wall_time if self.wall_time > 0 else 0.0
-
 
 def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = "python",
         n_procs: int = 1, progress: bool | None = None) -> RunResult:
@@ -73,6 +68,8 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = 
         return RunResult(run_dir, 0.0, 0, already_complete=True)
     n_atoms = build_bed(params).n_atoms
     with run_dir.lock():
+        if run_dir.is_complete:                 # finished by another process while we waited
+            return RunResult(run_dir, 0.0, 0, already_complete=True)
         run_dir.write_params(params)
         plugin_file, engine_facts = None, {}
         if engine == "reference":
@@ -92,14 +89,15 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str = 
                 state = _run_reference(run_dir, params, state, progress)
                 engine_facts = {"max_step_displacement": state.max_step_displacement}
         except KeyboardInterrupt:
-            run_dir.set_status("interrupted", step=_last_step(run_dir, params), engine=engine)
+            run_dir.set_status("interrupted", step=insitu.last_sample_step(run_dir / "series.dat"), engine=engine)
             raise
         except Exception as exc:
-            run_dir.set_status("failed", step=_last_step(run_dir, params), engine=engine, error=str(exc))
+            run_dir.set_status("failed", step=insitu.last_sample_step(run_dir / "series.dat"),
+                              engine=engine, error=str(exc))
             raise
         wall = time.perf_counter() - started
         run_dir.export_outputs()
-        run_dir.prune_restarts(keep=1)          # the final state, for continuing by hand
+        run_dir.prune_restarts(keep=1)          # the latest restart, for continuing by hand
         steps_done = params.n_steps - start_step
         _write_manifest(run_dir, params, n_atoms, engine, n_procs, plugin_file, wall, steps_done, start_step,
                         engine_facts)
@@ -134,14 +132,6 @@ def _readable_restart(path: Path) -> bool:
         return False
     finally:
         lmp.close()
-
-
-def _last_step(run_dir: RunDirectory, params: SimulationParams) -> int:
-    try:
-        frame = insitu.read_series(run_dir / "series.dat", params.time_step)
-    except FileNotFoundError:
-        return 0
-    return int(frame["step"].iloc[-1]) if len(frame) else 0
 
 
 def _progress_bar(params: SimulationParams, start_step: int, enabled: bool | None) -> tqdm:
@@ -192,8 +182,9 @@ def _run_executable(run_dir: RunDirectory, params: SimulationParams, n_atoms: in
         try:
             while proc.poll() is None:
                 time.sleep(0.5)
-                step = _last_step(run_dir, params)
-                _show(bar, params, n_atoms, step, (step - start_step) / (time.perf_counter() - tick))
+                if not bar.disable:
+                    step = insitu.last_sample_step(run_dir / "series.dat", start_step)
+                    _show(bar, params, n_atoms, step, (step - start_step) / (time.perf_counter() - tick))
         except BaseException:
             proc.terminate()
             proc.wait()

@@ -134,7 +134,9 @@ def wait_for(job_id: str, poll_interval: float = 0.2, timeout: float | None = No
     deadline = None if timeout is None else time.monotonic() + timeout
     while True:
         proc = subprocess.run(["squeue", "-h", "-j", job_id, "-o", "%i"], capture_output=True, text=True)
-        if proc.returncode != 0 or not proc.stdout.strip():       # finished (or already purged)
+        if proc.returncode == 0 and not proc.stdout.strip():       # no task left
+            break
+        if proc.returncode != 0 and "Invalid job id" in proc.stderr:   # finished and already purged
             break
         if deadline is not None and time.monotonic() > deadline:
             raise SlurmError(f"job {job_id} still queued or running after {timeout} s")

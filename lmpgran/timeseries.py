@@ -28,8 +28,7 @@ def mser_truncation(values: np.ndarray, batch: int = MSER_BATCH) -> int:
 
     The series is cut into batches of ``batch`` samples; the truncation d (in batches) minimises
     the squared standard error of the remaining batch means, ``sum_(i>=d) (m_i - mean_d)^2 / (n-d)^2``,
-    over the first half of the batches (a minimum in the second half means no steady state was
-    reached and is reported as the half-way point).
+    over the first half of the batches only, so that at least half of the series is always kept.
     """
     x = np.asarray(values, dtype=float)
     n_batches = len(x) // batch

@@ -5,6 +5,7 @@ import pytest
 
 from lmpgran import calibrate
 from lmpgran.calibrate import Probe, find_gravity
+from lmpgran.errors import ParameterError
 from lmpgran.params import SimulationParams
 
 
@@ -39,7 +40,7 @@ def test_calibration_refuses_a_wide_pipe_and_a_bad_target():
         calibrate.calibrate(SimulationParams(width=40.0, bed_height=30.0))
     for bad in (dict(target_cm=-1.0), dict(target_cm=float("nan")), dict(tolerance=0.0), dict(max_probes=1),
                 dict(average_time=0.0), dict(g_start=-0.1)):
-        with pytest.raises(calibrate.CalibrationError, match=next(iter(bad))):
+        with pytest.raises(ParameterError, match=next(iter(bad))):
             calibrate.calibrate(SimulationParams(), **bad)
 
 

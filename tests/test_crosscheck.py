@@ -12,6 +12,7 @@ import pytest
 
 from conftest import SLOW_SCALE
 from lmpgran import crosscheck as xc
+from lmpgran.errors import ParameterError
 from lmpgran.params import SimulationParams
 
 
@@ -122,7 +123,7 @@ def test_steady_state_statistics_agree(tmp_path):
 
 def test_seeds_must_differ():
     params = SimulationParams(run_time=1.0)
-    with pytest.raises(ValueError, match="disjoint"):
+    with pytest.raises(ParameterError, match="disjoint"):
         xc.statistical_parity(params, seeds_lammps=(1, 2), seeds_reference=(2, 3))
 
 

@@ -70,8 +70,7 @@ def test_head_on_restitution_matches_closed_form(tmp_path, plugin_file, eta):
     v = v[np.argsort(ids)]
     restitution = -(v[0, 0] - v[1, 0]) / (0.5 - (-0.5))
     expected = 1.0 - contact.restitution(8000.0, eta)
-    assert 1.0 - restitution == pytest.approx(expected, rel=0.05)
-    assert 1.0 - restitution == pytest.approx(expected, rel=0.01)   # what it actually achieves, with margin
+    assert 1.0 - restitution == pytest.approx(expected, rel=0.01)   # the issue asks 5 %; 0.2 % measured
 
 
 @pytest.mark.parametrize("steps_per_contact", [50, 200])

@@ -99,7 +99,8 @@ runner.run(SimulationParams(**{params!r}), {root!r}, engine={engine!r}, progress
 @pytest.mark.parametrize("engine", ["python", "reference"])
 def test_killed_run_is_readable_and_resumes(tmp_path, engine):
     slower = engine == "reference"           # ~10x fewer atom-steps/s than LAMMPS at N = 90
-    values = dict(SMALL, run_time=40.0 if slower else 200.0, restart_interval=4.0 if slower else 20.0)
+    # ~3 s either way; killed ~50 ms after the second restart file (~0.3 s in), well before the end
+    values = dict(SMALL, run_time=40.0 if slower else 400.0, restart_interval=4.0 if slower else 20.0)
     params = SimulationParams(**values)
     root = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-c", _KILLABLE_RUN.format(params=values, root=str(root), engine=engine)],

@@ -1,9 +1,11 @@
 """Sweeps as Slurm job arrays, run for real on a single-node Slurm that the suite starts itself.
 
-The session fixture uses a Slurm whose controller already answers; otherwise, as root, it runs
-``.ci/slurm.sh install`` (if Slurm is missing) and ``start``, and ``stop`` at the end.  It skips
-only where Slurm cannot be started (not root, or the start fails), saying why;
-LMPGRAN_REQUIRE_SLURM=1 turns that skip into a failure (CI).
+The session fixture uses a Slurm whose controller already answers.  Otherwise, when asked to
+(LMPGRAN_START_SLURM=1, or LMPGRAN_REQUIRE_SLURM=1 as .ci/run sets), it runs as root
+``.ci/slurm.sh install`` (if Slurm is missing) and ``start``, and ``stop`` at the end: a plain
+``pytest`` never installs packages or starts daemons on a user's machine.  It skips, saying why,
+where Slurm is not wanted or cannot be started; LMPGRAN_REQUIRE_SLURM=1 turns a skip into a
+failure.
 """
 
 import os
@@ -47,6 +49,9 @@ def slurm_cluster():
     if _slurm_answers():
         yield
         return
+    if "1" not in (os.environ.get("LMPGRAN_START_SLURM"), os.environ.get("LMPGRAN_REQUIRE_SLURM")):
+        _cannot_start("Slurm is not running; LMPGRAN_START_SLURM=1 lets the suite install (apt) and start "
+                      "a single-node Slurm as root (.ci/slurm.sh)")
     if os.geteuid() != 0:
         _cannot_start("Slurm is not running and starting it needs root (.ci/slurm.sh install && start)")
     steps = ["start"] if shutil.which("slurmctld") else ["install", "start"]

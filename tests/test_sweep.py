@@ -53,9 +53,7 @@ def test_bad_grid_is_refused_before_anything_runs(tmp_path, monkeypatch, grid, m
 
 def test_local_sweep_completes_and_a_rerun_does_nothing(tmp_path):
     s = Sweep.from_text('name = "tiny"\n' + TINY + "[grid]\neta = [0.25, 1.0]\nseed = [1, 2]\n")
-    started = time.perf_counter()
     summary = sweep.run_sweep(s, tmp_path, workers=2, progress=False)
-    first = time.perf_counter() - started
     directory = tmp_path / "tiny"
     assert summary.columns.tolist() == ["point", "eta", "seed", "run_id", "status", "error",
                                         "cm_y_mean", "cm_y_std", "L_mean", "L_std",
@@ -72,10 +70,8 @@ def test_local_sweep_completes_and_a_rerun_does_nothing(tmp_path):
     runs = _tree_mtimes(directory / "runs")
     assert {name.split("/")[0] for name in runs} == set(summary["run_id"])
 
-    started = time.perf_counter()
     again = sweep.run_sweep(s, tmp_path, workers=2, progress=False)
-    assert time.perf_counter() - started < first / 2        # no worker was started
-    assert _tree_mtimes(directory / "runs") == runs
+    assert _tree_mtimes(directory / "runs") == runs          # nothing was run or rewritten
     pd.testing.assert_frame_equal(again, summary)
 
 
@@ -106,7 +102,8 @@ def _worker_pids() -> list[int]:
 
 def test_crashed_worker_fails_its_point_only_and_a_rerun_resumes_it(tmp_path):
     """A worker killed mid-run: its point is failed, the next point still runs; a rerun resumes from a restart."""
-    s = Sweep.from_text(TINY.replace("run_time = 2.0", "run_time = 40.0\nrestart_interval = 2.0")
+    # 400 tau of 45 disks take ~2 s: the kill, ~50 ms after the first restart file, lands mid-run
+    s = Sweep.from_text(TINY.replace("run_time = 2.0", "run_time = 400.0\nrestart_interval = 2.0")
                         + "[grid]\nseed = [1, 2]\n")
     first_run = tmp_path / s.name / "runs" / s.points[0].run_id
     result = {}

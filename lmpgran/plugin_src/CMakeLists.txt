@@ -4,6 +4,9 @@
 #   cmake --build build        # -> build/bottomresetplugin.so
 cmake_minimum_required(VERSION 3.16)
 project(lmpgran_bottom_reset CXX)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)          # -O3, like lmpgran plugin build's -O2
+endif()
 find_package(MPI REQUIRED COMPONENTS CXX)
 set(LAMMPS_INCLUDE_DIR "" CACHE PATH "directory holding LAMMPS's fix.h, atom.h, ... (its src/)")
 set(LAMMPS_VERSION_STRING "" CACHE STRING "version text LAMMPS prints, e.g. '22 Jul 2025'")
