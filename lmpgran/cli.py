@@ -201,6 +201,47 @@ def build_parser() -> argparse.ArgumentParser:
                     help="directory for the runs of the statistics and the report (default runs/crosscheck)")
     _add_param_options(xc)
 
+    rep = commands.add_parser(
+        "reproduce", help="reproduce the paper: calibrations, sweeps, analyses, Figs. 1-7 and a report",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="""Reproduce Awazu's paper at one of three scales, into ROOT/<preset>/ (report.md, figures/).
+
+  --smoke   pipeline check, about a minute: b' = 6, two eta, two widths, 120 tau runs
+  --quick   about 20 minutes on 2 cores: b' = 15 (half the paper's bed) at the paper's e'b' values
+            (eta = 0.5, 0.7, 1.2, 2.0), 8 widths 5-40 d, 5000 tau runs, g calibrated to CM = 2b = 30 d
+  --full    the paper's study (b' = 20, 30, 40; six eta; widths 1-200 d up to 5b'; 1.1e4 tau runs;
+            CM = 60 d): 64-256 core-hours, for a cluster:
+              lmpgran reproduce --full --export DIR    calibrate g here (hours on 2 cores, resumable),
+                                                       then write one Slurm job array per (b, eta)
+                                                       into DIR with DIR/submit_all.sh
+              (copy DIR to the cluster, build the plugin, run DIR/submit_all.sh, copy DIR back)
+              lmpgran reproduce --full --collect DIR   read the outputs back, analyse, draw, report
+
+Everything is resumable: calibration probes and sweep points are runs cached by run id, so the same
+command again skips what is done and resumes what was interrupted. --report-only redraws the figures
+and rewrites the report from the stored analyses without running anything.""")
+    which = rep.add_mutually_exclusive_group(required=True)
+    for name in ("smoke", "quick", "full"):
+        which.add_argument("--" + name, dest="preset", action="store_const", const=name,
+                           help=f"the {name} preset (see above)")
+    action = rep.add_mutually_exclusive_group()
+    action.add_argument("--report-only", action="store_true",
+                        help="figures and report from stored results; nothing is run or analysed")
+    action.add_argument("--export", type=Path, metavar="DIR", help="--full: calibrate, then write the job arrays to DIR")
+    action.add_argument("--collect", type=Path, metavar="DIR", help="--full: collect DIR's outputs, analyse, report")
+    rep.add_argument("--root", type=Path, default=Path("reproduce"), metavar="DIR",
+                     help="directory of the preset directories (default reproduce)")
+    rep.add_argument("--workers", type=int, default=2, metavar="N",
+                     help="processes at a time (calibrations, sweep points), one core each (default 2)")
+    rep.add_argument("--lmp", default="lmp", metavar="COMMAND", help="--export: LAMMPS executable on the cluster")
+    rep.add_argument("--mpi", dest="srun_mpi", default="pmi2", metavar="TYPE",
+                     help="--export: srun --mpi type (default pmi2, for MPICH; pmix for Open MPI)")
+    rep.add_argument("--partition", default=None, help="--export: Slurm partition")
+    rep.add_argument("--time", dest="time_limit", default="04:00:00", metavar="HH:MM:SS",
+                     help="--export: time limit of each array task (default 04:00:00: the longest run, "
+                          "a' = 200 at b' = 40, takes ~2.5 h at 2e7 atom-steps/s)")
+    rep.add_argument("--no-progress", action="store_true", help="no progress bars")
+
     _add_sweep_parser(commands)
 
     plug = commands.add_parser("plugin", help="build the bottom/reset LAMMPS plugin")
@@ -339,6 +380,20 @@ def _plugin_build(args) -> int:
     return 0
 
 
+def _reproduce(args) -> int:
+    from . import reproduce
+
+    if (args.export or args.collect) and args.preset != "full":
+        raise LmpgranError("--export and --collect go with --full (the smaller presets run here)")
+    if args.preset == "full" and not (args.export or args.collect or args.report_only):
+        raise LmpgranError("--full is for a cluster: give --export DIR (then --collect DIR), or --report-only")
+    mode = "report" if args.report_only else "export" if args.export else "collect" if args.collect else "run"
+    reproduce.reproduce(reproduce.PRESETS[args.preset], args.root, args.workers, mode, args.export or args.collect,
+                        args.lmp, args.srun_mpi, args.partition, args.time_limit,
+                        progress=False if args.no_progress else None)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
@@ -364,6 +419,8 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "reproduce":
+            return _reproduce(args)
         return _plugin_build(args)
     except LmpgranError as exc:
         print(f"lmpgran: error: {exc}", file=sys.stderr)
