@@ -31,6 +31,7 @@ import statistics
 import time
 
 from lmpgran import crosscheck, plugin, reference
+from lmpgran.session import lammps_session
 from lmpgran.bed import Bed, build_bed
 from lmpgran.params import SimulationParams
 
@@ -48,7 +49,7 @@ def _params(width: float, bed_height: float, n_steps: int, gravity: float = 0.00
 
 def warmed_bed(params: SimulationParams, warmup_steps: int, plugin_file) -> Bed:
     """The bed of ``params`` after ``warmup_steps`` LAMMPS steps (x, v sorted by id)."""
-    with crosscheck.lammps_session(params, build_bed(params), plugin_file=plugin_file) as session:
+    with lammps_session(params, build_bed(params), plugin_file=plugin_file) as session:
         session.run(warmup_steps)
         return Bed(positions=session.positions(), velocities=session.velocities())
 
@@ -70,7 +71,7 @@ def time_reference(params: SimulationParams, bed: Bed, n_steps: int,
 
 def time_lammps(params: SimulationParams, bed: Bed, n_steps: int, plugin_file) -> tuple[float, float]:
     """Wall and CPU seconds of ``run n_steps`` of the deck on ``bed`` after its setup, in-process."""
-    with crosscheck.lammps_session(params, bed, plugin_file=plugin_file) as session:
+    with lammps_session(params, bed, plugin_file=plugin_file) as session:
         session.run(0)
         wall, cpu = time.perf_counter(), time.process_time()
         session.run(n_steps)

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from .bed import Bed
-from .crosscheck import lammps_session
 from .params import SimulationParams
+from .session import lammps_session
 
 #: closing speed of the two disks [d/tau] (e is independent of it in this linear model)
 APPROACH_SPEED = 1.0
