@@ -689,7 +689,7 @@ def statistical_parity(params: SimulationParams, seeds_lammps=(1, 2), seeds_refe
     def column(frames, name):
         return [frame[name].to_numpy(dtype=np.float64) for frame in frames]
 
-    dt_sample = params.steps(params.sample_interval) * params.time_step
+    dt_sample = params.sample_every * params.time_step
     cm = _compare_means("cm_y", "d", column(lammps_series, "cm_y"), column(reference_series, "cm_y"),
                         dt_sample, z_threshold)
     order = _compare_means("L", "d^2/tau", column(lammps_series, "L"), column(reference_series, "L"),

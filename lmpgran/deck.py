@@ -46,17 +46,6 @@ def _safe_path(name: str, value: str | Path) -> str:
     return text
 
 
-def profile_steps(params: SimulationParams) -> int:
-    """Steps between in-situ profile samples: a whole number of series samples (0: no profile).
-
-    Each profile sample then has the series' CM_y of the same step beside it.
-    """
-    if not params.profile_interval:
-        return 0
-    sample_every = params.steps(params.sample_interval)
-    return sample_every * max(1, round(params.profile_interval / params.sample_interval))
-
-
 def deck_values(params: SimulationParams, plugin_file: str | Path) -> dict[str, str]:
     """Every value a deck prints, as text, computed from ``params``."""
     n_steps = params.n_steps
@@ -65,11 +54,10 @@ def deck_values(params: SimulationParams, plugin_file: str | Path) -> dict[str, 
         "bottom_velocity": params.bottom_velocity, "gravity": params.gravity, "seed": params.seed,
         "gran_gamma": params.gran_gamma, "wall_centre_x": params.wall_centre_x,
         "time_step": params.time_step, "n_steps": n_steps,
-        "sample_every": params.steps(params.sample_interval),
+        "sample_every": params.sample_every,
         "thermo_every": max(1, n_steps // _THERMO_LINES),
-        "restart_every": params.steps(params.restart_interval),
-        "dump_every": params.steps(params.dump_interval) if params.dump_interval else 0,
-        "profile_every": profile_steps(params), "diameter": params.diameter,
+        "restart_every": params.restart_every, "dump_every": params.dump_every,
+        "profile_every": params.profile_every, "diameter": params.diameter,
         "steps_per_contact": DEFAULT_STEPS_PER_CONTACT,
     }
     text = {key: _number(value) for key, value in values.items()}

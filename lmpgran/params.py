@@ -144,6 +144,31 @@ class SimulationParams:
         """Steps of the whole run [-]."""
         return self.steps(self.run_time)
 
+    @property
+    def sample_every(self) -> int:
+        """Steps between samples of the in-situ series [-]."""
+        return self.steps(self.sample_interval)
+
+    @property
+    def restart_every(self) -> int:
+        """Steps between restart files (checkpoints of the reference engine) [-]."""
+        return self.steps(self.restart_interval)
+
+    @property
+    def dump_every(self) -> int:
+        """Steps between trajectory frames, 0 without dumps [-]."""
+        return self.steps(self.dump_interval) if self.dump_interval else 0
+
+    @property
+    def profile_every(self) -> int:
+        """Steps between in-situ profile samples, a whole number of series samples (0: none) [-].
+
+        Each profile sample then has the series' CM_y of the same step beside it.
+        """
+        if not self.profile_interval:
+            return 0
+        return self.sample_every * max(1, round(self.profile_interval / self.sample_interval))
+
     # ----- serialisation --------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """Canonical parameter values (floats as floats, ints as ints)."""

@@ -315,7 +315,7 @@ def run_reference(params: SimulationParams, n_steps: int | None = None, sample_e
     n_steps : int, optional
         Steps to run; default up to step ``params.n_steps`` (the deck's ``run N upto``).
     sample_every : int, optional
-        Steps between samples; default ``params.steps(params.sample_interval)``.
+        Steps between samples; default ``params.sample_every``.
         Samples are taken at the steps that are multiples of it, the first one included.
     state : ReferenceState, optional
         State to start from; default ``initial_state(params, skin=skin)``.
@@ -339,7 +339,7 @@ def run_reference(params: SimulationParams, n_steps: int | None = None, sample_e
     if n_steps is None:
         n_steps = max(0, params.n_steps - state.step)
     if sample_every is None:
-        sample_every = params.steps(params.sample_interval)
+        sample_every = params.sample_every
     if sample_every < 1:
         raise ValueError(f"sample_every = {sample_every} is refused: expected >= 1")
     last_step = state.step + n_steps

@@ -216,10 +216,8 @@ def _run_reference(run_dir: RunDirectory, params: SimulationParams, state: Refer
 
     Returns the final state (its ``max_step_displacement`` is the paper's bound max |v| dt [d]).
     """
-    sample_every = params.steps(params.sample_interval)
-    dump_every = params.steps(params.dump_interval) if params.dump_interval else 0
-    restart_every = params.steps(params.restart_interval)
-    profile_every = deck.profile_steps(params)
+    sample_every, dump_every = params.sample_every, params.dump_every
+    restart_every, profile_every = params.restart_every, params.profile_every
     series_file, profile_file = run_dir / "series.dat", run_dir / "profile.dat"
     if not series_file.exists():
         series_file.write_text("# reference engine: the columns of the deck's fix ave/time\n" + insitu.SERIES_HEADER)

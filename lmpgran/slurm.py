@@ -173,7 +173,7 @@ def _task_state(run_dir: RunDirectory, params: SimulationParams, task: int) -> t
     if code != 0:
         return "failed", _error_line(run_dir / "log.lammps") or (
             f"exit code {code} and no ERROR line in log.lammps; see {LOG_DIR}/*_{task}.out")
-    sample_every = params.steps(params.sample_interval)
+    sample_every = params.sample_every
     try:
         last_step = int(insitu.read_series(run_dir / "series.dat", params.time_step)["step"].iloc[-1])
     except (FileNotFoundError, IndexError):
