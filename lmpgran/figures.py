@@ -123,6 +123,16 @@ def _plot_p_of_L(ax, row, label: str, log: bool = False, **style) -> bool:
     return True
 
 
+def _finish_p_of_L_axes(ax, drawn: list) -> None:
+    """Legend and labels of a P(L) panel, or a note when none of its curves could be drawn."""
+    if not any(drawn):
+        _missing(ax, "no analysed run")
+        return
+    ax.legend(fontsize=7)
+    ax.set_xlabel(L_LABEL)
+    ax.set_ylabel(r"$P(L)$")
+
+
 def figure2(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
     """P(L) for (a) a << b (narrowest pipe) and (b) a >> b (widest), every eta."""
     b = preset.figure3_bed_height
@@ -131,12 +141,7 @@ def figure2(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
     for ax, a, tag in zip(axes, (widths[0], widths[-1]), ("(a) a << b", "(b) a >> b")):
         drawn = [_plot_p_of_L(ax, row, f"{_eta_label(row)}: {row['state']}") for eta in preset.etas
                  if (row := _point(results, b, eta, a)) is not None]
-        if not any(drawn):
-            _missing(ax, "no analysed run")
-        else:
-            ax.legend(fontsize=7)
-            ax.set_xlabel(L_LABEL)
-            ax.set_ylabel(r"$P(L)$")
+        _finish_p_of_L_axes(ax, drawn)
         ax.set_title(f"{tag}: a = {a:g} d, b = {b:g} d", fontsize=10)
     return _save(fig, directory, "fig2_p_of_L")
 
@@ -163,12 +168,7 @@ def figure5(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
             row = _point(results, b, eta, a)
             ratio = f", a/σ = {a / sigma:.2f}" if math.isfinite(sigma) else ""
             drawn.append(_plot_p_of_L(ax, row, f"a = {a:g} d{ratio}: {row['state']}", color=colour))
-        if not any(drawn):
-            _missing(ax, "no analysed run")
-        else:
-            ax.legend(fontsize=7)
-            ax.set_xlabel(L_LABEL)
-            ax.set_ylabel(r"$P(L)$")
+        _finish_p_of_L_axes(ax, drawn)
         flat = report.flat_at(results, b, eta)
         ax.set_title(f"{tag} " + rf"$\eta$ = {eta:g}, b = {b:g} d, σ = {sigma:.1f} d "
                      f"({'flat region' if flat else 'no flat region'} at a = {preset.narrow_width:g} d)", fontsize=9)
