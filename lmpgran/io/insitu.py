@@ -8,6 +8,15 @@ rows holding atoms): per sample a line ``step n_rows total_count``, then one lin
 ``chunk orig_id y_centre count mean_vy``.  Rows are those of the paper's lattice of d x d
 cells, counted from the bottom up to ``SimulationParams.profile_top`` (a disk above it is
 counted in the top row), so the counts of a sample sum to the number of disks.  The reference engine writes both files in the same format.
+
+With ``SimulationParams.structure_interval`` > 0 the LAMMPS deck also writes the solid structure
+of :mod:`lmpgran.analysis.structure`, measured by the plugin's ``compute solid/atom``:
+``structure.dat`` (fix ave/time), one line per sample, ``step n_solid largest_cluster mean_psi6``
+(solid disks, disks in the largest cluster of touching solid disks, mean |psi6| over all disks);
+``solid_profile.dat`` (fix ave/chunk on the same rows as profile.dat), per sample a line
+``step n_rows total_count``, then per row ``chunk orig_id y_centre count solid_mean``, the mean
+solid flag of the row's disks (its solid centres: count x solid_mean).  The reference engine
+refuses structure_interval > 0.
 """
 
 from __future__ import annotations
@@ -21,6 +30,8 @@ SERIES_COLUMNS = ("step", "L", "L_net", "cm_y", "ke", "resets")
 SERIES_HEADER = "# TimeStep v_L v_L_net v_cm_y c_ke f_bottom\n"
 PROFILE_HEADER = "# Timestep Number-of-chunks Total-count\n# Chunk OrigID Coord1 Ncount vy\n"
 PROFILE_COLUMNS = ("step", "y", "count", "vy")
+STRUCTURE_COLUMNS = ("step", "n_solid", "largest_cluster", "mean_psi6")
+SOLID_PROFILE_COLUMNS = ("step", "y", "count", "solid")
 
 
 def _sample_lines(path: str | Path):
@@ -76,8 +87,8 @@ def format_series_row(step: int, L: float, L_net: float, cm_y: float, ke: float,
     return f"{step} {L:.12g} {L_net:.12g} {cm_y:.12g} {ke:.12g} {resets}\n"
 
 
-def read_profile(path: str | Path) -> pd.DataFrame:
-    """Rows of every complete profile sample: step, y (row centre [d]), count, vy (row mean [d/tau])."""
+def _read_chunk_samples(path: str | Path, value_name: str) -> list[tuple[int, float, int, float]]:
+    """(step, y, count, value) of every row of every complete sample of a fix ave/chunk file."""
     records, block, expected, step = [], [], 0, None
     for number, line in _sample_lines(path):
         fields = line.split()
@@ -92,9 +103,57 @@ def read_profile(path: str | Path) -> pd.DataFrame:
                 raise ValueError
         except (ValueError, IndexError):
             raise ValueError(f"line {number} of {path} is neither a sample header (step n_rows total) nor a "
-                             f"row (chunk id y count vy): {line.strip()[:60]!r}") from None
-    frame = pd.DataFrame(records, columns=list(PROFILE_COLUMNS))
+                             f"row (chunk id y count {value_name}): {line.strip()[:60]!r}") from None
+    return records
+
+
+def read_profile(path: str | Path) -> pd.DataFrame:
+    """Rows of every complete profile sample: step, y (row centre [d]), count, vy (row mean [d/tau])."""
+    frame = pd.DataFrame(_read_chunk_samples(path, "vy"), columns=list(PROFILE_COLUMNS))
     return frame.drop_duplicates(["step", "y"], keep="last").reset_index(drop=True)
+
+
+def read_structure(path: str | Path) -> pd.DataFrame:
+    """structure.dat as a DataFrame (step, n_solid, largest_cluster, mean_psi6 [-]); a torn last line is dropped.
+
+    Raises ValueError naming the line when a whole line is not a sample (four numbers, the counts
+    whole numbers in [0, inf), |psi6| in [0, 1]).
+    """
+    rows = []
+    for number, line in _sample_lines(path):
+        fields = line.split()
+        try:
+            if len(fields) != len(STRUCTURE_COLUMNS):
+                raise ValueError
+            step, n_solid, largest, psi6 = int(fields[0]), float(fields[1]), float(fields[2]), float(fields[3])
+            if not (n_solid.is_integer() and largest.is_integer() and 0 <= largest <= n_solid and 0 <= psi6 <= 1):
+                raise ValueError
+            rows.append([step, int(n_solid), int(largest), psi6])
+        except ValueError:
+            raise ValueError(f"line {number} of {path} is not a sample ({' '.join(STRUCTURE_COLUMNS)}): "
+                             f"{line.strip()[:60]!r}") from None
+    frame = pd.DataFrame(rows, columns=list(STRUCTURE_COLUMNS))
+    frame = frame.drop_duplicates("step", keep="last").reset_index(drop=True)
+    return frame.astype({"step": "int64", "n_solid": "int64", "largest_cluster": "int64", "mean_psi6": "float64"})
+
+
+def read_solid_profile(path: str | Path) -> pd.DataFrame:
+    """Rows of every complete solid-profile sample: step, y (row centre [d]), count, solid (solid centres).
+
+    The file holds each row's mean solid flag; solid = count x mean, a whole number.  Raises
+    ValueError naming the line when a line is neither a header nor a row, or a row's mean is
+    not a fraction of its count.
+    """
+    records = []
+    for step, y, count, mean in _read_chunk_samples(path, "solid_mean"):
+        solid = round(count * mean)
+        if not (0 <= mean <= 1 and abs(count * mean - solid) < 1e-6):
+            raise ValueError(f"{path}: at step {step}, row y = {y:g}: a mean solid flag {mean!r} that is not a "
+                             f"fraction k/{count} of the row's {count} centres")
+        records.append((step, y, count, solid))
+    frame = pd.DataFrame(records, columns=list(SOLID_PROFILE_COLUMNS))
+    frame = frame.drop_duplicates(["step", "y"], keep="last").reset_index(drop=True)
+    return frame.astype({"step": "int64", "count": "int64", "solid": "int64"})
 
 
 def format_profile_sample(step: int, positions: np.ndarray, velocities: np.ndarray, diameter: float) -> str:
@@ -109,7 +168,8 @@ def format_profile_sample(step: int, positions: np.ndarray, velocities: np.ndarr
 
 
 def truncate_text_samples(path: Path, before_step: int) -> None:
-    """Drop the samples of series.dat or profile.dat at or after ``before_step``, and a torn last line.
+    """Drop the samples of a series-like (series.dat, structure.dat) or chunk file (profile.dat,
+    solid_profile.dat) at or after ``before_step``, and a torn last line.
 
     Raises ValueError naming the line when a sample's step cannot be read.
     """

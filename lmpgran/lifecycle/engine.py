@@ -27,6 +27,9 @@ class Engine(Protocol):
     #: extension of its checkpoints, ``restart.<step><suffix>`` ('.bin', '.npz')
     checkpoint_suffix: str
 
+    def check(self, params: SimulationParams) -> None:
+        """Raise ParameterError for parameters this engine cannot run (before anything is written)."""
+
     def checkpoint_readable(self, path: Path, params: SimulationParams) -> bool:
         """Whether the checkpoint ``path`` can be resumed from (one cut short by a crash cannot)."""
 

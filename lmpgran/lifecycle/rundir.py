@@ -9,6 +9,8 @@ Layout of ``runs/<run id>/``::
     series.dat         in-situ series as LAMMPS writes it (step L L_net cm_y ke resets)
     series.parquet     the same with a time column, written when the run ends
     profile.dat        in-situ centre counts per row of d x d cells (profile.parquet at the end)
+    structure.dat      in-situ solid structure, if structure_interval > 0 (structure.parquet at the end)
+    solid_profile.dat  in-situ centres and solid centres per row (solid_profile.parquet at the end)
     dump.lammpstrj     trajectory, if dumps were asked for
     restart.<step>.bin restart files (restart.<step>.npz: reference engine); a complete run keeps
                        the latest, at the last multiple of restart_interval
@@ -38,6 +40,9 @@ from lmpgran.model.params import SimulationParams
 #: LAMMPS restart files (.bin) and reference-engine checkpoints (.npz)
 _RESTART = re.compile(r"restart\.(\d+)\.(bin|npz)")
 
+
+#: the in-situ text files a resume cuts back and appends to
+INSITU_TEXT_FILES = ("series.dat", "profile.dat", "structure.dat", "solid_profile.dat")
 
 #: the states status.json may hold
 STATES = ("running", "interrupted", "failed", "complete")
@@ -180,11 +185,11 @@ class RunDirectory:
             path.unlink(missing_ok=True)
 
     def truncate_outputs(self, before_step: int) -> None:
-        """Drop series and profile samples and dump frames at or after ``before_step`` (a resume rewrites them).
+        """Drop in-situ samples and dump frames at or after ``before_step`` (a resume rewrites them).
 
         A torn last line (a crash while writing) goes too; any other unreadable line is refused.
         """
-        for name in ("series.dat", "profile.dat"):
+        for name in INSITU_TEXT_FILES:
             if (self / name).exists():
                 try:
                     insitu.truncate_text_samples(self / name, before_step)
@@ -203,6 +208,14 @@ class RunDirectory:
         """The in-situ row profile (step, y, count, vy): Parquet if written, else the raw file."""
         return self._table("profile.parquet", lambda: insitu.read_profile(self / "profile.dat"))
 
+    def structure(self) -> pd.DataFrame:
+        """The in-situ solid structure (step, n_solid, largest_cluster, mean_psi6): Parquet if written, else the raw file."""
+        return self._table("structure.parquet", lambda: insitu.read_structure(self / "structure.dat"))
+
+    def solid_profile(self) -> pd.DataFrame:
+        """The in-situ solid row profile (step, y, count, solid): Parquet if written, else the raw file."""
+        return self._table("solid_profile.parquet", lambda: insitu.read_solid_profile(self / "solid_profile.dat"))
+
     def _table(self, parquet_name: str, read_text) -> pd.DataFrame:
         """The Parquet table if written, else the raw in-situ file, each read through a checked path."""
         parquet = self / parquet_name
@@ -219,8 +232,10 @@ class RunDirectory:
         return table
 
     def export_outputs(self) -> None:
-        """Write series.parquet (and profile.parquet) from the raw in-situ files."""
+        """Write series.parquet (and profile, structure, solid_profile.parquet) from the raw in-situ files."""
         insitu.read_series(self / "series.dat", self.params().time_step).to_parquet(
             self / "series.parquet", index=False)
-        if (self / "profile.dat").exists():
-            insitu.read_profile(self / "profile.dat").to_parquet(self / "profile.parquet", index=False)
+        for name, read in (("profile", insitu.read_profile), ("structure", insitu.read_structure),
+                           ("solid_profile", insitu.read_solid_profile)):
+            if (self / f"{name}.dat").exists():
+                read(self / f"{name}.dat").to_parquet(self / f"{name}.parquet", index=False)

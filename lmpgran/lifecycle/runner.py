@@ -35,7 +35,7 @@ from lmpgran.errors import RunInterrupted
 from lmpgran.io import insitu
 from lmpgran.lifecycle.engine import ENGINES, Engine, make_engine
 from lmpgran.lifecycle.manifest import build_manifest
-from lmpgran.lifecycle.rundir import RunDirectory
+from lmpgran.lifecycle.rundir import INSITU_TEXT_FILES, RunDirectory
 from lmpgran.model.params import SimulationParams
 
 __all__ = ["ENGINES", "RunResult", "run", "run_directory"]
@@ -43,7 +43,7 @@ __all__ = ["ENGINES", "RunResult", "run", "run_directory"]
 #: checkpoints kept while a run goes on (the latest may be cut short by a crash)
 KEPT_RESTARTS = 2
 #: outputs of an earlier attempt that a fresh start must not append to
-STALE_OUTPUTS = ("series.dat", "profile.dat", "dump.lammpstrj")
+STALE_OUTPUTS = (*INSITU_TEXT_FILES, "dump.lammpstrj")
 #: least time between two status.json updates while running [s]
 STATUS_SECONDS = 1.0
 #: signals that end a run as interrupted
@@ -91,6 +91,7 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
           progress: bool | None) -> RunResult:
     if run_dir.is_complete:
         return RunResult(run_dir, 0.0, 0, already_complete=True)
+    engine.check(params)
     n_atoms = params.n_disks
     with run_dir.lock() as lock_fd:
         if run_dir.is_complete:                 # finished by another process while we waited

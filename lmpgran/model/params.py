@@ -71,6 +71,9 @@ class SimulationParams:
     seed: int = _param(1, "-", "seed of the initial velocities", "int", min_incl=1, max_incl=2**31 - 1)
     bed_layout: str = _param("square", "-", "initial lattice of the bed: " + " or ".join(BED_LAYOUTS), "choice", choices=BED_LAYOUTS)
     initial_velocity: float = _param(0.01, "d/tau", "std of the random initial velocity components", "float", min_incl=0.0)
+    structure_interval: float = _param(0.0, "tau", "interval of the in-situ solid structure (structure.dat, "
+                                       "solid_profile.dat), rounded to a whole number of sample_interval (0: none)",
+                                       "float", min_incl=0.0)
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -89,22 +92,24 @@ class SimulationParams:
                 "dt", self.dt,
                 f"dt <= t_c/{MIN_STEPS_PER_CONTACT} = {t_c / MIN_STEPS_PER_CONTACT:.6g} tau "
                 f"(contact time t_c = {t_c:.6g} tau)")
-        for name in ("sample_interval", "restart_interval", "dump_interval", "profile_interval"):
+        for name in ("sample_interval", "restart_interval", "dump_interval", "profile_interval", "structure_interval"):
             value = getattr(self, name)
             if value and value < self.time_step:
                 raise ParameterError(name, value, f"0 or at least one time step ({self.time_step:.6g} tau)")
         if self.sample_interval > self.run_time:
             raise ParameterError("sample_interval", self.sample_interval, f"<= run_time = {self.run_time}")
         longest = MAX_STEPS * self.time_step
-        for name in ("run_time", "sample_interval", "restart_interval", "dump_interval", "profile_interval"):
+        for name in ("run_time", "sample_interval", "restart_interval", "dump_interval", "profile_interval",
+                     "structure_interval"):
             if getattr(self, name) / self.time_step >= MAX_STEPS + 0.5:      # steps() would round above
                 raise ParameterError(name, getattr(self, name),
                                      f"<= {MAX_STEPS} time steps = {longest:.6g} tau at dt = {self.time_step:.6g} tau "
                                      "(LAMMPS counts the steps of a run and of an output interval in 32 bits)")
-        if self.profile_every > MAX_STEPS:
-            raise ParameterError("profile_interval", self.profile_interval,
-                                 f"<= {MAX_STEPS} time steps = {longest:.6g} tau, once rounded to a whole number "
-                                 f"of sample_interval = {self.sample_interval} tau")
+        for name, every in (("profile_interval", self.profile_every), ("structure_interval", self.structure_every)):
+            if every > MAX_STEPS:
+                raise ParameterError(name, getattr(self, name),
+                                     f"<= {MAX_STEPS} time steps = {longest:.6g} tau, once rounded to a whole number "
+                                     f"of sample_interval = {self.sample_interval} tau")
 
     def _check_disk_count(self) -> None:
         """Refuse a bed of more than max_disks() disks, before any of it is laid out."""
@@ -226,9 +231,21 @@ class SimulationParams:
 
         Each profile sample then has the series' CM_y of the same step beside it.
         """
-        if not self.profile_interval:
+        return self._every_sample(self.profile_interval)
+
+    @property
+    def structure_every(self) -> int:
+        """Steps between in-situ solid-structure samples, a whole number of series samples (0: none) [-].
+
+        Each structure sample then has the series' CM_y of the same step beside it.
+        """
+        return self._every_sample(self.structure_interval)
+
+    def _every_sample(self, interval: float) -> int:
+        """``interval`` [tau] as steps, rounded to a whole number (>= 1) of series samples; 0 for 0."""
+        if not interval:
             return 0
-        return self.sample_every * max(1, round(self.profile_interval / self.sample_interval))
+        return self.sample_every * max(1, round(interval / self.sample_interval))
 
     # ----- serialisation --------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -247,8 +264,18 @@ class SimulationParams:
         }
 
     def canonical_json(self) -> str:
-        """Sorted, type-normalised JSON of the parameters: the input of the run id."""
-        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        """Sorted, type-normalised JSON of the parameters: the input of the run id.
+
+        The rule that keeps run ids stable: a field added after the first schema
+        (:data:`LATER_FIELDS`) is left out while it holds its default, so every parameter set
+        that could be written before the field existed keeps its id.  A new field must be
+        appended to LATER_FIELDS, and its default must mean what runs did before it.
+        """
+        values = self.to_dict()
+        for name in LATER_FIELDS:
+            if values[name] == _DEFAULTS[name]:
+                del values[name]
+        return json.dumps(values, sort_keys=True, separators=(",", ":"))
 
     @property
     def run_id(self) -> str:
@@ -285,6 +312,11 @@ class SimulationParams:
     def replace(self, **changes) -> "SimulationParams":
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
+
+
+#: fields added after the first schema of the run id, left out of canonical_json at their default
+LATER_FIELDS = ("structure_interval",)
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(SimulationParams)}
 
 
 def limit_from_environment(variable: str, default: int, counted: str) -> int:

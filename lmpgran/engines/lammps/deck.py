@@ -15,6 +15,7 @@ from pathlib import Path
 import jinja2
 
 from lmpgran import __version__
+from lmpgran.analysis.structure import CONTACT_TOLERANCE, COHERENCE_THRESHOLD, MIN_ORDERED_CONTACTS
 from lmpgran.errors import ParameterError
 from lmpgran.model.bed import Bed, build_bed, write_data_file
 from lmpgran.model.params import DEFAULT_STEPS_PER_CONTACT, SimulationParams
@@ -60,9 +61,12 @@ def deck_values(params: SimulationParams, plugin_file: str | Path) -> dict[str, 
         "restart_every": params.restart_every, "dump_every": params.dump_every,
         "profile_every": params.profile_every, "profile_top": params.profile_top, "diameter": params.diameter,
         "steps_per_contact": DEFAULT_STEPS_PER_CONTACT,
+        "structure_every": params.structure_every, "contact_distance": (1.0 + CONTACT_TOLERANCE) * params.diameter,
+        "coherence_threshold": COHERENCE_THRESHOLD, "min_ordered_contacts": MIN_ORDERED_CONTACTS,
+        "wall_surface_x": 0.5 * params.width,
     }
     text = {key: _number(value) for key, value in values.items()}
-    for optional in ("dump_every", "profile_every"):      # 0: the block is left out of the deck
+    for optional in ("dump_every", "profile_every", "structure_every"):      # 0: the block is left out of the deck
         text[optional] = text[optional] if values[optional] else ""
     text.update(run_id=params.run_id, version=__version__,
                 plugin_file=safe_path("plugin_file", plugin_file))

@@ -52,6 +52,9 @@ class _LammpsEngine:
             self._plugin_file = plugin.ensure_wheel_plugin()
         return self._plugin_file
 
+    def check(self, params: SimulationParams) -> None:
+        """Every valid parameter set runs in LAMMPS."""
+
     def stage(self, directory: Path, params: SimulationParams, checkpoint: Path | None) -> str:
         """Write the deck (and bed) that starts the run, or the deck that resumes it from ``checkpoint``.
 

@@ -1,4 +1,4 @@
-"""Build and locate the ``fix bottom/reset`` LAMMPS plugin.
+"""Build and locate lmpgran's LAMMPS plugin: ``fix bottom/reset`` and ``compute solid/atom``.
 
 The C++ source ships inside the package (``lmpgran/engines/lammps/plugin_src``, GPL-2.0-or-later
 like LAMMPS).  Against the PyPI wheel it is compiled on first use and cached
@@ -23,8 +23,8 @@ from lmpgran.errors import PluginBuildError
 
 #: file name ending in 'plugin.so' so that LAMMPS_PLUGIN_PATH auto-loads it
 PLUGIN_FILE = "bottomresetplugin.so"
-SOURCES = ("fix_bottom_reset.cpp", "bottom_reset_plugin.cpp")
-HEADERS = ("fix_bottom_reset.h",)
+SOURCES = ("fix_bottom_reset.cpp", "compute_solid_atom.cpp", "bottom_reset_plugin.cpp")
+HEADERS = ("fix_bottom_reset.h", "compute_solid_atom.h")
 
 
 def source_dir() -> Path:

@@ -17,6 +17,7 @@ import numpy as np
 
 from lmpgran import __version__
 from lmpgran.engines.reference import simulator
+from lmpgran.errors import ParameterError
 from lmpgran.engines.reference.simulator import ReferenceState
 from lmpgran.io import dumps, insitu
 from lmpgran.model.bed import build_bed, write_data_file
@@ -42,6 +43,14 @@ class ReferenceEngine:
         self.directory_suffix = "-reference" + ("" if coulomb_cap is None else f"-xmu{coulomb_cap:g}")
         self._state: ReferenceState | None = None
         self._checked: tuple[Path, ReferenceState] | None = None
+
+    def check(self, params: SimulationParams) -> None:
+        """Refuse the in-situ solid structure: it is measured by the LAMMPS plugin's compute solid/atom."""
+        if params.structure_interval:
+            raise ParameterError("structure_interval", params.structure_interval,
+                                 "0 with the reference engine (the in-situ solid structure is LAMMPS's, by the "
+                                 "plugin's compute solid/atom; for the reference engine set dump_interval and let "
+                                 "lmpgran analyze measure it from the dump)")
 
     def checkpoint_readable(self, path: Path, params: SimulationParams) -> bool:
         """Whether ``path`` loads as a checkpoint of ``params`` (kept for :meth:`stage`)."""
