@@ -26,6 +26,16 @@ clip(2 phi - 1, 0, 1), to compare with the close-packed level
 (NaN) when h = 0.  A run **has a flat region** when h >= ``MIN_FLAT_LENGTH`` (one
 close-packed row): the threshold only decides the yes/no flag, h itself is reported as is.
 
+**In situ.**  A run with ``structure_interval`` > 0 has the same test measured by LAMMPS
+(``structure.dat``, ``solid_profile.dat``: :mod:`lmpgran.io.insitu`); :func:`insitu_structure`
+makes the same summary from them without positions.  Per sample it has only each d x d row's
+centres and solid centres, so phi(u) there is, of the disks whose centre is in the row that
+holds height u + y_CM, the fraction that are solid: a d-wide window like the post-hoc one, but
+on the row lattice instead of centred on u.  Rows are shifted by the y_CM of the same sample
+(the series' cm_y) and averaged exactly over the bins, as the packing profile's rows are
+(:meth:`lmpgran.analysis.packing.PackingProfile.from_row_counts`).  h comes from phi by the
+same integral, :func:`flat_length`.
+
 Units: lengths [d], densities [1/d^2], fractions and cell counts [-].
 """
 
@@ -36,6 +46,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
+import pandas as pd
 
 from lmpgran.analysis.structure import (
     FrameStructure,
@@ -131,6 +142,22 @@ class _BinSums:
         return out
 
 
+def flat_length(solid: np.ndarray, total: np.ndarray, bin_width: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """phi, its weights clip(2 phi - 1, 0, 1) and the flat-region length h on bins of ``bin_width`` [d].
+
+    ``solid`` and ``total`` are the solid and all disks crossing each bin, summed over snapshots;
+    phi = solid / total (NaN where total = 0, weight 0 there), h = Sum weight x bin_width [d].
+    """
+    with np.errstate(invalid="ignore", divide="ignore"):
+        phi = np.where(total > 0, solid / total, np.nan)
+    weight = np.clip(2.0 * np.nan_to_num(phi) - 1.0, 0.0, 1.0)
+    return phi, weight, float(weight.sum() * bin_width)
+
+
+def _plateau_level(weight: np.ndarray, cell_profile: np.ndarray, h: float) -> float:
+    return float((weight * cell_profile).sum() / weight.sum()) if h > 0 else math.nan
+
+
 class StructureSeries:
     """Snapshots analysed one by one, their structure accumulated into a :class:`StructureSummary`.
 
@@ -204,11 +231,8 @@ class StructureSeries:
         first = min(x.first for x in sums)
         n_bins = max(x.first + len(x.values) for x in sums) - first
         solid_centres, crossing_all, crossing_solid, cells = (x.on(first, n_bins) for x in sums)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            phi = np.where(crossing_all > 0, crossing_solid / crossing_all, np.nan)
-        weight = np.clip(2.0 * np.nan_to_num(phi) - 1.0, 0.0, 1.0)
+        phi, weight, h = flat_length(crossing_solid, crossing_all, self.bin_width)
         cell_profile = cells / n
-        h = float(weight.sum() * self.bin_width)
         fraction = np.array(self._solid_fraction)
         error = batch_means_error(fraction)[0] if n >= 2 * MIN_BLOCKS else math.nan
         return StructureSummary(
@@ -217,7 +241,7 @@ class StructureSeries:
             offset=(first + np.arange(n_bins)) * self.bin_width,
             solid_density=solid_centres / (n * self.bin_width * self.width),
             solid_row_fraction=phi, cell_profile=cell_profile, h=h,
-            plateau_level=float((weight * cell_profile).sum() / weight.sum()) if h > 0 else math.nan,
+            plateau_level=_plateau_level(weight, cell_profile, h),
             close_packed_level=close_packed_line_density(self.width, self.diameter) * self.diameter ** 2 / self.width,
             profile_maximum=float(cell_profile.max()), diameter=self.diameter)
 
@@ -231,3 +255,85 @@ def analyse_snapshots(snapshots: Iterable, width: float, **settings) -> Structur
     for snapshot in snapshots:
         series.add(snapshot.positions if isinstance(snapshot, Frame) else snapshot)
     return series.summary()
+
+
+def _rows_on_bins(rows: np.ndarray, values: np.ndarray, y_cm: float, diameter: float,
+                  bin_width: float) -> tuple[int, np.ndarray]:
+    """(first bin, bin means) of the step function ``values`` on rows [j d, (j + 1) d), shifted by -y_cm.
+
+    ``rows`` are consecutive row numbers j (ascending); each bin of u holds the exact mean of the
+    step function over the bin, as the packing profile's rows are averaged.
+    """
+    d, w = diameter, bin_width
+    edges = (rows[0] + np.arange(len(rows) + 1)) * d - y_cm
+    integral = np.concatenate([[0.0], np.cumsum(values * d)])
+    m0 = int(math.floor(edges[0] / w + 0.5))
+    m1 = int(math.floor(edges[-1] / w + 0.5))
+    bin_edges = (m0 - 0.5 + np.arange(m1 - m0 + 2)) * w
+    return m0, np.diff(np.interp(bin_edges, edges, integral)) / w
+
+
+def insitu_structure(structure: pd.DataFrame, solid_profile: pd.DataFrame, series: pd.DataFrame, width: float, *,
+                     n_disks: int, diameter: float = 1.0, bin_width: float = 0.1) -> StructureSummary:
+    """:class:`StructureSummary` of a run's in-situ solid structure (see the module's notes).
+
+    Parameters
+    ----------
+    structure : pandas.DataFrame
+        ``RunDirectory.structure()``: step, n_solid, largest_cluster (the samples analysed).
+    solid_profile : pandas.DataFrame
+        ``RunDirectory.solid_profile()``: step, y (row centre [d]), count, solid; rows of the
+        samples of ``structure`` (others are ignored).
+    series : pandas.DataFrame
+        ``RunDirectory.series()``: step, cm_y [d] at every sample step of ``structure``.
+    width : float
+        Pipe width a [d].
+    n_disks : int
+        Disks of the run (the solid fraction's denominator).
+    diameter, bin_width : float
+        Row height d and bins of u = y - y_CM, 0 < bin_width <= d [d].
+    """
+    a, d = check_pipe(width, diameter)
+    w = check_bin_width(bin_width, d)
+    for name, table, needed in (("structure", structure, {"step", "n_solid", "largest_cluster"}),
+                                ("solid_profile", solid_profile, {"step", "y", "count", "solid"}),
+                                ("series", series, {"step", "cm_y"})):
+        if not needed <= set(table.columns):
+            raise ParameterError(name, f"DataFrame with columns {list(table.columns)}",
+                                 "a DataFrame with columns " + ", ".join(sorted(needed)))
+    if structure.empty:
+        raise ParameterError("structure", "no samples", "at least one structure sample in the analysed window")
+    if not (isinstance(n_disks, (int, np.integer)) and n_disks >= 1):
+        raise ParameterError("n_disks", n_disks, "a whole number >= 1")
+    steps = structure["step"].to_numpy()
+    cm = series.drop_duplicates("step", keep="last").set_index("step")["cm_y"].reindex(steps)
+    rows_by_step = dict(tuple(solid_profile[solid_profile["step"].isin(steps)].groupby("step")))
+    missing = [s for s in steps if s not in rows_by_step or math.isnan(cm.loc[s])]
+    if missing:
+        raise ParameterError("solid_profile", f"no rows or no cm_y at steps {missing[:5]}",
+                             "a solid profile and a series sampled at every step of the structure")
+    solid_sums, total_sums, cell_sums = _BinSums(), _BinSums(), _BinSums()
+    for step in steps:
+        table = rows_by_step[step]
+        row = np.rint(table["y"].to_numpy(np.float64) / d - 0.5).astype(np.int64)
+        rows = np.arange(row.min(), row.max() + 1)
+        total, solid = np.zeros(len(rows)), np.zeros(len(rows))
+        np.add.at(total, row - rows[0], table["count"].to_numpy(np.float64))
+        np.add.at(solid, row - rows[0], table["solid"].to_numpy(np.float64))
+        for sums, values in ((total_sums, total), (solid_sums, solid), (cell_sums, total / (a / d))):
+            sums.add(*_rows_on_bins(rows, values, float(cm.loc[step]), d, w))
+    n = len(steps)
+    first = min(x.first for x in (solid_sums, total_sums, cell_sums))
+    n_bins = max(x.first + len(x.values) for x in (solid_sums, total_sums, cell_sums)) - first
+    solid, total, cells = (x.on(first, n_bins) for x in (solid_sums, total_sums, cell_sums))
+    phi, weight, h = flat_length(solid, total, w)
+    cell_profile = cells / n
+    fraction = structure["n_solid"].to_numpy(np.float64) / n_disks
+    error = batch_means_error(fraction)[0] if n >= 2 * MIN_BLOCKS else math.nan
+    return StructureSummary(
+        solid_fraction=fraction, largest_cluster=structure["largest_cluster"].to_numpy(),
+        y_cm=cm.to_numpy(np.float64), solid_fraction_mean=float(fraction.mean()), solid_fraction_error=error,
+        offset=(first + np.arange(n_bins)) * w, solid_density=solid / (n * d * a), solid_row_fraction=phi,
+        cell_profile=cell_profile, h=h, plateau_level=_plateau_level(weight, cell_profile, h),
+        close_packed_level=close_packed_line_density(a, d) * d ** 2 / a,
+        profile_maximum=float(cell_profile.max()), diameter=d)

@@ -8,8 +8,10 @@ run, unless a discard time is given), runs the analyses on what is left, and wri
 ``solid_structure.parquet`` and one PNG per analysis.  The key is a hash of
 :class:`AnalysisSettings`, so analyses with other settings sit beside each other;
 ``<run>/analysis/index.json`` lists every key with its settings and names the latest.  The
-packing profile is the in-situ one when the run has one, else the dump's; the solid structure
-(:mod:`lmpgran.analysis.flat_region`) needs the dump's frames in the analysed window.
+packing profile is the in-situ one when the run has one, else the dump's; so is the solid structure
+(:mod:`lmpgran.analysis.flat_region`): the in-situ structure.dat and solid_profile.dat when the run
+has them (``structure_interval`` > 0), else the dump's frames in the analysed window
+(``structure_source`` in the summary says which).
 
 Nothing here runs a simulation: e' (for e'b') is an input, which callers take from
 :func:`lmpgran.engines.lammps.restitution.cached_inelasticity`.
@@ -32,7 +34,7 @@ import pandas as pd
 from lmpgran.analysis import plots
 from lmpgran.analysis.base import check_setting, is_number
 from lmpgran.analysis.dimension_state import classify_state
-from lmpgran.analysis.flat_region import StructureSummary, analyse_snapshots
+from lmpgran.analysis.flat_region import StructureSummary, analyse_snapshots, insitu_structure
 from lmpgran.analysis.order_parameter import (
     DEFAULT_DEFINITION,
     DEFINITIONS,
@@ -52,22 +54,25 @@ MIN_DISCARD = 0.1
 #: the directory of a run holding its analyses, and the files in it and in each analysis
 ANALYSIS_DIR, INDEX_FILE, SETTINGS_FILE, SUMMARY_FILE = "analysis", "index.json", "settings.json", "summary.json"
 #: the run's files an analysis reads; a stored analysis older than any of them is made again
-INPUT_FILES = ("params.json", "series.dat", "series.parquet", "profile.dat", "profile.parquet", "dump.lammpstrj")
+INPUT_FILES = ("params.json", "series.dat", "series.parquet", "profile.dat", "profile.parquet", "structure.dat",
+               "structure.parquet", "solid_profile.dat", "solid_profile.parquet", "dump.lammpstrj")
 #: hex digits of the settings hash naming an analysis directory
 KEY_LENGTH = 12
 #: why the packing profile's fields are None when a run has no profile
 NO_PROFILE = "the run has neither profile.dat nor dump.lammpstrj"
 #: why the solid structure's fields are None when a run has no dump, or none in the window
-NO_DUMP = "the run has no dump.lammpstrj (set dump_interval): the solid structure needs snapshots"
+NO_DUMP = ("the run has neither structure.dat nor dump.lammpstrj (set structure_interval or dump_interval): the "
+           "solid structure needs in-situ samples or snapshots")
 NO_FRAME_IN_WINDOW = "the dump has no frame in the analysed window"
+NO_SAMPLE_IN_WINDOW = "structure.dat has no sample in the analysed window"
 #: the summary's fields of the solid structure
-STRUCTURE_FIELDS = ("n_structure_frames", "solid_fraction", "solid_fraction_error", "largest_solid_cluster", "h",
+STRUCTURE_FIELDS = ("structure_source", "n_structure_frames", "solid_fraction", "solid_fraction_error", "largest_solid_cluster", "h",
                     "flat_region", "plateau_level", "close_packed_level")
 #: why a field of a made analysis is None, where it is not said at the analysis
 UNDEFINED = {
     "sigma": "no steep edge with an inflection point on both sides of the profile's maximum",
     "sigma_error": "no bootstrap: n_bootstrap = 0, or fewer than two blocks of profile frames",
-    "solid_fraction_error": "fewer than 16 dump frames in the analysed window (batch means need 8 blocks of 2)",
+    "solid_fraction_error": "fewer than 16 structure samples in the analysed window (batch means need 8 blocks of 2)",
     "plateau_level": "no flat region (h = 0): the d x d profile has no plateau to average",
     "alpha_interval": "no bootstrap: n_bootstrap = 0, or fewer than two blocks of samples",
     "dwell_low_mean": "no complete dwell in the low state",
@@ -168,8 +173,19 @@ def _packing(run_dir: RunDirectory, params, window: pd.DataFrame, n_bootstrap: i
     return None, None
 
 
-def _structure(run_dir: RunDirectory, params, first_step: int) -> tuple[StructureSummary | None, str | None]:
-    """(solid structure of the dump's frames from ``first_step`` on, None) or (None, why not)."""
+def _structure(run_dir: RunDirectory, params, window: pd.DataFrame) -> tuple[StructureSummary | None, str]:
+    """(solid structure from the window's first step on, its source 'in-situ' or 'dump') or (None, why not).
+
+    In situ when the run has structure.dat (shifted by the window's cm_y), else from the dump's frames.
+    """
+    first_step = int(window["step"].iloc[0])
+    if (run_dir / "structure.dat").exists():
+        samples = run_dir.structure()
+        samples = samples[samples["step"] >= first_step]
+        if samples.empty:
+            return None, NO_SAMPLE_IN_WINDOW
+        return insitu_structure(samples, run_dir.solid_profile(), window, params.width, n_disks=params.n_disks,
+                                diameter=params.diameter), "in-situ"
     dump = run_dir / "dump.lammpstrj"
     if not dump.exists():
         return None, NO_DUMP
@@ -177,7 +193,7 @@ def _structure(run_dir: RunDirectory, params, first_step: int) -> tuple[Structur
     first = next(frames, None)
     if first is None:
         return None, NO_FRAME_IN_WINDOW
-    return analyse_snapshots(itertools.chain([first], frames), params.width, diameter=params.diameter), None
+    return analyse_snapshots(itertools.chain([first], frames), params.width, diameter=params.diameter), "dump"
 
 
 def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard: float | None = None,
@@ -202,7 +218,7 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     order = distribution_of_L(samples.L, tau_int=samples.tau_int, density=density, n_bootstrap=settings.n_bootstrap)
     state = classify_state(samples.time, samples.L, tau_int=samples.tau_int, density=density)
     packing, profile_source = _packing(run_dir, params, window, settings.n_bootstrap)
-    structure, no_structure = _structure(run_dir, params, int(window["step"].iloc[0]))
+    structure, structure_source = _structure(run_dir, params, window)
 
     not_computed = {}
     summary = {
@@ -227,7 +243,7 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     figures = {"p_of_L": plots.plot_order_parameter(order, out / "p_of_L.png", settings.definition),
                "L_time": plots.plot_state(window, state, SERIES_COLUMN[settings.definition], out / "L_time.png")}
     if structure is not None:
-        summary.update(n_structure_frames=len(structure.solid_fraction),
+        summary.update(structure_source=structure_source, n_structure_frames=len(structure.solid_fraction),
                        solid_fraction=structure.solid_fraction_mean,
                        solid_fraction_error=_number(structure.solid_fraction_error),
                        largest_solid_cluster=float(structure.largest_cluster.mean()), h=structure.h,
@@ -239,7 +255,7 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
         figures["solid_structure"] = plots.plot_solid_structure(structure, out / "solid_structure.png")
     else:
         for name in STRUCTURE_FIELDS:
-            summary[name], not_computed[name] = None, no_structure
+            summary[name], not_computed[name] = None, structure_source
     sigma = math.nan
     if packing is not None:
         cells = packing.results.cells
@@ -329,7 +345,8 @@ def format_summary(summary: dict) -> str:
                      f"sigma = {_pm(summary['sigma'], summary['sigma_error'], '.2f')} d "
                      f"(smoothing {summary['smoothing']:g} d), sigma'/b' = {_fmt(summary['sigma_over_b'], '.3f')}")
     if summary["solid_fraction"] is not None:
-        lines.append(f"solid structure ({summary['n_structure_frames']} dump frames): solid fraction "
+        source = "in-situ samples" if summary["structure_source"] == "in-situ" else "dump frames"
+        lines.append(f"solid structure ({summary['n_structure_frames']} {source}): solid fraction "
                      f"{_pm(summary['solid_fraction'], summary['solid_fraction_error'], '.3f')}, largest solid "
                      f"cluster {summary['largest_solid_cluster']:.1f} disks; h = {summary['h']:.2f} d "
                      f"({'a flat region' if summary['flat_region'] else 'no flat region'}), "

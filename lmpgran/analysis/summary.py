@@ -17,7 +17,8 @@ from dataclasses import dataclass
 #: 2: analysis/<settings key>/ per settings, e' an input, every field always present
 #: 3: h and the flat region from the solid structure of the dump (flat_region.py); solid fraction,
 #:    largest solid cluster, plateau and close-packed levels added; the profile-shape h and h_error gone
-SCHEMA_VERSION = 3
+#: 4: structure_source; the solid structure from the in-situ structure.dat when a run has it
+SCHEMA_VERSION = 4
 
 
 @dataclass(frozen=True)
@@ -74,14 +75,18 @@ FIELDS: tuple[SummaryField, ...] = (
     SummaryField("sigma", "d", "cluster length: distance of the d x d profile's inflection points", "number"),
     SummaryField("sigma_error", "d", "bootstrap standard error of sigma", "number"),
     SummaryField("smoothing", "d", "Gaussian smoothing of the profile before sigma", "detail"),
-    SummaryField("n_structure_frames", "-", "dump frames of the window whose solid structure was measured", "detail"),
+    SummaryField("structure_source", "-", "'in-situ' (structure.dat, solid_profile.dat: LAMMPS's compute solid/atom) "
+                 "or 'dump' (dump.lammpstrj through structure.py); None: neither", "text"),
+    SummaryField("n_structure_frames", "-", "in-situ samples or dump frames of the window whose solid structure was "
+                 "measured", "detail"),
     SummaryField("solid_fraction", "-", "time mean of the fraction of solid disks (structure.py: >= 3 contacts "
                  "coherent in psi6 or psi4)", "number"),
     SummaryField("solid_fraction_error", "-", "batch-means standard error of solid_fraction", "number"),
     SummaryField("largest_solid_cluster", "-", "time mean of the disks in the largest cluster of touching solid "
                  "disks", "number"),
     SummaryField("h", "d", "flat-region length: integral of clip(2 phi - 1, 0, 1) over y - y_CM, phi the "
-                 "time-averaged solid fraction of the disks crossing each height (flat_region.py); 0 without solid",
+                 "time-averaged solid fraction of the disks crossing each height (in situ: of the d x d row holding "
+                 "it; flat_region.py); 0 without solid",
                  "number"),
     SummaryField("flat_region", "-", "true when h >= MIN_FLAT_LENGTH = 1 d (one close-packed row)", "number"),
     SummaryField("plateau_level", "-", "d x d profile averaged over the flat region (weights clip(2 phi - 1, 0, 1)); "
