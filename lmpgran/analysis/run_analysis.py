@@ -34,7 +34,11 @@ import pandas as pd
 from lmpgran.analysis import plots
 from lmpgran.analysis.base import check_setting, is_number
 from lmpgran.analysis.dimension_state import classify_state
-from lmpgran.analysis.flat_region import StructureSummary, analyse_snapshots, insitu_structure
+from lmpgran.analysis.flat_region import (
+    StructureSummary,
+    analyse_snapshots,
+    insitu_structure,
+)
 from lmpgran.analysis.order_parameter import (
     DEFAULT_DEFINITION,
     DEFINITIONS,

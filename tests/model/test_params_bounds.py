@@ -109,3 +109,22 @@ def test_long_values_are_cut_in_messages():
         SimulationParams(width=10**400)
     message = str(refused.value)
     assert "...<401 characters>" in message and len(message) < 200
+
+
+def test_run_ids_of_earlier_parameter_sets_are_kept():
+    """Ids taken from the code before structure_interval existed (commit fb5faa2): a field added later
+    is left out of the canonical JSON at its default."""
+    assert SimulationParams().run_id == "9cfea0b24c3fed00"
+    assert SimulationParams(width=12.0, eta=0.38, gravity=0.003, run_time=2000.0).run_id == "fa0a33ac95f02545"
+    assert "structure_interval" not in SimulationParams().canonical_json()
+    assert SimulationParams(structure_interval=1.0).run_id != SimulationParams().run_id
+
+
+def test_structure_interval_is_a_whole_number_of_samples():
+    params = SimulationParams(sample_interval=0.5, structure_interval=1.2)
+    assert params.structure_every == 2 * params.sample_every
+    assert SimulationParams().structure_every == 0
+    with pytest.raises(ParameterError, match="structure_interval"):
+        SimulationParams(structure_interval=-1.0)
+    with pytest.raises(ParameterError, match="structure_interval"):
+        SimulationParams(structure_interval=1e-9)

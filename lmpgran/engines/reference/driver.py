@@ -17,8 +17,8 @@ import numpy as np
 
 from lmpgran import __version__
 from lmpgran.engines.reference import simulator
-from lmpgran.errors import ParameterError
 from lmpgran.engines.reference.simulator import ReferenceState
+from lmpgran.errors import ParameterError
 from lmpgran.io import dumps, insitu
 from lmpgran.model.bed import build_bed, write_data_file
 from lmpgran.model.params import SimulationParams

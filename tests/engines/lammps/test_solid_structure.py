@@ -203,3 +203,20 @@ def test_resumed_run_appends_the_structure_and_analyze_uses_it(tmp_path, monkeyp
     assert summary["n_structure_frames"] == len(window)
     assert summary["solid_fraction"] == pytest.approx(window["n_solid"].mean() / params.n_disks, rel=1e-12)
     assert summary["largest_solid_cluster"] == pytest.approx(window["largest_cluster"].mean(), rel=1e-12)
+
+
+@pytest.mark.mpi
+def test_two_ranks_give_the_same_structure_series(tmp_path):
+    """mpirun -np 2 lmp (1 x 2 ranks: the tall box is cut across the bed, so contacts, psi and clusters
+    cross ranks through the ghosts): the structure samples of the first tau equal one rank's exactly,
+    before chaos separates the two runs (the series agree to 1e-6 there, test_runner)."""
+    params = SOLID.replace(run_time=1.0, sample_interval=0.05, structure_interval=0.05, dump_interval=0.0)
+    two = runner.run(params, tmp_path / "np2", engine="lmp", n_procs=2, progress=False).run_dir
+    one = runner.run(params, tmp_path / "np1", progress=False).run_dir
+    assert "1 by 2 by 1 MPI processor grid" in (two / "log.lammps").read_text()
+    a, b = one.structure(), two.structure()
+    assert len(a) == params.n_steps // params.structure_every + 1 and a["n_solid"].nunique() > 3           # the lattice is melting: the series moves
+    np.testing.assert_array_equal(a[["step", "n_solid", "largest_cluster"]], b[["step", "n_solid", "largest_cluster"]])
+    np.testing.assert_allclose(a["mean_psi6"], b["mean_psi6"], rtol=1e-9)
+    pa, pb = one.solid_profile(), two.solid_profile()
+    np.testing.assert_array_equal(pa[["step", "count", "solid"]], pb[["step", "count", "solid"]])

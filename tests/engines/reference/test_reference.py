@@ -268,3 +268,13 @@ def test_lammps_order_verlet_is_symplectic_euler_on_half_step_velocities():
     np.testing.assert_allclose(euler.positions, verlet.positions, rtol=0.0, atol=1e-12)
     np.testing.assert_allclose(euler.velocities, verlet.velocities - 0.5 * params.time_step * verlet.forces,
                                rtol=0.0, atol=1e-9)
+
+
+def test_reference_engine_refuses_the_insitu_structure(tmp_path):
+    """The solid structure in situ is the LAMMPS plugin's: refused before any file is written."""
+    from lmpgran.errors import ParameterError
+    from lmpgran.lifecycle import runner
+    params = SimulationParams(width=9.0, bed_height=2.0, run_time=1.0, structure_interval=0.5)
+    with pytest.raises(ParameterError, match="structure_interval.*reference engine"):
+        runner.run(params, tmp_path, engine="reference", progress=False)
+    assert not any(tmp_path.iterdir())
