@@ -111,7 +111,7 @@ def test_insitu_summary_matches_post_hoc_on_the_runs_dump(solid_run):
     d/2, so |h_insitu - h_posthoc| <= d.  The first 10 samples (the initial lattice melting)
     have a flat region (h ~ 2-10 d), the whole run none.
     """
-    directory, steps, frames = solid_run
+    directory, _, _ = solid_run
     series = insitu.read_series(directory / "series.dat", SOLID.time_step)
     structure = insitu.read_structure(directory / "structure.dat")
     profile = insitu.read_solid_profile(directory / "solid_profile.dat")
@@ -143,7 +143,7 @@ def test_psi6_matches_lammps_hexorder(solid_run, plugin_file, tmp_path):
     """
     from lammps import LMP_STYLE_ATOM, LMP_TYPE_ARRAY, LMP_TYPE_VECTOR
 
-    directory, steps, frames = solid_run
+    _, _, frames = solid_run
     most = 6
     compared = np.zeros(most + 1, dtype=int)
     for frame in frames[::30]:
