@@ -109,7 +109,8 @@ def test_export_layout_and_missing_points_before_submission(tmp_path):
         assert (point / deck.DECK_NAME).read_text() == deck.render_deck(params, slurm.DECK_PLUGIN_PATH)
         assert (point / "bed.data").exists() and (point / "params.json").exists()
     assert sorted(p.name for p in (directory / "plugin").iterdir()) == [
-        "CMakeLists.txt", "bottom_reset_plugin.cpp", "build_plugin.sh", "fix_bottom_reset.cpp", "fix_bottom_reset.h"]
+        "CMakeLists.txt", "bottom_reset_plugin.cpp", "build_plugin.sh", "compute_solid_atom.cpp", "compute_solid_atom.h",
+        "fix_bottom_reset.cpp", "fix_bottom_reset.h"]
     summary = slurm.collect(directory)
     assert summary["status"].tolist() == ["missing", "missing"] and summary["cm_y_mean"].isna().all()
 
