@@ -479,8 +479,9 @@ def _transition(args) -> int:
     def show(p: transition.TransitionPoint) -> None:
         print(f"  eta = {p.eta:.4g}: g = {p.gravity:.4g} (CM {p.cm:.1f} d{'' if p.calibrated else ', NOT calibrated'}), "
               f"e'b' = {p.eb:.3f}, solid fraction {p.solid_fraction:.3f} +- {p.solid_fraction_error:.3f}, "
-              f"h = {p.h:.2f} d, d x d plateau {p.plateau_level:.3f} (close-packed {p.close_packed_level:.3f}): "
-              f"{'flat region' if p.flat else 'no flat region'}")
+              f"h = {p.h:.2f} d, d x d plateau {p.plateau_level:.3f} (close-packed {p.close_packed_level:.3f}) "
+              f"from {p.window_start:.0f} tau: {'flat region' if p.flat else 'no flat region'}"
+              + ("" if p.stationary else " (NOT stationary: the window's halves differ)"))
 
     search = transition.locate_transition(
         base, args.eta_low, args.eta_high, target, args.rel_tolerance, args.max_points, args.workers,
@@ -490,8 +491,9 @@ def _transition(args) -> int:
     (low, high), (eb_low, eb_high) = search.eta_bracket, search.eb_bracket
     print(f"eta* in ({low:.4g}, {high:.4g}] 1/tau, (e'b')* in ({eb_low:.4g}, {eb_high:.4g}]"
           + ("" if search.monotonic else "; NOT monotonic: flat and non-flat points interleave")
+          + ("" if search.settled else "; NOT settled: an end of the bracket is not stationary (longer --average-time)")
           + ("" if search.converged else "; bracket wider than --rel-tolerance") + f"; {path}")
-    return 0 if search.converged and search.monotonic else 1
+    return 0 if search.converged and search.monotonic and search.settled else 1
 
 
 def _crosscheck(args) -> int:

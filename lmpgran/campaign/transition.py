@@ -6,9 +6,15 @@ for any (b, k, a) the way the paper sets each point up:
 
 1. **one point** (:func:`measure_point`): g calibrated so that the narrow pipe's steady CM is
    ``target_cm`` (the paper: 60 d at b = 30 d, i.e. CM = 2b), then one run of that pipe at that
-   g with a dump every ``dump_interval``, whose snapshots after ``transient_time`` give the solid
-   structure (:mod:`lmpgran.analysis.flat_region`): the mean solid fraction and the flat-region
-   length h.  A point **has a flat region** when h >= MIN_FLAT_LENGTH
+   g with a dump every ``dump_interval``, whose snapshots give the solid structure
+   (:mod:`lmpgran.analysis.flat_region`): the mean solid fraction and the flat-region length h.
+   The solid grows slowly from the melted start bed: at a = 9 d, k = 8000 its fraction reaches
+   its plateau 2500-4000 tau into the run (b = 20-30 d, measured), so ``transient_time`` is only
+   the least time left out: the window starts where the MSER-5 rule ends the transient of the
+   per-snapshot solid fraction (:func:`lmpgran.analysis.timeseries.steady_mean`, at most half
+   the snapshots cut), and a point whose two window halves differ by more than 3 combined
+   errors is marked not stationary (a solid still growing, or switching on and off).  A point
+   **has a flat region** when h >= MIN_FLAT_LENGTH
    (:data:`lmpgran.analysis.flat_region.MIN_FLAT_LENGTH`, one close-packed row);
 2. **the search** (:func:`locate_transition`): from a bracket [eta_low, eta_high] (widened by
    factors of 2 until its ends differ), k-section in log eta: each round measures ``workers``
@@ -17,7 +23,8 @@ for any (b, k, a) the way the paper sets each point up:
 
 (e'b')* is then bracketed by e'b' of the two ends, with e' measured in LAMMPS at the run's dt
 (:func:`lmpgran.engines.lammps.restitution.cached_inelasticity`).  A bracket whose flat and
-non-flat points interleave in eta is reported as not monotonic.
+non-flat points interleave in eta is reported as not monotonic, and one with an end that is
+not stationary as not settled: a longer ``average_time`` would settle it.
 
 Units: eta [1/tau], g [d/tau^2], lengths [d].
 """
@@ -65,6 +72,8 @@ class TransitionPoint:
     close_packed_level: float     # the d x d profile of a close-packed pipe [-]
     profile_maximum: float        # maximum of the d x d profile [-]
     flat: bool                    # h >= flat_region.MIN_FLAT_LENGTH d
+    window_start: float           # start of the averaged snapshots: transient_time or the MSER-5 cut [tau]
+    stationary: bool              # the solid fraction of the window's two halves agrees within 3 errors
     run_id: str                   # the measured run
 
 
@@ -78,6 +87,7 @@ class TransitionSearch:
     eta_bracket: tuple[float, float]      # largest eta without, smallest with a flat region [1/tau]
     eb_bracket: tuple[float, float]       # e'b' at those two etas [-]
     monotonic: bool               # no flat point below a non-flat one
+    settled: bool                 # both ends of the bracket are stationary
     converged: bool               # the bracket reached rel_tolerance
 
     def to_json(self) -> dict:
@@ -119,7 +129,6 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
     ``transient_time`` + ``average_time`` [tau], so a longer measurement reuses them.  Probes go to
     ``<runs_root>/calibration``, the measured run to ``runs_root``; both are cached by run id.
     """
-    from lmpgran.analysis.flat_region import analyse_snapshots  # freud: only where structure is measured
     from lmpgran.engines.lammps.restitution import cached_inelasticity
     from lmpgran.io.dumps import iter_frames
 
@@ -130,8 +139,8 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
     params = point_params(at_eta, found.gravity, transient_time + average_time, dump_interval)
     run_dir = runner.run(params, runs_root, progress=False).run_dir
     first_step = params.steps(transient_time)
-    frames = (frame for frame in iter_frames(run_dir / "dump.lammpstrj") if frame.step >= first_step)
-    structure = analyse_snapshots(frames, params.width, diameter=params.diameter)
+    frames = [frame for frame in iter_frames(run_dir / "dump.lammpstrj") if frame.step >= first_step]
+    structure, cut, stationary = steady_structure(frames, params.width, params.diameter)
     inelasticity = cached_inelasticity(params)
     b = params.bed_height / params.diameter
     return TransitionPoint(
@@ -140,7 +149,30 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
         solid_fraction_error=structure.solid_fraction_error, h=structure.h,
         h_over_b2=structure.h / (params.diameter * b * b), plateau_level=structure.plateau_level,
         close_packed_level=structure.close_packed_level, profile_maximum=structure.profile_maximum,
-        flat=structure.flat_region, run_id=params.run_id)
+        flat=structure.flat_region, window_start=frames[cut].step * params.time_step,
+        stationary=stationary, run_id=params.run_id)
+
+
+def steady_structure(frames: list, width: float, diameter: float = 1.0):
+    """(StructureSummary, snapshots cut as transient, stationary) of the snapshots after the least transient.
+
+    The MSER-5 rule on the per-snapshot solid fraction ends the transient (at most half the
+    snapshots cut); the summary is of the snapshots after it.  ``stationary``: the two halves
+    of what is kept agree within 3 combined batch-means errors; with fewer than 4 x MIN_BLOCKS
+    snapshots nothing is cut and the point cannot be called stationary.  ``width``, ``diameter`` [d].
+    """
+    from lmpgran.analysis.flat_region import (
+        analyse_snapshots,  # freud: only where structure is measured
+    )
+    from lmpgran.analysis.timeseries import MIN_BLOCKS, steady_mean
+
+    structure = analyse_snapshots(frames, width, diameter=diameter)
+    if len(frames) < 4 * MIN_BLOCKS:
+        return structure, 0, False
+    steady = steady_mean(structure.solid_fraction)
+    if steady.truncation:
+        structure = analyse_snapshots(frames[steady.truncation:], width, diameter=diameter)
+    return structure, steady.truncation, steady.halves_agree
 
 
 def _measure(args) -> TransitionPoint:           # a worker process: one point
@@ -247,8 +279,10 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, t
     by_eta = {p.eta: p for p in points}
     eb = (by_eta[low].eb if low in by_eta else 0.0, by_eta[high].eb if high in by_eta else math.inf)
     converged = 0 < low and math.isfinite(high) and high / low <= 1 + rel_tolerance
+    settled = all(by_eta[e].stationary for e in (low, high) if e in by_eta)
     return TransitionSearch(base=base.to_dict(), target_cm=target_cm, points=tuple(sorted(points, key=lambda p: p.eta)),
-                            eta_bracket=(low, high), eb_bracket=eb, monotonic=monotonic, converged=converged)
+                            eta_bracket=(low, high), eb_bracket=eb, monotonic=monotonic, settled=settled,
+                            converged=converged)
 
 
 def write_search(search: TransitionSearch, directory: str | Path) -> Path:

@@ -8,6 +8,7 @@ by 3, so [0.5, 4] (log ratio ln 8) reaches a ratio <= 1.1 (ln 1.1) after ceil(lo
 
 import math
 
+import numpy as np
 import pytest
 
 from lmpgran.campaign import transition
@@ -20,7 +21,8 @@ def point(eta: float, flat: bool, gravity: float = 0.003) -> transition.Transiti
     return transition.TransitionPoint(eta=eta, gravity=gravity, calibrated=True, cm=60.0, inelasticity=nan,
                                       eb=nan, solid_fraction=nan, solid_fraction_error=nan, h=2.0 if flat else 0.0,
                                       h_over_b2=nan, plateau_level=nan, close_packed_level=nan,
-                                      profile_maximum=nan, flat=flat, run_id="x")
+                                      profile_maximum=nan, flat=flat, window_start=1000.0,
+                                      stationary=True, run_id="x")
 
 
 def step_at(eta_star: float, calls: list):
@@ -70,3 +72,40 @@ def test_a_wide_pipe_is_refused_before_anything_runs(tmp_path):
     with pytest.raises(CalibrationError, match="not narrow"):
         transition.locate_transition(SimulationParams(width=40.0, bed_height=30.0), 0.5, 4.0, runs_root=tmp_path)
     assert not any(tmp_path.iterdir())
+
+
+# ----- the averaged window of one point: MSER-5 on the solid fraction (synthetic snapshots) ----------
+
+def _column_block(per_column: int, y0: float):
+    """The close-packed state of a 9 d pipe (10 columns, odd ones raised by d/2): solid but its corners."""
+    return np.array([(-4.0 + c * 8.0 / 9.0, y0 + j + 0.5 * (c % 2)) for c in range(10) for j in range(per_column)])
+
+
+def _snapshots(n_molten: int, n_solid: int, seed: int = 5):
+    """n_molten snapshots of the block's disks scattered at random over its region, then n_solid of the block."""
+    pytest.importorskip("freud")
+    block = _column_block(15, 20.0)
+    rng = np.random.default_rng(seed)
+    lo, hi = block.min(axis=0), block.max(axis=0)
+    return [rng.uniform(lo, hi, size=block.shape) for _ in range(n_molten)] + [block] * n_solid
+
+
+def test_a_solid_that_forms_after_a_molten_start_is_averaged_from_where_it_formed():
+    """40 molten then 60 solid snapshots: MSER cuts the 40 (the molten batches lie far from the solid mean;
+    the block's snapshots are identical, so any cut between 40 and the half, 50, leaves zero variance and
+    round-off picks among them), and the kept part is the block alone, stationary, with the block's own h."""
+    structure, cut, stationary = transition.steady_structure(_snapshots(40, 60), 9.0)
+    block_alone, _, _ = transition.steady_structure(_snapshots(0, 60), 9.0)
+    assert 40 <= cut <= 50 and stationary
+    assert structure.h == pytest.approx(block_alone.h) and structure.h > 14.0
+
+
+def test_a_solid_that_forms_late_is_not_stationary():
+    """70 molten then 30 solid: MSER cuts at most half (50), so the kept part still switches: not stationary."""
+    _, cut, stationary = transition.steady_structure(_snapshots(70, 30), 9.0)
+    assert cut <= 50 and not stationary
+
+
+def test_too_few_snapshots_are_neither_cut_nor_called_stationary():
+    structure, cut, stationary = transition.steady_structure(_snapshots(5, 20), 9.0)   # 25 < 4 x 8
+    assert cut == 0 and not stationary and structure.solid_fraction.shape == (25,)
