@@ -252,6 +252,8 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--average-time", type=float, default=2000.0, metavar="tau",
                     help="averaged part of every measured run [tau] (default 2000; calibration probes always "
                          "run 1000 + 2000 tau)")
+    tr.add_argument("--seeds", type=int, default=1, metavar="N",
+                    help="runs per eta, seeds --seed .. --seed + N - 1, their snapshots pooled (default 1)")
     tr.add_argument("--root", type=Path, default=Path("transition"), metavar="DIR",
                     help="runs under DIR/runs, results under DIR/<b, k, a, CM, averaged time> (default transition)")
     _add_param_options(tr)
@@ -472,7 +474,8 @@ def _transition(args) -> int:
     base = _params_from_args(args)
     _check_directory_option("--root", args.root)
     target = 2.0 * base.bed_height if args.target_cm is None else args.target_cm
-    label = f"b{base.bed_height:g}-k{base.k:g}-a{base.width:g}-cm{target:g}-t{args.average_time:g}"
+    label = (f"b{base.bed_height:g}-k{base.k:g}-a{base.width:g}-cm{target:g}-t{args.average_time:g}"
+             + (f"-s{args.seeds}" if args.seeds > 1 else ""))
     print(f"locating eta* at a = {base.width:g} d, b = {base.bed_height:g} d, k = {base.k:g}, CM = {target:g} d "
           f"(flat region: h >= {MIN_FLAT_LENGTH:g} d)")
 
@@ -481,12 +484,13 @@ def _transition(args) -> int:
               f"e'b' = {p.eb:.3f}, solid fraction {p.solid_fraction:.3f} +- {p.solid_fraction_error:.3f}, "
               f"h = {p.h:.2f} d, d x d plateau {p.plateau_level:.3f} (close-packed {p.close_packed_level:.3f}) "
               f"from {p.window_start:.0f} tau: {'flat region' if p.flat else 'no flat region'}"
-              + ("" if p.stationary else " (NOT stationary: the window's halves differ)"))
+              + ("" if p.stationary else " (NOT stationary: the window's halves differ)")
+              + (f"; h by seed {', '.join(f'{h:.2f}' for h in p.h_by_seed)} d" if len(p.h_by_seed) > 1 else ""))
 
     search = transition.locate_transition(
         base, args.eta_low, args.eta_high, target, args.rel_tolerance, args.max_points, args.workers,
         args.root / "runs", show, transient_time=args.transient_time, average_time=args.average_time,
-        dump_interval=args.dump_interval or TRANSITION_DUMP_INTERVAL)
+        dump_interval=args.dump_interval or TRANSITION_DUMP_INTERVAL, seeds=args.seeds)
     path = transition.write_search(search, args.root / label)
     (low, high), (eb_low, eb_high) = search.eta_bracket, search.eb_bracket
     print(f"eta* in ({low:.4g}, {high:.4g}] 1/tau, (e'b')* in ({eb_low:.4g}, {eb_high:.4g}]"

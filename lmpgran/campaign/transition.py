@@ -6,7 +6,8 @@ for any (b, k, a) the way the paper sets each point up:
 
 1. **one point** (:func:`measure_point`): g calibrated so that the narrow pipe's steady CM is
    ``target_cm`` (the paper: 60 d at b = 30 d, i.e. CM = 2b), then one run of that pipe at that
-   g with a dump every ``dump_interval``, whose snapshots give the solid structure
+   g per seed (``seeds``, default 1) with a dump every ``dump_interval``, whose snapshots give
+   the solid structure
    (:mod:`lmpgran.analysis.flat_region`): the mean solid fraction and the flat-region length h.
    The solid grows slowly from the melted start bed: at a = 9 d, k = 8000 its fraction reaches
    its plateau 2500-4000 tau into the run (b = 20-30 d, measured), so ``transient_time`` is only
@@ -14,6 +15,9 @@ for any (b, k, a) the way the paper sets each point up:
    per-snapshot solid fraction (:func:`lmpgran.analysis.timeseries.steady_mean`, at most half
    the snapshots cut), and a point whose two window halves differ by more than 3 combined
    errors is marked not stationary (a solid still growing, or switching on and off).  A point
+   Near eta* single runs disagree (at b = 30 d, k = 8000, eta = 1.26: h = 1.9, 9.3 and 6.0 d for
+   seeds 1-3), so with several seeds the kept snapshots of all of them are pooled into one
+   structure: h is that of the seeds' pooled solid row fraction.  A point
    **has a flat region** when h >= MIN_FLAT_LENGTH
    (:data:`lmpgran.analysis.flat_region.MIN_FLAT_LENGTH`, one close-packed row);
 2. **the search** (:func:`locate_transition`): from a bracket [eta_low, eta_high] (widened by
@@ -65,16 +69,17 @@ class TransitionPoint:
     inelasticity: float           # e' measured in LAMMPS at the run's dt [-]
     eb: float                     # e'b' [-]
     solid_fraction: float         # time mean of the fraction of solid disks [-]
-    solid_fraction_error: float   # its batch-means standard error [-]
+    solid_fraction_error: float   # its batch-means standard error (of the seeds' series end to end) [-]
     h: float                      # flat-region length [d]
     h_over_b2: float              # h' / b'^2 [-]
     plateau_level: float          # d x d profile over the flat region [-] (NaN without one)
     close_packed_level: float     # the d x d profile of a close-packed pipe [-]
     profile_maximum: float        # maximum of the d x d profile [-]
     flat: bool                    # h >= flat_region.MIN_FLAT_LENGTH d
-    window_start: float           # start of the averaged snapshots: transient_time or the MSER-5 cut [tau]
-    stationary: bool              # the solid fraction of the window's two halves agrees within 3 errors
-    run_id: str                   # the measured run
+    window_start: float           # latest start of the averaged snapshots over the seeds (MSER-5 cut) [tau]
+    stationary: bool              # in every seed the solid fraction of the window's halves agrees within 3 errors
+    h_by_seed: tuple[float, ...]  # h of each seed's run alone [d]
+    run_id: str                   # the measured run of the first seed
 
 
 @dataclass(frozen=True)
@@ -102,9 +107,12 @@ def check_base(base: SimulationParams) -> None:
 
 
 def check_measurement(base: SimulationParams, transient_time: float = 1000.0, average_time: float = 2000.0,
-                      dump_interval: float = 10.0, tolerance: float = 0.05) -> None:
+                      dump_interval: float = 10.0, tolerance: float = 0.05, seeds: int = 1) -> None:
     """Refuse measurement settings before any calibration runs: the measured run must be a valid run."""
+    last_seed = base.seed + seeds - 1 if isinstance(seeds, int) and not isinstance(seeds, bool) else None
     for name, value, ok, accepted in (
+            ("seeds", seeds, last_seed is not None and 1 <= seeds and last_seed <= 2**31 - 1,
+             f"a whole number in [1, {2**31 - base.seed}] (seeds {base.seed}, {base.seed} + 1, ...)"),
             ("transient_time", transient_time, transient_time >= 0, "a number >= 0 [tau]"),
             ("average_time", average_time, average_time > 0, "a number > 0 [tau]"),
             ("dump_interval", dump_interval, 0 < dump_interval <= average_time,
@@ -122,12 +130,14 @@ def point_params(at_eta: SimulationParams, gravity: float, run_time: float, dump
 
 def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start: float, runs_root: str | Path,
                   transient_time: float = 1000.0, average_time: float = 2000.0, dump_interval: float = 10.0,
-                  tolerance: float = 0.05) -> TransitionPoint:
+                  tolerance: float = 0.05, seeds: int = 1) -> TransitionPoint:
     """Calibrate g at ``eta`` for CM = ``target_cm``, run the pipe with dumps, measure its solid structure.
 
-    The calibration probes run CALIBRATION_TIMES (transient, averaged) whatever the measured run's
-    ``transient_time`` + ``average_time`` [tau], so a longer measurement reuses them.  Probes go to
-    ``<runs_root>/calibration``, the measured run to ``runs_root``; both are cached by run id.
+    The calibration (with ``base.seed``) probes run CALIBRATION_TIMES (transient, averaged) whatever
+    the measured runs' ``transient_time`` + ``average_time`` [tau], so a longer measurement reuses
+    them; the pipe is then run at the calibrated g with seeds ``base.seed`` .. ``base.seed + seeds - 1``
+    and their snapshots pooled (module notes).  Probes go to ``<runs_root>/calibration``, the
+    measured runs to ``runs_root``; all are cached by run id.
     """
     from lmpgran.engines.lammps.restitution import cached_inelasticity
     from lmpgran.io.dumps import iter_frames
@@ -136,11 +146,15 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
     at_eta = base.replace(eta=eta)
     found = calibrate.calibrate(at_eta, target_cm, g_start, *CALIBRATION_TIMES, tolerance,
                                 runs_root=runs_root / "calibration")
-    params = point_params(at_eta, found.gravity, transient_time + average_time, dump_interval)
-    run_dir = runner.run(params, runs_root, progress=False).run_dir
-    first_step = params.steps(transient_time)
-    frames = [frame for frame in iter_frames(run_dir / "dump.lammpstrj") if frame.step >= first_step]
-    structure, cut, stationary = steady_structure(frames, params.width, params.diameter)
+    runs = []
+    for seed in range(base.seed, base.seed + seeds):
+        params = point_params(at_eta.replace(seed=seed), found.gravity, transient_time + average_time, dump_interval)
+        run_dir = runner.run(params, runs_root, progress=False).run_dir
+        first_step = params.steps(transient_time)
+        runs.append((params.run_id, [frame for frame in iter_frames(run_dir / "dump.lammpstrj")
+                                     if frame.step >= first_step]))
+    structure, starts, stationary, h_by_seed = pooled_structure([frames for _, frames in runs], params.width,
+                                                                params.diameter)
     inelasticity = cached_inelasticity(params)
     b = params.bed_height / params.diameter
     return TransitionPoint(
@@ -149,8 +163,8 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
         solid_fraction_error=structure.solid_fraction_error, h=structure.h,
         h_over_b2=structure.h / (params.diameter * b * b), plateau_level=structure.plateau_level,
         close_packed_level=structure.close_packed_level, profile_maximum=structure.profile_maximum,
-        flat=structure.flat_region, window_start=frames[cut].step * params.time_step,
-        stationary=stationary, run_id=params.run_id)
+        flat=structure.flat_region, window_start=max(starts) * params.time_step, stationary=stationary,
+        h_by_seed=h_by_seed, run_id=runs[0][0])
 
 
 def steady_structure(frames: list, width: float, diameter: float = 1.0):
@@ -173,6 +187,27 @@ def steady_structure(frames: list, width: float, diameter: float = 1.0):
     if steady.truncation:
         structure = analyse_snapshots(frames[steady.truncation:], width, diameter=diameter)
     return structure, steady.truncation, steady.halves_agree
+
+
+def pooled_structure(runs: list[list], width: float, diameter: float = 1.0):
+    """(StructureSummary, first kept step of each run, all stationary, h of each run) of independent runs.
+
+    ``runs`` holds each seed's Frames after the least transient; each run is cut where its own
+    transient ends (:func:`steady_structure`) and the kept snapshots of all runs are pooled into
+    one summary, so h is that of the pooled solid row fraction, not a mean of the runs' h.
+    ``width``, ``diameter`` [d].
+    """
+    from lmpgran.analysis.flat_region import analyse_snapshots  # freud: only where structure is measured
+
+    kept, starts, stationary, h_by_run = [], [], True, []
+    for frames in runs:
+        structure, cut, steady = steady_structure(frames, width, diameter)
+        kept.extend(frames[cut:])
+        starts.append(frames[cut].step)
+        stationary = stationary and steady
+        h_by_run.append(structure.h)
+    pooled = structure if len(runs) == 1 else analyse_snapshots(kept, width, diameter=diameter)
+    return pooled, starts, stationary, tuple(h_by_run)
 
 
 def _measure(args) -> TransitionPoint:           # a worker process: one point
@@ -248,7 +283,7 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, t
     rel_tolerance : stop when eta_high / eta_low <= 1 + rel_tolerance.
     max_points : most points measured in all.
     workers : points measured in parallel (one core each).
-    settings : ``transient_time``, ``average_time``, ``dump_interval``, ``tolerance`` of
+    settings : ``transient_time``, ``average_time``, ``dump_interval``, ``tolerance``, ``seeds`` of
         :func:`measure_point`.
     """
     check_base(base)

@@ -21,7 +21,7 @@ def point(eta: float, flat: bool, gravity: float = 0.003) -> transition.Transiti
     return transition.TransitionPoint(eta=eta, gravity=gravity, calibrated=True, cm=60.0, inelasticity=nan,
                                       eb=nan, solid_fraction=nan, solid_fraction_error=nan, h=2.0 if flat else 0.0,
                                       h_over_b2=nan, plateau_level=nan, close_packed_level=nan,
-                                      profile_maximum=nan, flat=flat, window_start=1000.0,
+                                      profile_maximum=nan, flat=flat, window_start=1000.0, h_by_seed=(2.0 if flat else 0.0,),
                                       stationary=True, run_id="x")
 
 
@@ -109,3 +109,28 @@ def test_a_solid_that_forms_late_is_not_stationary():
 def test_too_few_snapshots_are_neither_cut_nor_called_stationary():
     structure, cut, stationary = transition.steady_structure(_snapshots(5, 20), 9.0)   # 25 < 4 x 8
     assert cut == 0 and not stationary and structure.solid_fraction.shape == (25,)
+
+
+def _frames(snapshots):
+    from lmpgran.io.dumps import Frame
+    return [Frame(step=10 * i, ids=np.arange(len(x)), positions=x, velocities=np.zeros_like(x),
+                  box=np.array([[-4.5, 4.5], [0.0, 40.0]])) for i, x in enumerate(snapshots)]
+
+
+def test_pooled_seeds_give_the_h_of_their_pooled_solid_row_fraction_not_the_mean_h():
+    """One seed solid throughout, one molten throughout: phi = 1/2 over the block, so the pooled
+    h = Integral clip(2 phi - 1, 0, 1) = 0 (flat_region's definition), while the runs' h are ~15 d and ~0.
+    30 snapshots each are too few to cut (< 4 x MIN_BLOCKS), so exactly half the pooled snapshots hold the block."""
+    solid, molten = _frames(_snapshots(0, 30)), _frames(_snapshots(30, 0))
+    pooled, starts, stationary, h_by_run = transition.pooled_structure([solid, molten], 9.0)
+    assert h_by_run[0] > 14.0 and h_by_run[1] < 1.0 and starts == [0, 0] and not stationary
+    assert pooled.h < 0.5 and pooled.solid_fraction.shape == (60,)
+    both, _, _, _ = transition.pooled_structure([solid, _frames(_snapshots(0, 30))], 9.0)
+    assert both.h == pytest.approx(h_by_run[0])
+
+
+def test_pooled_seeds_are_stationary_only_if_every_seed_is():
+    grown, late = _frames(_snapshots(40, 60)), _frames(_snapshots(70, 30))
+    _, starts, stationary, _ = transition.pooled_structure([grown, late], 9.0)
+    assert not stationary and 400 <= starts[0] <= 500         # the first seed cut where its block formed
+    assert transition.pooled_structure([grown], 9.0)[2]
