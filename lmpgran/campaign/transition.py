@@ -27,10 +27,10 @@ from __future__ import annotations
 import json
 import math
 import multiprocessing
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Callable
 
 import pandas as pd
 
@@ -41,6 +41,8 @@ from lmpgran.model.params import SimulationParams
 
 #: transient and averaged time of every calibration probe [tau] (calibrate's defaults)
 CALIBRATION_TIMES = (1000.0, 2000.0)
+#: most calibration probes per point (calibrate's default)
+MAX_PROBES = 12
 #: widenings of a starting bracket whose ends agree, each by a factor of 2 in eta
 MAX_WIDENINGS = 3
 POINTS_FILE = "points.csv"
@@ -92,9 +94,14 @@ def check_base(base: SimulationParams) -> None:
 
 
 def check_measurement(base: SimulationParams, transient_time: float = 1000.0, average_time: float = 2000.0,
-                      dump_interval: float = 10.0, tolerance: float = 0.05) -> None:
+                      dump_interval: float = 10.0, tolerance: float = 0.05,
+                      calibration_times: tuple[float, float] = CALIBRATION_TIMES, max_probes: int = MAX_PROBES) -> None:
     """Refuse measurement settings before any calibration runs: the measured run must be a valid run."""
+    times_ok = (isinstance(calibration_times, (tuple, list)) and len(calibration_times) == 2
+                and calibration_times[0] >= 0 and calibration_times[1] > 0)
     for name, value, ok, accepted in (
+            ("calibration_times", calibration_times, times_ok, "(transient >= 0, averaged > 0) [tau]"),
+            ("max_probes", max_probes, isinstance(max_probes, int) and max_probes >= 2, "a whole number >= 2"),
             ("transient_time", transient_time, transient_time >= 0, "a number >= 0 [tau]"),
             ("average_time", average_time, average_time > 0, "a number > 0 [tau]"),
             ("dump_interval", dump_interval, 0 < dump_interval <= average_time,
@@ -112,20 +119,24 @@ def point_params(at_eta: SimulationParams, gravity: float, run_time: float, dump
 
 def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start: float, runs_root: str | Path,
                   transient_time: float = 1000.0, average_time: float = 2000.0, dump_interval: float = 10.0,
-                  tolerance: float = 0.05) -> TransitionPoint:
+                  tolerance: float = 0.05, calibration_times: tuple[float, float] = CALIBRATION_TIMES,
+                  max_probes: int = MAX_PROBES) -> TransitionPoint:
     """Calibrate g at ``eta`` for CM = ``target_cm``, run the pipe with dumps, measure its solid structure.
 
-    The calibration probes run CALIBRATION_TIMES (transient, averaged) whatever the measured run's
-    ``transient_time`` + ``average_time`` [tau], so a longer measurement reuses them.  Probes go to
-    ``<runs_root>/calibration``, the measured run to ``runs_root``; both are cached by run id.
+    The calibration probes (at most ``max_probes``) run ``calibration_times`` (transient, averaged)
+    [tau] whatever the measured run's ``transient_time`` + ``average_time`` [tau], so a longer
+    measurement reuses them.  Probes go to ``<runs_root>/calibration``, the measured run to
+    ``runs_root``; both are cached by run id.
     """
-    from lmpgran.analysis.flat_region import analyse_snapshots  # freud: only where structure is measured
+    from lmpgran.analysis.flat_region import (
+        analyse_snapshots,  # freud: only where structure is measured
+    )
     from lmpgran.engines.lammps.restitution import cached_inelasticity
     from lmpgran.io.dumps import iter_frames
 
     runs_root = Path(runs_root)
     at_eta = base.replace(eta=eta)
-    found = calibrate.calibrate(at_eta, target_cm, g_start, *CALIBRATION_TIMES, tolerance,
+    found = calibrate.calibrate(at_eta, target_cm, g_start, *calibration_times, tolerance, max_probes,
                                 runs_root=runs_root / "calibration")
     params = point_params(at_eta, found.gravity, transient_time + average_time, dump_interval)
     run_dir = runner.run(params, runs_root, progress=False).run_dir
@@ -212,12 +223,13 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, t
     ----------
     eta_low, eta_high : the starting bracket [1/tau]; widened by factors of 2 (at most
         MAX_WIDENINGS times) while both ends agree.
-    target_cm : calibrated CM of every point [d] (default 2b, the paper's 60 d at b = 30 d).
+    target_cm : calibrated CM of every point [d] (default 2b, the paper's 60 d at b = 30 d); above
+        b/2, the CM of the bed at rest.
     rel_tolerance : stop when eta_high / eta_low <= 1 + rel_tolerance.
     max_points : most points measured in all.
     workers : points measured in parallel (one core each).
-    settings : ``transient_time``, ``average_time``, ``dump_interval``, ``tolerance`` of
-        :func:`measure_point`.
+    settings : ``transient_time``, ``average_time``, ``dump_interval``, ``tolerance``,
+        ``calibration_times``, ``max_probes`` of :func:`measure_point`.
     """
     check_base(base)
     target_cm = 2.0 * base.bed_height if target_cm is None else target_cm
@@ -226,7 +238,8 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, t
             ("rel_tolerance", rel_tolerance, 0 < rel_tolerance < 10, "a number in (0, 10)"),
             ("max_points", max_points, isinstance(max_points, int) and max_points >= 2, "a whole number >= 2"),
             ("workers", workers, isinstance(workers, int) and workers >= 1, "a whole number >= 1"),
-            ("target_cm", target_cm, target_cm > base.bed_height, f"a CM above the bed height b = {base.bed_height} d")):
+            ("target_cm", target_cm, target_cm > 0.5 * base.bed_height,
+             f"a CM above that of the bed at rest, b/2 = {0.5 * base.bed_height} d")):
         if not ok:
             raise ParameterError(name, value, accepted)
     check_measurement(base, **settings)

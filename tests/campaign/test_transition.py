@@ -11,7 +11,7 @@ import math
 import pytest
 
 from lmpgran.campaign import transition
-from lmpgran.errors import CalibrationError
+from lmpgran.errors import CalibrationError, ParameterError
 from lmpgran.model.params import SimulationParams
 
 
@@ -69,4 +69,13 @@ def test_first_gravity_interpolates_a_power_law_exactly():
 def test_a_wide_pipe_is_refused_before_anything_runs(tmp_path):
     with pytest.raises(CalibrationError, match="not narrow"):
         transition.locate_transition(SimulationParams(width=40.0, bed_height=30.0), 0.5, 4.0, runs_root=tmp_path)
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("settings", [dict(calibration_times=(100.0,)), dict(calibration_times=(-1.0, 100.0)),
+                                      dict(calibration_times=(10.0, math.nan)), dict(max_probes=1)])
+def test_bad_calibration_settings_are_refused_before_anything_runs(tmp_path, settings):
+    with pytest.raises(ParameterError, match=next(iter(settings))):
+        transition.locate_transition(SimulationParams(width=9.0, bed_height=30.0), 0.5, 4.0, runs_root=tmp_path,
+                                     **settings)
     assert not any(tmp_path.iterdir())
