@@ -44,6 +44,11 @@ class ParameterError(LmpgranError, ValueError):
         self.accepted = accepted
         super().__init__(f"parameter '{one_line(field)}' = {_quoted(value)} is refused: expected {accepted}")
 
+    def __reduce__(self):
+        # rebuilt from its three fields, so that one raised in a worker process reaches the caller
+        # (the default rebuilds from the message alone and breaks the process pool)
+        return type(self), (self.field, self.value, self.accepted)
+
 
 class LammpsError(LmpgranError, RuntimeError):
     """LAMMPS stopped with an error; the message is LAMMPS's own."""

@@ -79,3 +79,12 @@ def test_example_files_parse():
     sweep = Sweep.from_toml(REPOSITORY / "examples" / "sweep.toml")
     assert sweep.name == "example-narrow-wide"
     assert [(p.eta, p.width) for p in sweep.points] == [(0.38, 9.0), (0.38, 40.0), (1.0, 9.0), (1.0, 40.0)]
+
+
+def test_a_parameter_error_survives_pickling():
+    """A worker process's ParameterError reaches the caller whole (concurrent.futures pickles it)."""
+    import pickle
+
+    error = lmpgran.ParameterError("eta", 128.0, "a number below sqrt(2k)")
+    again = pickle.loads(pickle.dumps(error))
+    assert (type(again), str(again), again.field, again.value) == (type(error), str(error), "eta", 128.0)
