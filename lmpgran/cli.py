@@ -277,19 +277,24 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="""Reproduce Awazu's paper at one of three scales, into ROOT/<preset>/ (report.md, figures/).
 
-  --smoke   pipeline check, about a minute: b' = 6, two eta, two widths, 120 tau runs
-  --quick   about 20 minutes on 2 cores: b' = 15 (half the paper's bed) at the paper's e'b' values
-            (eta = 0.5, 0.7, 1.2, 2.0), 8 widths 5-40 d, 5000 tau runs, g calibrated to CM = 2b = 30 d
-  --full    the paper's study (b' = 20, 30, 40; six eta; widths 1-200 d up to 5b'; 1.1e4 tau runs;
-            CM = 60 d): 64-256 core-hours, for a cluster:
-              lmpgran reproduce --full --export DIR    calibrate g here (hours on 2 cores, resumable),
-                                                       then write one Slurm job array per (b, eta)
-                                                       into DIR with DIR/submit_all.sh
+Every preset first locates eta* (where the narrow pipe's solid structure appears) at a = 9 d
+(smoke: 5 d), g calibrated to CM = 2b, then sweeps the widths at 0.5, 0.8, 1.25 and 2 x the
+measured eta* (smoke: 0.5 and 2).
+
+  --smoke   pipeline check, under a minute: b' = 10, two eta, two widths, 120 tau runs
+  --quick   about 30 minutes on 2 cores: b' = 15 (half the paper's bed): eta* searched with
+            1000 + 8000 tau runs, then 8 widths 5-40 d, 5000 tau runs, g calibrated to CM = 30 d
+  --full    the paper's study (b' = 20, 30, 40; eta* at each; four eta; widths 1-200 d up to 5b';
+            1.1e4 tau runs; CM = 2b): tens of core-hours, for a cluster:
+              lmpgran reproduce --full --export DIR    locate eta* and calibrate g here (hours on
+                                                       2 cores, resumable), then write one Slurm
+                                                       job array per (b, eta) into DIR with
+                                                       DIR/submit_all.sh
               (copy DIR to the cluster, build the plugin, run DIR/submit_all.sh, copy DIR back)
               lmpgran reproduce --full --collect DIR   read the outputs back, analyse, draw, report
 
-Everything is resumable: calibration probes and sweep points are runs cached by run id, so the same
-command again skips what is done and resumes what was interrupted. --report-only redraws the figures
+Everything is resumable: transition points, calibration probes and sweep points are runs cached
+by run id, so the same command again skips what is done and resumes what was interrupted. --report-only redraws the figures
 and rewrites the report from the stored analyses without running anything.""")
     which = rep.add_mutually_exclusive_group(required=True)
     for name in ("smoke", "quick", "full"):

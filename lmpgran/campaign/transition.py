@@ -216,7 +216,7 @@ def k_section(measure: Callable[[list[float], list[TransitionPoint]], list[Trans
 def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, target_cm: float | None = None,
                       rel_tolerance: float = 0.1, max_points: int = 12, workers: int = 2,
                       runs_root: str | Path = "runs/transition", progress: Callable[[TransitionPoint], None] | None = None,
-                      **settings) -> TransitionSearch:
+                      per_round: int | None = None, **settings) -> TransitionSearch:
     """Bracket eta* of the narrow pipe ``base`` (its b, k, a, V, d) by k-section in log eta.
 
     Parameters
@@ -228,6 +228,8 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, t
     rel_tolerance : stop when eta_high / eta_low <= 1 + rel_tolerance.
     max_points : most points measured in all.
     workers : points measured in parallel (one core each).
+    per_round : etas per round of the k-section (default ``workers``); fixing it makes the etas
+        measured, and so the cached runs, independent of ``workers``.
     settings : ``transient_time``, ``average_time``, ``dump_interval``, ``tolerance``,
         ``calibration_times``, ``max_probes`` of :func:`measure_point`.
     """
@@ -238,6 +240,8 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, t
             ("rel_tolerance", rel_tolerance, 0 < rel_tolerance < 10, "a number in (0, 10)"),
             ("max_points", max_points, isinstance(max_points, int) and max_points >= 2, "a whole number >= 2"),
             ("workers", workers, isinstance(workers, int) and workers >= 1, "a whole number >= 1"),
+            ("per_round", per_round, per_round is None or (isinstance(per_round, int) and per_round >= 1),
+             "None or a whole number >= 1"),
             ("target_cm", target_cm, target_cm > 0.5 * base.bed_height,
              f"a CM above that of the bed at rest, b/2 = {0.5 * base.bed_height} d")):
         if not ok:
@@ -255,7 +259,7 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, t
                     progress(point)
             return found
 
-        points = k_section(measure, eta_low, eta_high, rel_tolerance, max_points, workers)
+        points = k_section(measure, eta_low, eta_high, rel_tolerance, max_points, per_round or workers)
     (low, high), monotonic = bracket_of(points)
     by_eta = {p.eta: p for p in points}
     eb = (by_eta[low].eb if low in by_eta else 0.0, by_eta[high].eb if high in by_eta else math.inf)

@@ -3,8 +3,11 @@
 :data:`CLAIMS` names every claim and the paper's value; :data:`CHECKS` maps the same ids, in
 the same order, to a function of a :class:`ClaimContext` (what several checks share, computed
 once) returning a :class:`Finding`.  :func:`claims` runs them all on a results table
-(:func:`lmpgran.paper.reproduce.collect_results`); only analysed points count.  The
-estimators are those of :mod:`lmpgran.paper.estimators`.
+(:func:`lmpgran.paper.reproduce.collect_results`) and the transition stage's searches
+(:class:`lmpgran.paper.solid_transition.TransitionResults`); only analysed sweep points count.
+eta* and (e'b')* are the searches' brackets; the exponent of Eq. (3) is fitted to the flat
+points of the searches and of the narrow sweep runs.  The estimators are those of
+:mod:`lmpgran.paper.estimators`.
 
 Units: lengths [d], eta [1/tau], L [d^2/tau], times [tau]; e'b' and the rescaled lengths [-].
 """
@@ -29,11 +32,11 @@ from lmpgran.paper.constants import (
     paper_cluster_length,
 )
 from lmpgran.paper.estimators import (
-    CriticalPoint,
     cluster_fit,
     cluster_length,
-    critical_point,
     eta_for_eb,
+    exponent_fits,
+    flat_points,
     narrow_rows,
     transition_widths,
 )
@@ -43,7 +46,8 @@ from lmpgran.paper.formatting import number, plus_minus
 CLAIMS = {
     "eta_star": ("a flat region (solid structure) exists only for eta > eta*",
                  f"eta* ≈ {PAPER_ETA_STAR} (b' = {PAPER_BED_HEIGHT:g}, a = 9 d)"),
-    "eb_star": ("the critical point is (e'b')*, independent of the system size", f"(e'b')* ≈ {PAPER_PLATEAU_CRITICAL}"),
+    "eb_star": ("the solid structure appears at a critical (e'b')*", f"(e'b')* ≈ {PAPER_PLATEAU_CRITICAL}"),
+    "eb_star_size_independent": ("(e'b')* is independent of the system size", "one (e'b')* at b' = 20, 30, 40"),
     "plateau_exponent": ("h'/b'^2 = h0 |e'b' - (e'b')*|^0.3 near (e'b')*", f"exponent {PAPER_PLATEAU_EXPONENT}"),
     "cluster_coefficients": ("σ'/b' = c2/(e'b')² + c1/(e'b') + c0", str(PAPER_CLUSTER_COEFFICIENTS)),
     "narrow_1d_wide_2d": ("P(L) peaks at L = 0 for a << b (1D), at L > 0 for a >> b (2D)", "1D / 2D"),
@@ -55,8 +59,8 @@ CLAIMS = {
                        "α = 2, then 1, then bimodal"),
     "cm_independent_of_a": ("at fixed g, CM is almost independent of a for a << b", "CM(a) ≈ const"),
 }
-#: verdict of a claim about (e'b')* when no narrow run has a measured solid structure
-NO_STRUCTURE = "not tested (no solid structure at the narrow width: its runs have no dump frames)"
+#: verdict of a claim about eta* or (e'b')* without any transition search
+NO_SEARCH = "not tested (no transition search)"
 
 
 @dataclass(frozen=True)
@@ -96,24 +100,50 @@ class ClaimContext:
         The preset they belong to.
     narrow : pandas.DataFrame
         :func:`~lmpgran.paper.estimators.narrow_rows` of ``results``.
-    critical : CriticalPoint
-        (e'b')* estimated from ``narrow``.
     transitions : pandas.DataFrame
-        :func:`~lmpgran.paper.estimators.transition_widths` of ``results``.
+        :func:`~lmpgran.paper.estimators.transition_widths` of ``results``; its ``flat`` column
+        says whether eta lies above the measured eta* bracket of its b (where a search exists;
+        else whether the narrowest width has a flat region).
+    measured : TransitionResults
+        The transition stage's searches and points.
+    flat : pandas.DataFrame
+        :func:`~lmpgran.paper.estimators.flat_points`: the flat points of searches and sweeps.
     """
 
     results: pd.DataFrame
     preset: Any
     narrow: pd.DataFrame
-    critical: CriticalPoint
     transitions: pd.DataFrame
+    measured: Any
+    flat: pd.DataFrame
 
     @classmethod
-    def of(cls, results: pd.DataFrame, preset) -> "ClaimContext":
-        """The context of the analysed points ``results`` (none of them without a state)."""
-        narrow = narrow_rows(results, preset)
-        return cls(results=results, preset=preset, narrow=narrow, critical=critical_point(narrow),
-                   transitions=transition_widths(results))
+    def of(cls, results: pd.DataFrame, preset, measured) -> ClaimContext:
+        """The context of the analysed points ``results`` (none of them without a state) and the searches."""
+        transitions = transition_widths(results)
+        if len(transitions):
+            transitions["flat"] = [eta >= measured.searches[b]["eta_bracket"][1] if b in measured.searches else flat
+                                   for b, eta, flat in zip(transitions["bed_height"], transitions["eta"],
+                                                           transitions["flat"])]
+        return cls(results=results, preset=preset, narrow=narrow_rows(results, preset), transitions=transitions,
+                   measured=measured, flat=flat_points(results, measured.points, preset))
+
+    def searched(self) -> list[tuple[float, dict]]:
+        """(b, search) of every transition search, by b."""
+        return sorted(self.measured.searches.items())
+
+    @property
+    def search_ids(self) -> list[str]:
+        """Run ids of every point of every search."""
+        return [p["run_id"] for _, s in self.searched() for p in s["points"]]
+
+    @property
+    def at_searches(self) -> str:
+        """The parameters of the searches, in words."""
+        t = self.preset.transition
+        return (f"a = {self.preset.narrow_width:g} d; b' = " + ", ".join(f"{b:g}" for b, _ in self.searched())
+                + f"; k = {self.preset.k:g}; CM = {self.preset.cm_ratio:g} b; {t.transient_time:g} τ transient + "
+                  f"{t.average_time:g} τ averaged; dump every {t.dump_interval:g} τ; flat: h ≥ {MIN_FLAT_LENGTH:g} d")
 
     @property
     def narrow_ids(self) -> list[str]:
@@ -127,8 +157,11 @@ class ClaimContext:
 
     @property
     def etas_text(self) -> str:
-        """The preset's eta, e.g. "0.5, 2"."""
-        return ", ".join(f"{e:g}" for e in self.preset.etas)
+        """The preset's sweep etas, e.g. "0.5, 2" (per b when it has several)."""
+        if len(self.preset.bed_heights) == 1:
+            return ", ".join(f"{e:g}" for e in self.preset.etas_for(self.preset.bed_heights[0]))
+        return "; ".join(f"b' = {b:g}: " + ", ".join(f"{e:g}" for e in self.preset.etas_for(b))
+                         for b in self.preset.bed_heights)
 
     @property
     def widths_text(self) -> str:
@@ -148,75 +181,130 @@ class ClaimContext:
         return f"b' = {self.bed_heights_text}; eta = {self.etas_text}; a = {self.widths_text}; {self.preset.run_time:g} τ"
 
 
-# ----- (e'b')*, eta* and the lengths' laws: the narrow points ---------------------------------
+# ----- eta*, (e'b')* and Eq. (3): the transition searches -----------------------------------
 
-def _fitted_critical(critical: CriticalPoint) -> tuple[float, float]:
-    """(e'b')* of the fit with the most free parameters, and its standard error (NaN without a fit) [-]."""
-    if critical.full_fit is not None:
-        return critical.full_fit[1], critical.full_error[1]
-    if critical.fixed_exponent is not None:
-        return critical.fixed_exponent[1], critical.fixed_error
-    return math.nan, math.nan
+def _bracket_text(low: float, high: float) -> str:
+    return f"({number(low)}, {number(high)}]"
 
 
-def _without_critical_point(context: ClaimContext) -> str | None:
-    """The verdict when (e'b')* cannot be located: no narrow structure, or no flat region at all; else None."""
-    if context.narrow.empty:
-        return NO_STRUCTURE
-    if context.critical.n_flat == 0:
-        return f"disagrees: no flat region at any e'b' up to {number(float(context.narrow['eb_used'].max()))}"
-    return None
+def _brackets(context: ClaimContext, key: str) -> list[tuple[float, float, float, dict]]:
+    """(b, low, high, search) of every search with a finite bracket of ``key`` ("eta_bracket" or "eb_bracket")."""
+    return [(b, *s[key], s) for b, s in context.searched() if s[key][0] > 0 and math.isfinite(s[key][1])]
+
+
+def _search_notes(context: ClaimContext) -> list[str]:
+    """Why a search's bracket cannot be read: none found, or flat and non-flat points interleaving."""
+    notes = []
+    for b, s in context.searched():
+        low, high = s["eta_bracket"]
+        if not (low > 0 and math.isfinite(high)):
+            notes.append(f"b' = {b:g}: no bracket (eta from {s['points'][0]['eta']:.3g} to "
+                         f"{s['points'][-1]['eta']:.3g} all {'flat' if low == 0 else 'without a flat region'})")
+        elif not s["monotonic"]:
+            notes.append(f"b' = {b:g}: flat and non-flat points interleave in eta")
+    return notes
 
 
 def eta_star(context: ClaimContext) -> Finding:
-    """eta* at b' = 30 (and at ours) from the (e'b')* bracket and fit, against the paper's 0.38."""
-    k, critical = context.preset.k, context.critical
-    low, high = critical.bracket
-    eta_low, eta_high = (eta_for_eb(v, PAPER_BED_HEIGHT, k) for v in (low, high))
-    eta_fit = eta_for_eb(_fitted_critical(critical)[0], PAPER_BED_HEIGHT, k)
-    eta_here = [eta_for_eb(v, b, k) for b in context.preset.bed_heights for v in (low, high)]
-    ours = (f"eta* at b' = {PAPER_BED_HEIGHT:g} in ({number(eta_low)}, {number(eta_high)})"
-            + (f", fit {number(eta_fit)}" if math.isfinite(eta_fit) else "")
-            + f"; at our b' = {context.bed_heights_text}: eta* in ({number(eta_here[0])}, {number(eta_here[1])}) "
-              "[from the (e'b')* bracket]")
-    verdict = _without_critical_point(context) or (
-        ("agrees" if eta_low <= PAPER_ETA_STAR <= eta_high else "disagrees") if critical.monotonic
-        else "inconclusive")
-    return Finding(ours, verdict, {"eta_star_b30_bracket": [eta_low, eta_high], "eta_star_b30_fit": eta_fit},
-                   context.narrow_ids, context.at_narrow)
+    """eta* per b from the searches; at b' = 30 against the paper's 0.38 (inside our bracket: agrees)."""
+    if not context.measured.searches:
+        return Finding("no transition search", NO_SEARCH, {}, [], "")
+    k = context.preset.k
+    found = _brackets(context, "eta_bracket")
+    parts = [f"b' = {b:g}: eta* in {_bracket_text(low, high)} ({len(s['points'])} etas"
+             + ("" if s["converged"] else ", not converged") + ")" for b, low, high, s in found]
+    notes = _search_notes(context)
+    values = {f"{b:g}": {"eta_bracket": [low, high], "eb_bracket": s["eb_bracket"], "points": len(s["points"]),
+                         "monotonic": s["monotonic"], "converged": s["converged"]} for b, low, high, s in found}
+    at_paper = [(low, high, s) for b, low, high, s in found if b == PAPER_BED_HEIGHT]
+    if at_paper:
+        low, high, s = at_paper[0]
+        inside = low < PAPER_ETA_STAR <= high
+        verdict = ("inconclusive: flat and non-flat points interleave" if not s["monotonic"] else
+                   f"agrees: {PAPER_ETA_STAR} lies in {_bracket_text(low, high)}" if inside else
+                   f"disagrees: {PAPER_ETA_STAR} lies outside {_bracket_text(low, high)} at b' = {PAPER_BED_HEIGHT:g}"
+                   + f" (ours is {number(math.sqrt(low * high) / PAPER_ETA_STAR)} × the paper's)")
+    elif found:
+        s = found[0][3]
+        mapped = [eta_for_eb(v, PAPER_BED_HEIGHT, k) for v in s["eb_bracket"]]
+        parts.append(f"if (e'b')* were size independent, b' = {PAPER_BED_HEIGHT:g} would give eta* in "
+                     f"{_bracket_text(*mapped)}")
+        values["mapped_to_b30"] = mapped
+        verdict = f"inconclusive: eta* not located at b' = {PAPER_BED_HEIGHT:g} (the paper's bed)"
+    else:
+        verdict = "inconclusive: no search bracketed eta*"
+    return Finding("; ".join(parts + notes) or "no bracket", verdict, values, context.search_ids, context.at_searches)
 
 
 def eb_star(context: ClaimContext) -> Finding:
-    """The bracket and fit of (e'b')* against the paper's 0.282."""
-    critical = context.critical
-    low, high = critical.bracket
-    fitted, fitted_error = _fitted_critical(critical)
-    fit_text = f"; fit: {plus_minus(fitted, fitted_error)}" if math.isfinite(fitted) else "; no fit (< 2 flat points)"
-    ours = (f"bracket ({number(low)}, {number(high)}){fit_text}; {critical.n_flat} of {len(context.narrow)} narrow "
-            f"runs flat (h ≥ {MIN_FLAT_LENGTH:g} d of solid rows)")
-    if not critical.monotonic:
-        verdict = "inconclusive: flat and non-flat points interleave in e'b'"
-    elif low <= PAPER_PLATEAU_CRITICAL <= high:
-        verdict = f"agrees: {PAPER_PLATEAU_CRITICAL} lies in our bracket"
+    """(e'b')* per b from the searches (e' measured in LAMMPS) against the paper's 0.282."""
+    if not context.measured.searches:
+        return Finding("no transition search", NO_SEARCH, {}, [], "")
+    found = _brackets(context, "eb_bracket")
+    parts = [f"b' = {b:g}: (e'b')* in {_bracket_text(low, high)}" for b, low, high, _ in found]
+    inside = [low < PAPER_PLATEAU_CRITICAL <= high for _, low, high, _ in found]
+    if not found:
+        verdict = "inconclusive: no search bracketed (e'b')*"
+    elif not all(s["monotonic"] for *_, s in found):
+        verdict = "inconclusive: flat and non-flat points interleave"
+    elif all(inside):
+        verdict = f"agrees: {PAPER_PLATEAU_CRITICAL} lies in every bracket"
+    elif not any(inside):
+        lowest = min(low for _, low, _, _ in found)
+        verdict = (f"disagrees: {PAPER_PLATEAU_CRITICAL} lies outside every bracket (ours ≥ {number(lowest)}, "
+                   f"{number(lowest / PAPER_PLATEAU_CRITICAL)} × the paper's)")
     else:
-        verdict = f"disagrees: {PAPER_PLATEAU_CRITICAL} lies outside our bracket"
-    return Finding(ours, _without_critical_point(context) or verdict,
-                   {"bracket": [low, high], "fit": fitted, "fit_error": fitted_error, "n_flat": critical.n_flat},
-                   context.narrow_ids, context.at_narrow)
+        verdict = f"inconclusive: {PAPER_PLATEAU_CRITICAL} lies in {inside.count(True)} of {len(found)} brackets"
+    return Finding("; ".join(parts + _search_notes(context)) or "no bracket", verdict,
+                   {f"{b:g}": [low, high] for b, low, high, _ in found}, context.search_ids, context.at_searches)
+
+
+def eb_star_size_independent(context: ClaimContext) -> Finding:
+    """The (e'b')* brackets of all b overlap (agrees) or some pair does not (disagrees); one b: inconclusive."""
+    if not context.measured.searches:
+        return Finding("no transition search", NO_SEARCH, {}, [], "")
+    found = _brackets(context, "eb_bracket")
+    parts = [f"b' = {b:g}: {_bracket_text(low, high)}" for b, low, high, _ in found]
+    disjoint = [(b1, b2) for i, (b1, l1, h1, _) in enumerate(found) for b2, l2, h2, _ in found[i + 1:]
+                if h1 <= l2 or h2 <= l1]
+    if len(found) < 2:
+        verdict = f"inconclusive: {len(found)} bed height(s) with a bracket (2 or more needed)"
+    elif disjoint:
+        verdict = "disagrees: the brackets of " + ", ".join(f"b' = {a:g} and {b:g}" for a, b in disjoint) + " do not overlap"
+    else:
+        verdict = "agrees: every pair of brackets overlaps"
+    return Finding("; ".join(parts) or "no bracket", verdict,
+                   {"brackets": {f"{b:g}": [low, high] for b, low, high, _ in found},
+                    "disjoint": [[a, b] for a, b in disjoint]}, context.search_ids, context.at_searches)
 
 
 def plateau_exponent(context: ClaimContext) -> Finding:
-    """The exponent of h'/b'^2 fitted with (e'b')* and the amplitude, against the paper's 0.3 (within 2 errors)."""
-    critical = context.critical
-    if critical.full_fit is not None:
-        exponent, error = critical.full_fit[2], critical.full_error[2]
-        ours = f"{plus_minus(exponent, error)} (A, (e'b')*, exponent fitted together)"
-        verdict = "agrees" if abs(exponent - PAPER_PLATEAU_EXPONENT) <= 2 * error else "disagrees"
+    """beta of h'/b'^2 = h0 (e'b' - (e'b')*)^beta per b, 95 % profile-likelihood interval against the paper's 0.3."""
+    fits = exponent_fits(context.flat, context.measured.searches)
+    parts, verdicts, values = [], [], {}
+    for b, fit in sorted(fits.items()):
+        if isinstance(fit, int):
+            parts.append(f"b' = {b:g}: not measurable: {fit} flat points (>= 4 needed for 3 parameters)")
+            values[f"{b:g}"] = {"n_points": fit}
+            continue
+        low, high = fit.interval
+        parts.append(f"b' = {b:g}: β = {number(fit.exponent)} [{number(low)}, {number(high)}], (e'b')* = "
+                     f"{number(fit.critical)}, h0 = {number(fit.amplitude)} ({fit.n_points} points)")
+        values[f"{b:g}"] = {"exponent": fit.exponent, "interval": [low, high], "critical": fit.critical,
+                            "amplitude": fit.amplitude, "n_points": fit.n_points, "bounded": fit.bounded}
+        inside = low <= PAPER_PLATEAU_EXPONENT <= high
+        verdicts.append("agrees" if inside and fit.bounded else "disagrees" if not inside else "inconclusive")
+    if not verdicts:
+        verdict = "not tested: too few flat points at every b"
+    elif all(v == "agrees" for v in verdicts):
+        verdict = f"agrees: {PAPER_PLATEAU_EXPONENT} lies in every interval"
+    elif "disagrees" in verdicts:
+        verdict = f"disagrees: {PAPER_PLATEAU_EXPONENT} lies outside the interval at {verdicts.count('disagrees')} b"
     else:
-        exponent, error = math.nan, math.nan
-        ours = f"not measurable: {critical.n_flat} flat points (>= 4 needed for 3 parameters)"
-        verdict = "not tested"
-    return Finding(ours, verdict, {"exponent": exponent, "error": error}, context.narrow_ids, context.at_narrow)
+        verdict = "inconclusive: an interval reaches the end of the exponent grid"
+    ours = ("; ".join(parts) + " (β: 95 % profile-likelihood interval)") if parts else "not measurable: no flat point"
+    return Finding(ours, verdict, values, context.flat["run_id"].tolist(),
+                   context.at_searches + "; and the narrow sweep runs with a flat region")
 
 
 def cluster_coefficients(context: ClaimContext) -> Finding:
@@ -365,7 +453,8 @@ def cm_independent_of_a(context: ClaimContext) -> Finding:
 
 #: claim id -> its check, in the order of CLAIMS
 CHECKS: dict[str, Callable[[ClaimContext], Finding]] = {
-    "eta_star": eta_star, "eb_star": eb_star, "plateau_exponent": plateau_exponent,
+    "eta_star": eta_star, "eb_star": eb_star, "eb_star_size_independent": eb_star_size_independent,
+    "plateau_exponent": plateau_exponent,
     "cluster_coefficients": cluster_coefficients, "narrow_1d_wide_2d": narrow_1d_wide_2d,
     "a_star_sigma": a_star_sigma, "continuous_below": continuous_below, "coexistence_above": coexistence_above,
     "shape_sequence": shape_sequence, "cm_independent_of_a": cm_independent_of_a,
@@ -381,13 +470,14 @@ def claim_entry(claim_id: str, finding: Finding) -> dict:
             "used": finding.used, "values": finding.values, "runs": list(finding.runs)}
 
 
-def claims(results: pd.DataFrame, preset) -> list[dict]:
+def claims(results: pd.DataFrame, preset, measured) -> list[dict]:
     """One entry per claim of :data:`CLAIMS`: the paper's value, ours, a verdict and the runs used.
 
+    ``measured`` is the transition stage's :class:`~lmpgran.paper.solid_transition.TransitionResults`.
     Only analysed points (with a state) count; without any, every claim is "not tested".
     """
     analysed = results[results["state"].notna()]
     if analysed.empty:
         return [claim_entry(claim_id, NOTHING_ANALYSED) for claim_id in CLAIMS]
-    context = ClaimContext.of(analysed, preset)
+    context = ClaimContext.of(analysed, preset, measured)
     return [claim_entry(claim_id, check(context)) for claim_id, check in CHECKS.items()]

@@ -5,10 +5,9 @@ The results table has one row per point (:func:`lmpgran.paper.reproduce.collect_
 * **flat region**: the summary's ``flat_region``, from the solid structure of the run's dump
   (:mod:`lmpgran.analysis.flat_region`: h >= ``MIN_FLAT_LENGTH`` = 1 d); a point whose
   structure was not measured (no dump) has neither a flat region nor its absence;
-* **(e'b')***: bracketed by the largest e'b' without and the smallest with a flat region at
-  the narrow width; where there are >= 2 flat points, also the zero of
-  ``h'/b'^2 = A |e'b' - c|^0.3`` fitted with the paper's exponent (A and c free), and with
-  >= 4, :func:`fit_plateau_law` (exponent free too);
+* **(e'b')***: bracketed by the transition searches (:mod:`lmpgran.paper.solid_transition`);
+  the law ``h'/b'^2 = h0 (e'b' - c)^beta`` is fitted (:func:`fit_exponent`, all three free,
+  with a profile-likelihood interval on beta) to the flat points above it (:func:`flat_points`);
 * **eta***: the eta whose closed-form e' gives that e'b' (at b' = 30 to compare with the paper);
 * **a***: per (b, eta), the widest width below the first width whose state is not 1D, and
   that width: a* lies between them.
@@ -25,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy import optimize
+from scipy import optimize, stats
 
 from lmpgran.errors import ParameterError
 from lmpgran.model.params import SimulationParams
@@ -139,72 +138,105 @@ def fit_plateau_law(eb, h_over_b2, error=None, *, guess=(1.0, PAPER_PLATEAU_CRIT
                               bounds=(lower, (np.inf, upper, np.inf)))
 
 
+#: exponents of the profile likelihood of :func:`fit_exponent` [-]
+EXPONENT_GRID = np.linspace(0.02, 3.0, 150)
+#: chi^2 quantile (1 degree of freedom, 95 %) bounding the profile-likelihood interval
+PROFILE_THRESHOLD = float(stats.chi2.ppf(0.95, 1))
+
+
+def _best_at_exponent(x: np.ndarray, y: np.ndarray, exponent: float) -> tuple[float, float, float]:
+    """(rss, amplitude, critical) of h = A (x - c)^exponent at a fixed exponent, c in [0, min x)."""
+    def rss_at(c: float) -> tuple[float, float]:
+        f = (x - c) ** exponent
+        amplitude = float(np.sum(f * y) / np.sum(f * f))
+        return float(np.sum((y - amplitude * f) ** 2)), amplitude
+
+    top = float(x.min()) * (1 - 1e-9)
+    found = optimize.minimize_scalar(lambda c: rss_at(c)[0], bounds=(0.0, top), method="bounded",
+                                     options={"xatol": 1e-9 * top})
+    candidates = [(rss_at(c)[0], c) for c in (float(found.x), 0.0)]      # the bounded search may miss c = 0
+    rss, c = min(candidates)
+    return rss, rss_at(c)[1], c
+
+
 @dataclass(frozen=True)
-class CriticalPoint:
-    """(e'b')* from the narrow runs.
+class ExponentFit:
+    """h'/b'^2 = h0 (e'b' - (e'b')*)^beta fitted with all three free, and a profile-likelihood interval on beta.
 
     Attributes
     ----------
-    bracket : tuple of float
-        (largest e'b' without a flat region below the smallest with one, that smallest) [-];
-        0 and inf stand for "none".
-    monotonic : bool
-        No point without a flat region above the smallest flat one.
-    n_flat : int
-        Narrow runs with a flat region.
-    fixed_exponent : tuple of float or None
-        (A, (e'b')*) of Eq. (3) with the exponent fixed at 0.3, from >= 2 flat points.
-    fixed_error : float
-        Standard error of that (e'b')* (NaN with 2 points) [-].
-    full_fit : tuple of float or None
-        (A, (e'b')*, exponent) fitted together, from >= 4 flat points.
-    full_error : tuple of float
-        Their standard errors (NaN without the fit).
-    paper_amplitude : float
-        A of the paper's law at (e'b')* = 0.282, least squares on the flat points above it (NaN
-        without any) [-].
+    n_points : int
+        Points fitted.
+    amplitude, critical, exponent : float
+        h0 [-], (e'b')* [-] and beta [-] of the least-squares fit.
+    interval : tuple of float
+        95 % profile-likelihood interval of beta (Gaussian errors of unknown variance: the betas
+        whose best (h0, (e'b')*) give n ln(RSS / RSS_min) <= chi^2_1(0.95) = 3.84) [-].
+    bounded : bool
+        The interval ends inside :data:`EXPONENT_GRID` (else it reaches the grid's end, and the
+        data do not bound beta there).
     """
 
-    bracket: tuple[float, float]
-    monotonic: bool
-    n_flat: int
-    fixed_exponent: tuple[float, float] | None
-    fixed_error: float
-    full_fit: tuple[float, float, float] | None
-    full_error: tuple[float, float, float]
-    paper_amplitude: float
+    n_points: int
+    amplitude: float
+    critical: float
+    exponent: float
+    interval: tuple[float, float]
+    bounded: bool
 
 
-def critical_point(narrow: pd.DataFrame) -> CriticalPoint:
-    """(e'b')* of the rows of :func:`narrow_rows`: bracket, fits with the paper's exponent and with all three free."""
-    x, y, flat = narrow["eb_used"].to_numpy(), narrow["h_over_b2"].to_numpy(), narrow["flat"].to_numpy(bool)
-    high = float(x[flat].min()) if flat.any() else math.inf
-    below = x[~flat & (x < high)]
-    paper_amplitude = math.nan
-    above = flat & (x > PAPER_PLATEAU_CRITICAL)
-    if above.any():
-        f = np.abs(x[above] - PAPER_PLATEAU_CRITICAL) ** PAPER_PLATEAU_EXPONENT
-        paper_amplitude = float(np.sum(f * y[above]) / np.sum(f * f))
-    fixed_exponent, fixed_error = None, math.nan
-    if flat.sum() >= 2:
-        xs, ys = x[flat], y[flat]
+def fit_exponent(eb, h_over_b2) -> ExponentFit:
+    """Fit h'/b'^2 = h0 (e'b' - c)^beta (h0, c in [0, min e'b'), beta free) to points above the transition.
 
-        def law(eb, amplitude, critical):
-            return plateau_law(eb, amplitude, critical)
+    The exponent is profiled on :data:`EXPONENT_GRID`; the best grid point is refined by
+    :func:`fit_plateau_law`.  Refused with fewer than 4 points (3 parameters) or non-positive h.
+    """
+    x, y = np.asarray(eb, dtype=np.float64), np.asarray(h_over_b2, dtype=np.float64)
+    if len(x) < 4 or len(np.unique(x)) < 4:
+        raise ParameterError("eb", f"{len(np.unique(x))} distinct points", ">= 4 distinct points for three parameters")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and np.all(y > 0)):
+        raise ParameterError("h_over_b2", y.tolist(), "finite h'/b'^2 > 0 at finite e'b' (points with a flat region)")
+    profile = np.array([_best_at_exponent(x, y, beta) for beta in EXPONENT_GRID])
+    best = int(np.argmin(profile[:, 0]))
+    rss_min = max(float(profile[best, 0]), 1e-300)
+    amplitude, critical, exponent = profile[best, 1], profile[best, 2], float(EXPONENT_GRID[best])
+    try:
+        params, _ = fit_plateau_law(x, y, guess=(amplitude, critical, exponent))
+        if float(np.sum((y - plateau_law(x, *params)) ** 2)) <= rss_min:
+            amplitude, critical, exponent = (float(v) for v in params)
+            rss_min = max(float(np.sum((y - plateau_law(x, *params)) ** 2)), 1e-300)
+    except (RuntimeError, ValueError):        # no convergence from the grid's best: keep the grid point
+        pass
+    inside = EXPONENT_GRID[len(x) * np.log(np.maximum(profile[:, 0], 1e-300) / rss_min) <= PROFILE_THRESHOLD]
+    low, high = (float(inside.min()), float(inside.max())) if len(inside) else (exponent, exponent)
+    bounded = low > EXPONENT_GRID[0] and high < EXPONENT_GRID[-1]
+    return ExponentFit(n_points=len(x), amplitude=float(amplitude), critical=float(critical), exponent=float(exponent),
+                       interval=(min(low, exponent), max(high, exponent)), bounded=bool(bounded))
 
-        params, cov = optimize.curve_fit(law, xs, ys, p0=(float(ys.max()), 0.9 * xs.min()),
-                                         bounds=((0.0, 0.0), (np.inf, xs.min() * (1 - 1e-9))))
-        fixed_exponent = (float(params[0]), float(params[1]))
-        fixed_error = float(np.sqrt(cov[1, 1])) if len(xs) > 2 and np.isfinite(cov[1, 1]) else math.nan
-    full_fit, full_error = None, (math.nan,) * 3
-    if flat.sum() >= 4:
-        params, cov = fit_plateau_law(x[flat], y[flat])
-        full_fit = tuple(float(v) for v in params)
-        full_error = tuple(float(v) for v in np.sqrt(np.diag(cov)))
-    return CriticalPoint(bracket=(float(below.max()) if len(below) else 0.0, high),
-                         monotonic=not (~flat & (x > high)).any(), n_flat=int(flat.sum()),
-                         fixed_exponent=fixed_exponent, fixed_error=fixed_error, full_fit=full_fit,
-                         full_error=full_error, paper_amplitude=paper_amplitude)
+
+def flat_points(results: pd.DataFrame, points: pd.DataFrame, preset) -> pd.DataFrame:
+    """Every measured point with a flat region at the narrow width: the transition searches' points
+    (``points``, :func:`lmpgran.paper.solid_transition.points_table`; their own h and e'b') and the
+    narrow sweep points of ``results``.  Columns bed_height, eta, eb, h_over_b2, source, run_id."""
+    rows = [{"bed_height": r.bed_height, "eta": r.eta, "eb": r.search_eb, "h_over_b2": r.search_h_over_b2,
+             "source": "transition", "run_id": r.run_id} for r in points.itertuples() if r.search_flat]
+    narrow = narrow_rows(results, preset) if "flat_region" in results else pd.DataFrame()
+    rows += [{"bed_height": r.bed_height, "eta": r.eta, "eb": r.eb_used, "h_over_b2": r.h_over_b2,
+              "source": "sweep", "run_id": r.run_id} for r in narrow.itertuples() if r.flat]
+    return pd.DataFrame(rows, columns=["bed_height", "eta", "eb", "h_over_b2", "source", "run_id"])
+
+
+def exponent_fits(flat: pd.DataFrame, searches: dict) -> dict[float, ExponentFit | int]:
+    """Per b: :func:`fit_exponent` on its rows of ``flat`` (:func:`flat_points`) above the lower end of
+    its (e'b')* bracket (``searches``: b -> stored search), or the number of those rows when fewer
+    than 4 distinct e'b'."""
+    fits = {}
+    for b, group in flat.groupby("bed_height"):
+        search = searches.get(b)
+        if search is not None:
+            group = group[group["eb"] > search["eb_bracket"][0]]
+        fits[b] = fit_exponent(group["eb"], group["h_over_b2"]) if group["eb"].nunique() >= 4 else len(group)
+    return fits
 
 
 @dataclass(frozen=True)
@@ -236,7 +268,7 @@ def cluster_fit(narrow: pd.DataFrame) -> ClusterFit:
         return ClusterFit(coefficients=None, errors=None, rms_paper=rms,
                           note=f"not fitted: {len(x)} points for 3 coefficients (>= 4 needed)")
     design = np.column_stack([1 / x ** 2, 1 / x, np.ones_like(x)])
-    coefficients, residual, *_ = np.linalg.lstsq(design, y, rcond=None)
+    coefficients, *_ = np.linalg.lstsq(design, y, rcond=None)
     variance = float(np.sum((y - design @ coefficients) ** 2)) / (len(x) - 3)
     errors = np.sqrt(np.diag(variance * np.linalg.inv(design.T @ design)))
     return ClusterFit(coefficients=tuple(float(c) for c in coefficients), errors=tuple(float(e) for e in errors),

@@ -23,7 +23,12 @@ from lmpgran.analysis.plots import subplots
 from lmpgran.io import dumps
 from lmpgran.optional import require
 from lmpgran.paper import estimators
-from lmpgran.paper.constants import PAPER_PLATEAU_CRITICAL, paper_cluster_length, plateau_law
+from lmpgran.paper.constants import (
+    PAPER_PLATEAU_CRITICAL,
+    PAPER_PLATEAU_EXPONENT,
+    paper_cluster_length,
+    plateau_law,
+)
 
 colormaps = require("matplotlib", extra="plot").colormaps
 ticker = require("matplotlib.ticker", extra="plot")
@@ -82,26 +87,35 @@ def last_frame(run_path: str | Path) -> dumps.Frame | None:
     return frame
 
 
-def figure1(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
-    """Snapshots (last dump frame) of a << b and a >> b, eta above and below eta* (paper's panel order)."""
+def figure1(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
+    """Snapshots (last dump frame) of a << b and a >> b at the highest and lowest sweep eta (above and
+    below the measured eta*), disks coloured by their bond order |psi_6| (:mod:`lmpgran.analysis.structure`)."""
+    from lmpgran.analysis.structure import (
+        frame_structure,  # freud: only where a snapshot is drawn
+    )
+
     b = preset.figure3_bed_height
     widths = _widths(results, b)
-    low, high = min(preset.etas), max(preset.etas)
+    low, high = min(preset.etas_for(b)), max(preset.etas_for(b))
     cases = [("a", widths[0], high), ("b", widths[-1], high), ("c", widths[0], low), ("d", widths[-1], low)]
     frames = [last_frame(_point(results, b, eta, a)["run_path"]) for _, a, eta in cases]
     top = max([float(f.positions[:, 1].max()) + 1.0 for f in frames if f is not None] or [2 * b])
-    fig, axes = subplots(1, 4, figsize=(12, 6), gridspec_kw={"width_ratios": [max(a, 0.15 * top) for _, a, _ in cases]})
+    fig, axes = subplots(1, 4, figsize=(12, 6.5), gridspec_kw={"width_ratios": [max(a, 0.15 * top) for _, a, _ in cases]})
+    disks = None
     for ax, (label, a, eta), frame in zip(axes, cases, frames):
         row = _point(results, b, eta, a)
-        title = f"({label}) a = {a:g} d, " + rf"$\eta$ = {eta:g}" + f"\n{row['state'] or 'not analysed'}"
+        side = ">" if eta == high else "<"
+        title = f"({label}) a = {a:g} d\n" + rf"$\eta$ = {eta:g} ({side} $\eta^*$)" + f"\n{row['state'] or 'not analysed'}"
         if frame is None:
             _missing(ax, "no dump")
-            ax.set_title(title, fontsize=9)
+            ax.set_title(title, fontsize=8)
             continue
-        vy = np.clip(frame.velocities[:, 1], -2.0, 2.0)
+        structure = frame_structure(frame.positions, a, area_fraction=False)
+        edges = np.where(structure.solid, "k", "none")
         disks = EllipseCollection(np.ones(frame.n_atoms), np.ones(frame.n_atoms), np.zeros(frame.n_atoms),
                                   units="xy", offsets=frame.positions, offset_transform=ax.transData,
-                                  array=vy, cmap="coolwarm", clim=(-2.0, 2.0), edgecolors="k", linewidths=0.2)
+                                  array=structure.psi6, cmap="viridis", clim=(0.0, 1.0), edgecolors=edges,
+                                  linewidths=0.6)
         ax.add_collection(disks)
         for x in (-a / 2, a / 2):
             ax.axvline(x, color="k", lw=1)
@@ -110,11 +124,17 @@ def figure1(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
         ax.set_xticks([0] if a < 10 else [-a / 2, 0, a / 2])
         ax.set_ylim(-0.5, top)
         ax.set_aspect("equal")
-        ax.set_title(title + f", t = {frame.step * estimators.run_params(row).time_step:.0f} " + r"$\tau$", fontsize=9)
+        ax.set_title(title + f", t = {frame.step * estimators.run_params(row).time_step:.0f} " + r"$\tau$"
+                     + f"\nsolid {structure.solid_fraction:.2f}", fontsize=8)
         ax.set_xlabel(r"$x$ [$d$]")
     axes[0].set_ylabel(r"$y$ [$d$]")
-    fig.suptitle(f"Fig. 1: last dump frame, b = {b:g} d (colour: $v_y$ from -2 to 2 $d/\\tau$)", fontsize=10)
-    return _save(fig, directory, "fig1_snapshots")
+    if disks is not None:
+        fig.colorbar(disks, ax=list(axes), shrink=0.6, pad=0.02, label=r"$|\psi_6|$ (black rim: solid disk)")
+    fig.suptitle(f"Fig. 1: last dump frame, b = {b:g} d", fontsize=10, y=1.04)   # above the 4-line titles
+    paths = [directory / f"fig1_snapshots.{fmt}" for fmt in FORMATS]
+    for path in paths:                   # no tight_layout: it does not fit a colour bar shared by 4 axes
+        fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    return paths
 
 
 # ----- Figs. 2, 5, 6: P(L) -----------------------------------------------------------------
@@ -138,13 +158,13 @@ def _finish_p_of_L_axes(ax, drawn: list) -> None:
     ax.set_ylabel(r"$P(L)$")
 
 
-def figure2(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
+def figure2(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
     """P(L) for (a) a << b (narrowest pipe) and (b) a >> b (widest), every eta."""
     b = preset.figure3_bed_height
     widths = _widths(results, b)
     fig, axes = subplots(1, 2, figsize=(10, 4))
     for ax, a, tag in zip(axes, (widths[0], widths[-1]), ("(a) a << b", "(b) a >> b")):
-        drawn = [_plot_p_of_L(ax, row, f"{_eta_label(row)}: {row['state']}") for eta in preset.etas
+        drawn = [_plot_p_of_L(ax, row, f"{_eta_label(row)}: {row['state']}") for eta in preset.etas_for(b)
                  if (row := _point(results, b, eta, a)) is not None]
         _finish_p_of_L_axes(ax, drawn)
         ax.set_title(f"{tag}: a = {a:g} d, b = {b:g} d", fontsize=10)
@@ -161,11 +181,12 @@ def _around_sigma(results: pd.DataFrame, b: float, eta: float) -> tuple[list[flo
     return near or widths, sigma
 
 
-def figure5(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
+def figure5(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
     """P(L) for several widths around sigma, (a) the lowest and (b) the highest eta."""
     b = preset.figure5_bed_height
     fig, axes = subplots(1, 2, figsize=(11, 4.2))
-    for ax, eta, tag in zip(axes, (min(preset.etas), max(preset.etas)), ("(a)", "(b)")):
+    etas = preset.etas_for(b)
+    for ax, eta, tag in zip(axes, (min(etas), max(etas)), ("(a)", "(b)")):
         widths, sigma = _around_sigma(results, b, eta)
         colours = colormaps["viridis"](np.linspace(0, 0.9, len(widths)))
         drawn = []
@@ -180,9 +201,10 @@ def figure5(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
     return _save(fig, directory, "fig5_p_of_L_widths")
 
 
-def figure6(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
+def figure6(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
     """Semi-log P(L) at the highest eta for a < sigma, a ~ sigma and a > sigma, with the two ML fits."""
-    b, eta = preset.figure5_bed_height, max(preset.etas)
+    b = preset.figure5_bed_height
+    eta = max(preset.etas_for(b))
     sigma = estimators.cluster_length(results, b, eta)
     widths = _widths(results, b)
     fig, ax = subplots(figsize=(7, 4.5))
@@ -218,80 +240,115 @@ def figure6(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
 
 # ----- Figs. 3, 4: packing profiles and their lengths --------------------------------------
 
-def figure3(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
-    """Packing-fraction profiles against y - y_CM at the narrow width, every eta."""
-    b, a = preset.figure3_bed_height, preset.narrow_width
-    fig, ax = subplots(figsize=(8, 4.5))
+def _search_bed_height(preset, measured) -> float | None:
+    """b of Figs. 3-4's search: Fig. 3's b if it was searched, else the first searched b (None without any)."""
+    searched = sorted(measured.searches)
+    if not searched:
+        return None
+    return preset.figure3_bed_height if preset.figure3_bed_height in searched else searched[0]
+
+
+def figure3(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
+    """Packing-fraction profiles against y - y_CM of the transition search's runs at the narrow width,
+    across eta* (solid: flat region; dashed: none)."""
+    a, b = preset.narrow_width, _search_bed_height(preset, measured)
+    fig, ax = subplots(figsize=(9, 5))
+    points = measured.points[measured.points["bed_height"] == b].sort_values("eta") if b is not None else None
     drawn = False
-    for eta in preset.etas:
-        row = _point(results, b, eta, a)
-        table = None if row is None else _analysis_table(row, "packing_profile")
-        if table is None:
-            continue
-        drawn = True
-        line, = ax.plot(table["offset"], table["value"], lw=0.6, alpha=0.6)
-        if pd.notna(row["flat_region"]):
-            structure = (f"h = {row['h']:.1f} d, solid {row['solid_fraction']:.2f} "
-                         f"({'flat region' if estimators.is_flat(row) else 'no flat region'})")
-        else:
-            structure = "no solid structure (no dump)"
-        ax.plot(table["offset"], table["smoothed"], color=line.get_color(), lw=1.4,
-                label=f"{_eta_label(row)}: σ = {row['sigma']:.1f} d, {structure}")
+    if points is not None and len(points):
+        colours = colormaps["viridis"](np.linspace(0, 0.9, len(points)))
+        for (_, row), colour in zip(points.iterrows(), colours):
+            table = _analysis_table(row, "packing_profile")
+            if table is None:
+                continue
+            drawn = True
+            flat = bool(row["search_flat"])
+            ax.plot(table["offset"], table["value"], color=colour, lw=0.5, alpha=0.5)
+            ax.plot(table["offset"], table["smoothed"], color=colour, lw=1.4, ls="-" if flat else "--",
+                    label=rf"$\eta$ = {row['eta']:.3g} ($e'b'$ = {row['search_eb']:.3f}): h = {row['search_h']:.1f} d"
+                          + (", flat" if flat else ""))
     if drawn:
-        ax.legend(fontsize=7)
+        level = float(points["close_packed_level"].dropna().iloc[0])    # the summaries' level of this pipe
+        ax.axhline(level, color="grey", lw=0.8, ls=":", label=f"close-packed pipe ({level:.3g})")
+        ax.legend(fontsize=7, loc="upper left")
+        ax.set_xlim(-2.5 * b, 2.5 * b)                 # the bed and its dilute tails, not the whole gas
         ax.set_xlabel(r"$y - y_{CM}$ [$d$]")
         ax.set_ylabel("packing fraction (centres per $d^2$ cell)")
+        search = measured.searches[b]
+        title = (f"Fig. 3: a = {a:g} d, b = {b:g} d, the runs of the search for eta* "
+                 f"(eta* in ({search['eta_bracket'][0]:.3g}, {search['eta_bracket'][1]:.3g}])\n"
+                 "thin: d-cell profile, thick: 2 d Gaussian smoothing; solid: flat region, dashed: none")
     else:
-        _missing(ax, "no analysed packing profile")
-    ax.set_title(f"Fig. 3: a = {a:g} d, b = {b:g} d (thin: d-cell profile, thick: 2 d Gaussian smoothing)",
-                 fontsize=9)
+        _missing(ax, "no analysed run of a transition search")
+        title = f"Fig. 3: a = {a:g} d"
+    ax.set_title(title, fontsize=9)
     return _save(fig, directory, "fig3_packing")
 
 
-def figure4(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
-    """(a) h'/b'^2 and (b) sigma'/b' against e'b' at the narrow width, with the paper's and our fits."""
-    narrow = estimators.narrow_rows(results, preset)
-    fig, axes = subplots(1, 2, figsize=(11, 4.5))
-    ax = axes[0]
-    if narrow.empty:
-        _missing(ax, "no analysed narrow run")
-        _missing(axes[1], "no analysed narrow run")
-        return _save(fig, directory, "fig4_scaling")
-    flat = narrow["flat"].to_numpy(bool)
-    x_max = 1.2 * float(narrow["eb_used"].max())
-    for b, colour in zip(sorted(narrow["bed_height"].unique()), colormaps["tab10"].colors):
-        sel = narrow["bed_height"].to_numpy() == b
-        for mask, fill in ((sel & flat, "full"), (sel & ~flat, "none")):
+def _figure4a(ax, results: pd.DataFrame, preset, measured) -> None:
+    """h'/b'^2 against e'b': every search point and narrow sweep run, the fit of Eq. (3) per b with its
+    exponent, the (e'b')* bracket of each b shaded, and the paper's law (its h0 fitted to our flat points)."""
+    flat = estimators.flat_points(results, measured.points, preset)
+    narrow = estimators.narrow_rows(results, preset) if "flat_region" in results else pd.DataFrame()
+    shown = [measured.points["search_eb"]] + ([narrow["eb_used"]] if len(narrow) else [])
+    values = pd.concat(shown).dropna() if shown else pd.Series(dtype=float)
+    if values.empty:
+        _missing(ax, "no transition search and no analysed narrow run")
+        return
+    x_max = 1.15 * float(values.max())
+    fits = estimators.exponent_fits(flat, measured.searches)
+    bed_heights = sorted(set(measured.points["bed_height"]) | set(narrow.get("bed_height", [])))
+    notes = []
+    for b, colour in zip(bed_heights, colormaps["tab10"].colors):
+        at_b = measured.points[measured.points["bed_height"] == b]
+        for mask, fill in ((at_b["search_flat"].astype(bool), "full"), (~at_b["search_flat"].astype(bool), "none")):
             if mask.any():
-                ax.plot(narrow["eb_used"][mask], narrow["h_over_b2"][mask], "o", fillstyle=fill, color=colour,
-                        label=f"b' = {b:g}" + ("" if fill == "full" else f" (h < {MIN_FLAT_LENGTH:g} d: not flat)"))
-    critical = estimators.critical_point(narrow)
-    grid = np.linspace(PAPER_PLATEAU_CRITICAL, max(x_max, PAPER_PLATEAU_CRITICAL * 1.5), 200)
-    if math.isfinite(critical.paper_amplitude):
-        ax.plot(grid, plateau_law(grid, critical.paper_amplitude), "k--", lw=1,
-                label=f"paper: h0 |e'b' - 0.282|^0.3, h0 = {critical.paper_amplitude:.3g} (fitted)")
-    if critical.fixed_exponent is not None:
-        amplitude, c = critical.fixed_exponent
-        grid_ours = np.linspace(c, max(x_max, c * 1.5), 200)
-        ax.plot(grid_ours, plateau_law(grid_ours, amplitude, c), "r-", lw=1,
-                label=f"ours, exponent 0.3 fixed: (e'b')* = {c:.3f}")
-    if critical.full_fit is not None:
-        amplitude, c, exponent = critical.full_fit
-        grid_ours = np.linspace(c, max(x_max, c * 1.5), 200)
-        ax.plot(grid_ours, plateau_law(grid_ours, amplitude, c, exponent), "m-", lw=1,
-                label=f"ours, all free: (e'b')* = {c:.3f}, exponent {exponent:.2f}")
-    ax.axvspan(*np.clip(critical.bracket, 0, x_max), color="tab:orange", alpha=0.15, label="our bracket of (e'b')*")
+                ax.plot(at_b["search_eb"][mask], at_b["search_h_over_b2"][mask], "o", fillstyle=fill, color=colour,
+                        label=f"b' = {b:g}, search" + ("" if fill == "full" else f" (h < {MIN_FLAT_LENGTH:g} d)"))
+        sweep = narrow[narrow["bed_height"] == b] if len(narrow) else narrow
+        for mask, fill in ((sweep["flat"].astype(bool), "full"), (~sweep["flat"].astype(bool), "none")) if len(sweep) else ():
+            if mask.any():
+                ax.plot(sweep["eb_used"][mask], sweep["h_over_b2"][mask], "s", fillstyle=fill, color=colour, ms=7,
+                        label=f"b' = {b:g}, sweep ({preset.run_time:g} τ)" + ("" if fill == "full" else ", not flat"))
+        if b in measured.searches:
+            low, high = measured.searches[b]["eb_bracket"]
+            if low > 0 and math.isfinite(high):
+                ax.axvspan(low, high, color=colour, alpha=0.15, label=f"b' = {b:g}: (e'b')* in ({low:.3g}, {high:.3g}]")
+        fit = fits.get(b)
+        if isinstance(fit, estimators.ExponentFit):
+            grid = np.linspace(fit.critical, x_max, 300)
+            ax.plot(grid, plateau_law(grid, fit.amplitude, fit.critical, fit.exponent), "-", color=colour, lw=1.2,
+                    label=f"fit: β = {fit.exponent:.2f} [{fit.interval[0]:.2f}, {fit.interval[1]:.2f}], "
+                          f"(e'b')* = {fit.critical:.3f}")
+        elif fit is not None:
+            notes.append(f"b' = {b:g}: {fit} flat point(s), no fit (>= 4 needed)")
+    above = flat[flat["eb"] > PAPER_PLATEAU_CRITICAL]
+    if len(above):
+        f = np.abs(above["eb"].to_numpy() - PAPER_PLATEAU_CRITICAL) ** PAPER_PLATEAU_EXPONENT
+        amplitude = float(np.sum(f * above["h_over_b2"].to_numpy()) / np.sum(f * f))
+        grid = np.linspace(PAPER_PLATEAU_CRITICAL, x_max, 300)
+        ax.plot(grid, plateau_law(grid, amplitude), "k--", lw=1,
+                label=f"paper: h0 |e'b' − 0.282|^0.3 (h0 = {amplitude:.3g} fitted to our flat points)")
     ax.axvline(PAPER_PLATEAU_CRITICAL, color="grey", lw=0.6, ls=":")
     ax.set_xlim(0, x_max)
-    ax.set_xlabel(r"$e'b'$")
+    ax.set_ylim(bottom=-0.002)
+    ax.set_xlabel(r"$e'b'$ ($e'$ measured in LAMMPS)")
     ax.set_ylabel(r"$h'/b'^2$")
-    notes = [] if critical.full_fit is not None else [f"3-parameter fit needs >= 4 flat points: {flat.sum()}"]
-    if not math.isfinite(critical.paper_amplitude):
-        notes.append("paper's law not drawn: no flat point above 0.282 to fix h0")
     ax.set_title(f"(a) flat-region length, a = {preset.narrow_width:g} d" + "".join(f"\n({n})" for n in notes),
                  fontsize=9)
-    ax.legend(fontsize=6)
+    ax.legend(fontsize=7, loc="best")
 
+
+def figure4(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
+    """(a) h'/b'^2 (transition searches and narrow sweep runs) and (b) sigma'/b' (narrow sweep runs)
+    against e'b', with the paper's and our fits."""
+    narrow = estimators.narrow_rows(results, preset) if "flat_region" in results else pd.DataFrame()
+    fig, axes = subplots(1, 2, figsize=(13, 5))
+    _figure4a(axes[0], results, preset, measured)
+    if narrow.empty:
+        _missing(axes[1], "no analysed narrow run")
+        return _save(fig, directory, "fig4_scaling")
+    x_max = 1.2 * float(narrow["eb_used"].max())
     ax = axes[1]
     for b in sorted(narrow["bed_height"].unique()):
         sel = narrow["bed_height"] == b
@@ -316,7 +373,7 @@ def figure4(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
 
 # ----- Fig. 7 ------------------------------------------------------------------------------
 
-def figure7(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
+def figure7(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
     """Phase diagram in (e'b', a'/b'): the state of every point, and the boundary a = sigma."""
     fig, ax = subplots(figsize=(7, 5))
     done = results[results["state"].isin(list(STATE_STYLE))]
@@ -351,7 +408,7 @@ def figure7(results: pd.DataFrame, preset, directory: Path) -> list[Path]:
 
 FIGURES = {"fig1_snapshots": (figure1, "Fig. 1: snapshots, a << b and a >> b, eta above and below eta*"),
            "fig2_p_of_L": (figure2, "Fig. 2: P(L) for a << b and a >> b"),
-           "fig3_packing": (figure3, "Fig. 3: packing-fraction profiles at the narrow width"),
+           "fig3_packing": (figure3, "Fig. 3: packing-fraction profiles at the narrow width across eta*"),
            "fig4_scaling": (figure4, "Fig. 4: h'/b'^2 and sigma'/b' against e'b'"),
            "fig5_p_of_L_widths": (figure5, "Fig. 5: P(L) for widths around sigma, eta below and above eta*"),
            "fig6_semilog": (figure6, "Fig. 6: semi-log P(L) for a < sigma, a ~ sigma, a > sigma"),
@@ -365,9 +422,12 @@ class DrawnFigure(NamedTuple):
     paths: tuple[Path, ...]
 
 
-def draw_all(results: pd.DataFrame, preset, directory: str | Path) -> dict[str, DrawnFigure]:
-    """Draw every figure of :data:`FIGURES` into ``directory``; returns name -> its caption and files."""
+def draw_all(results: pd.DataFrame, preset, directory: str | Path, measured) -> dict[str, DrawnFigure]:
+    """Draw every figure of :data:`FIGURES` into ``directory``; returns name -> its caption and files.
+
+    ``measured`` is the transition stage's :class:`~lmpgran.paper.solid_transition.TransitionResults`.
+    """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    return {name: DrawnFigure(caption, tuple(draw(results, preset, directory)))
+    return {name: DrawnFigure(caption, tuple(draw(results, preset, directory, measured)))
             for name, (draw, caption) in FIGURES.items()}

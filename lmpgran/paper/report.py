@@ -17,13 +17,24 @@ from pathlib import Path
 
 import pandas as pd
 
+from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
 from lmpgran.campaign.calibrate import KEY_FIELDS
 from lmpgran.errors import LmpgranError
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model import contact
 from lmpgran.paper.claims import claims
-from lmpgran.paper.constants import PAPER_BED_HEIGHT, PAPER_ETA_STAR, PAPER_FIG6_INELASTICITY, PAPER_PLATEAU_CRITICAL
-from lmpgran.paper.estimators import eb_of, k_for_inelasticity, narrowest_point, run_params
+from lmpgran.paper.constants import (
+    PAPER_BED_HEIGHT,
+    PAPER_ETA_STAR,
+    PAPER_FIG6_INELASTICITY,
+    PAPER_PLATEAU_CRITICAL,
+)
+from lmpgran.paper.estimators import (
+    eb_of,
+    k_for_inelasticity,
+    narrowest_point,
+    run_params,
+)
 from lmpgran.paper.formatting import number, plus_minus
 
 # ----- Markdown ----------------------------------------------------------------------------
@@ -44,9 +55,9 @@ def _table(header: list[str], rows: list[list]) -> str:
 CANNOT_SHOW = {
     "quick": ("**What this preset cannot show.** One bed height (b' = 15, half the paper's b' = 30), so "
               "the claim that (e'b')* and the rescaled curves do not depend on b is not tested: every point of "
-              "Fig. 4 comes from one b'. Four values of eta: the exponent 0.3 can only be fitted if all four "
-              "narrow runs have a flat region (three parameters need four points), and the σ'/b' fit has one "
-              "degree of freedom. Eight widths locate a* only to a bracket between neighbouring widths, and "
+              "Fig. 4 comes from one b'. eta* is bracketed at b' = 15 only, so the paper's eta* ≈ 0.38 (at b' = 30) "
+              "is compared only through e'b'. The exponent of Eq. (3) rests on the few flat points of one search "
+              "and two narrow sweep runs, so its interval is wide; the σ'/b' fit has one degree of freedom. Eight widths locate a* only to a bracket between neighbouring widths, and "
               "5000 τ runs hold few switches between coexisting states, so a bistable point may be classified "
               "1D or 2D when one state happens to dominate. The target CM = 2b scales the paper's CM ≈ 60 d at "
               "b = 30 d to the smaller bed; it is our choice, not the paper's."),
@@ -75,14 +86,17 @@ def _timing_section(directory: Path, results: pd.DataFrame) -> str:
 
 def _parameters_section(preset, results: pd.DataFrame) -> str:
     b_text = ", ".join(f"{b:g}" for b in preset.bed_heights)
-    rows = [["b (bed height)", f"{b_text} d"], ["eta", ", ".join(f"{e:g}" for e in preset.etas) + " 1/τ"],
+    rows = [["b (bed height)", f"{b_text} d"],
+            ["eta", "; ".join(f"b = {b:g}: " + ", ".join(f"{e:g}" for e in preset.etas_for(b)) for b in preset.bed_heights)
+             + " 1/τ (" + ", ".join(f"{m:g}" for m in preset.eta_multiples)
+             + " × the measured eta*, the geometric middle of its bracket, to 3 significant digits)"],
             ["widths a", "; ".join(f"b = {b:g}: " + ", ".join(f"{a:g}" for a in sorted(preset.widths_for(b)))
                                    for b in preset.bed_heights) + " d"],
             ["k, V, d", f"{preset.k:g} m/τ², 2 d/τ, 1 d; dt = t_c/50"],
             ["run time", f"{preset.run_time:g} τ (transient dropped by MSER-5, at least 10 %)"],
             ["sampling", f"series every {preset.sample_interval:g} τ, profile every {preset.profile_interval:g} τ, "
-                         f"dump every {preset.run_time / 4:g} τ"],
-            ["g", f"calibrated per (b, eta) at a = {preset.narrow_width:g} d to CM = {preset.target_cm:g} d "
+                         f"dump every {preset.dump_interval:g} τ"],
+            ["g", f"calibrated per (b, eta) at a = {preset.narrow_width:g} d to CM = {preset.cm_ratio:g} b "
                   f"(probes: {preset.calibration_transient:g} τ transient + {preset.calibration_average:g} τ average, "
                   f"tolerance {preset.calibration_tolerance:.0%} or 2 standard errors)"],
             ["points", f"{preset.n_points()} ({len(results[results['status'] == 'complete'])} complete)"],
@@ -94,6 +108,8 @@ def _restitution_section(results: pd.DataFrame, preset) -> str:
     rows = []
     for eta in preset.etas:
         group = results[results["eta"] == eta]
+        if group.empty:
+            continue
         closed = float(group["inelasticity_closed_form"].iloc[0])
         measured = group["inelasticity_measured"].dropna()
         printed = math.exp(math.pi * eta / math.sqrt(preset.k - eta * eta))
@@ -120,7 +136,7 @@ def _restitution_section(results: pd.DataFrame, preset) -> str:
 
 def _which_L_section(results: pd.DataFrame, preset) -> str:
     b = preset.figure3_bed_height
-    row = narrowest_point(results, b, max(preset.etas), preset.narrow_width)
+    row = narrowest_point(results, b, max(preset.etas_for(b)), preset.narrow_width)
     text = ("The paper defines L = Σ|x_i v_yi|/N, a sum of positive terms: it cannot peak at L = 0, yet the paper's "
             "1D state is a peak at 0 (Fig. 2a). The analyses here use L_net = |Σ x_i v_yi|/N, the strength of one "
             "convection roll, which vanishes without convection (README, 'Which L'). States, P(L) and α in this "
@@ -153,6 +169,45 @@ def _calibration_section(directory: Path, preset) -> str:
                       "atom-steps", "wall [s]"], rows))
 
 
+def _solid_transition_section(preset, measured, found: list[dict]) -> str:
+    """The eta* searches: a table per b of brackets and points, and the exponent fits of Eq. (3)."""
+    if not measured.searches:
+        return "No transition search."
+    t = preset.transition
+    by_id = {c["id"]: c for c in found}
+    fits = by_id["plateau_exponent"]["values"]
+    rows = []
+    for b, search in sorted(measured.searches.items()):
+        (low, high), (eb_low, eb_high) = search["eta_bracket"], search["eb_bracket"]
+        n_flat = sum(p["flat"] for p in search["points"])
+        fit = fits.get(f"{b:g}", {})
+        beta = (f"{number(fit['exponent'])} [{number(fit['interval'][0])}, {number(fit['interval'][1])}] "
+                f"({fit['n_points']} points, (e'b')* = {number(fit['critical'])})" if "exponent" in fit
+                else f"not measurable ({fit.get('n_points', 0)} flat points, 4 needed)")
+        rows.append([f"{b:g}", f"({number(low, 4)}, {number(high, 4)}]", f"({number(eb_low, 4)}, {number(eb_high, 4)}]",
+                     f"{len(search['points'])} ({n_flat} flat)",
+                     ("yes" if search["converged"] else "no") + ("" if search["monotonic"] else ", NOT monotonic"),
+                     beta])
+    point_rows = [[f"{r.bed_height:g}", f"{r.eta:.4g}", f"{r.gravity:.4g}", f"{r.search_eb:.3f}",
+                   plus_minus(r.solid_fraction, r.solid_fraction_error), f"{r.search_h:.2f}",
+                   "yes" if r.search_flat else "no", f"`{r.run_id}`"]
+                  for r in measured.points.sort_values(["bed_height", "eta"]).itertuples()]
+    return (f"Before the sweeps, eta* is bracketed at a = {preset.narrow_width:g} d "
+            "(`lmpgran.campaign.transition.locate_transition`): at every eta g is calibrated to CM = "
+            f"{preset.cm_ratio:g} b (probes of {t.calibration_times[0]:g} + {t.calibration_times[1]:g} τ, tolerance "
+            f"{t.calibration_tolerance:.0%}), the pipe runs {t.transient_time:g} τ + {t.average_time:g} τ with a dump "
+            f"every {t.dump_interval:g} τ, and its solid structure over the averaged window decides: a flat region is "
+            f"h ≥ {MIN_FLAT_LENGTH:g} d. The bracket (start " + "; ".join(
+                f"b = {b:g}: [{lo:g}, {hi:g}]" for b, lo, hi in t.start_brackets)
+            + f") is k-sected in log eta until its ends are within a factor 1 + {t.rel_tolerance:g}. e'b' uses e' "
+              "measured in LAMMPS. The exponent β of h'/b'² = h0 (e'b' − (e'b')*)^β is fitted with h0, (e'b')* and β "
+              "free to the flat points above the bracket (the search's and the narrow sweep runs'), with a 95 % "
+              "profile-likelihood interval on β.\n\n"
+            + _table(["b [d]", "eta* bracket [1/τ]", "(e'b')* bracket", "points", "converged", "β [95 % interval]"], rows)
+            + "\n\n" + _table(["b [d]", "eta [1/τ]", "g [d/τ²]", "e'b'", "solid fraction", "h [d]", "flat region",
+                                 "run"], point_rows))
+
+
 def _points_section(results: pd.DataFrame) -> str:
     rows = []
     for r in results.sort_values(["bed_height", "eta", "width"]).itertuples():
@@ -165,7 +220,7 @@ def _points_section(results: pd.DataFrame) -> str:
 
 
 def write_report(results: pd.DataFrame, preset, directory: str | Path,
-                 figures: Mapping[str, tuple[str, Sequence[Path]]]) -> Path:
+                 figures: Mapping[str, tuple[str, Sequence[Path]]], measured) -> Path:
     """Write ``report.md`` and ``claims.json`` into ``directory``; returns the report's path.
 
     Parameters
@@ -173,11 +228,13 @@ def write_report(results: pd.DataFrame, preset, directory: str | Path,
     figures : mapping
         Figure name -> (caption, [PNG path, SVG path]) under ``directory``, as
         :func:`lmpgran.paper.figures.draw_all` returns them.
+    measured : TransitionResults
+        The transition stage's searches and points (:mod:`lmpgran.paper.solid_transition`).
     """
     directory = Path(directory)
     if results.empty:
         raise LmpgranError(f"no points in the results of {directory}")
-    found = claims(results, preset)
+    found = claims(results, preset, measured)
     (directory / "claims.json").write_text(json.dumps(found, indent=2, default=float) + "\n")
     claim_rows = [[c["claim"], c["paper"], c["ours"], c["verdict"], c["used"]] for c in found]
     disagreements = [c for c in found if not c["verdict"].startswith("agrees")]
@@ -196,6 +253,7 @@ def write_report(results: pd.DataFrame, preset, directory: str | Path,
           "`analysis/<settings key>/summary.json` (its `analysis_dir` in `results.csv`) holds its analysis.",
         "### Disagreements and untested claims\n\n" + ("\n".join(_md(f"- {c['claim']}: {c['verdict']}. Ours: {c['ours']}.")
                                                                  for c in disagreements) or "None."),
+        "## Solid transition\n\n" + _solid_transition_section(preset, measured, found),
         "## Figures\n\n" + figure_text,
         "## Restitution: the printed formula and the one used\n\n" + _restitution_section(results, preset),
         "## Which L\n\n" + _which_L_section(results, preset),

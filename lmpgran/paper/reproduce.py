@@ -1,8 +1,11 @@
-"""Reproduce the paper: calibrations -> sweeps -> analyses -> figures -> report, per preset.
+"""Reproduce the paper: transition -> calibrations -> sweeps -> analyses -> figures -> report, per preset.
 
-A preset fixes the bed heights b, the dissipations eta, the widths a and the run lengths.
+A preset fixes the bed heights b, the widths a, the run lengths and how eta* is located; its
+sweep etas are multiples of the eta* it measures first (:mod:`lmpgran.paper.solid_transition`).
 Everything of one preset lives in ``<root>/<preset>/``::
 
+    transition/             the eta* searches at the narrow width: runs/, b<b>/transition.json
+    transition_results.parquet   one row per measured point of those searches, analysed
     calibration/            probe runs of the g calibrations (ordinary run directories)
     calibrations.csv        g per (eta, b): lmpgran.campaign.calibrate's table
     sweeps/<name>/          one sweep per (b, eta): the widths at the calibrated g
@@ -26,7 +29,7 @@ import math
 import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import pandas as pd
@@ -37,8 +40,9 @@ from lmpgran.campaign import calibrate, slurm, sweep
 from lmpgran.engines.lammps import restitution
 from lmpgran.errors import LmpgranError
 from lmpgran.model.params import SimulationParams
-from lmpgran.paper import report
+from lmpgran.paper import report, solid_transition
 from lmpgran.paper.constants import PAPER_WIDTHS
+from lmpgran.paper.solid_transition import TransitionSettings
 
 #: throughput assumed by the cost estimate printed before running [atom-steps/s per core]
 ASSUMED_THROUGHPUT = 2e7
@@ -55,14 +59,15 @@ class Preset:
         Name (directory and sweep names) and one line saying what it is for.
     bed_heights : tuple of float
         b of the runs [d].
-    etas : tuple of float
-        Dashpot coefficients [1/tau]; they should straddle the critical e'b' at every b.
+    eta_multiples : tuple of float
+        The sweep etas at each b, as multiples of the measured eta* (the geometric middle of
+        its bracket) [-]; they straddle the transition.
+    transition : TransitionSettings
+        How eta* is located (bed heights, start brackets, run lengths, tolerance).
     widths : tuple of float
         Pipe widths a [d], each b keeping those <= ``max_width_ratio`` b.
     narrow_width : float
-        a << b of the calibrations and of Fig. 3 [d]; one of ``widths``.
-    target_cm : float
-        Steady CM_y of the calibrated narrow pipe [d].
+        a << b of the calibrations, of the eta* searches and of Fig. 3 [d]; one of ``widths``.
     calibration_transient, calibration_average : float
         Never-averaged start and averaging window of every calibration probe [tau].
     calibration_tolerance : float
@@ -80,17 +85,22 @@ class Preset:
         b of Fig. 3 (paper: 30 d) and of Figs. 5-6 (paper: 20 d) [d].
     k : float
         Spring constant [m/tau^2].
+    cm_ratio : float
+        Steady CM_y of the calibrated narrow pipe, in units of b (2: the paper's 60 d at b = 30 d) [-].
     max_width_ratio : float
         Widths above this many b are left out [-].
+    sweep_etas : tuple of (b, etas)
+        The sweep etas per b [1/tau], set from the measured eta* by :meth:`with_sweep_etas`;
+        empty until then.
     """
 
     name: str
     description: str
     bed_heights: tuple[float, ...]
-    etas: tuple[float, ...]
+    eta_multiples: tuple[float, ...]
+    transition: TransitionSettings
     widths: tuple[float, ...]
     narrow_width: float
-    target_cm: float
     calibration_transient: float
     calibration_average: float
     calibration_tolerance: float
@@ -103,7 +113,40 @@ class Preset:
     figure3_bed_height: float
     figure5_bed_height: float
     k: float = 8000.0
+    cm_ratio: float = 2.0
     max_width_ratio: float = math.inf
+    sweep_etas: tuple[tuple[float, tuple[float, ...]], ...] = ()
+
+    def target_cm_for(self, bed_height: float) -> float:
+        """Calibrated CM_y at ``bed_height`` [d]: ``cm_ratio`` b."""
+        return self.cm_ratio * bed_height
+
+    def with_sweep_etas(self, searches: dict) -> Preset:
+        """This preset with its sweep etas: ``eta_multiples`` x the eta* of each b's search (refused
+        when a search bracketed nothing, or a b has no search)."""
+        missing = [b for b in self.bed_heights if b not in searches]
+        if missing:
+            raise LmpgranError(f"preset {self.name}: no transition search at b = "
+                               + ", ".join(f"{b:g}" for b in missing) + " d (add it to its transition settings)")
+        return replace(self, sweep_etas=tuple((b, solid_transition.sweep_etas(searches[b], self.eta_multiples))
+                                              for b in self.bed_heights))
+
+    def etas_for(self, bed_height: float) -> tuple[float, ...]:
+        """The sweep etas at ``bed_height`` [1/tau] (after :meth:`with_sweep_etas`)."""
+        found = dict(self.sweep_etas)
+        if bed_height not in found:
+            raise LmpgranError(f"preset {self.name} has no sweep etas at b = {bed_height:g} d yet: they come "
+                               "from its transition stage")
+        return found[bed_height]
+
+    @property
+    def etas(self) -> tuple[float, ...]:
+        """Every sweep eta of every b, sorted [1/tau]."""
+        return tuple(sorted({eta for b in self.bed_heights for eta in self.etas_for(b)}))
+
+    def sweep_keys(self) -> list[tuple[float, float]]:
+        """(b [d], eta [1/tau]) of every sweep."""
+        return [(b, eta) for b in self.bed_heights for eta in self.etas_for(b)]
 
     def widths_for(self, bed_height: float) -> tuple[float, ...]:
         """The widths run at ``bed_height``, widest first (the longest runs start first) [d]."""
@@ -132,16 +175,15 @@ class Preset:
     def planned_atom_steps(self) -> float:
         """Atom-steps of all sweep points (calibrations not included) [-]."""
         total = 0.0
-        for b in self.bed_heights:
-            for eta in self.etas:
-                for a in self.widths_for(b):
-                    p = SimulationParams(width=a, bed_height=b, eta=eta, k=self.k, run_time=self.run_time)
-                    total += p.n_columns * p.n_rows * p.n_steps
+        for b, eta in self.sweep_keys():
+            for a in self.widths_for(b):
+                p = SimulationParams(width=a, bed_height=b, eta=eta, k=self.k, run_time=self.run_time)
+                total += p.n_columns * p.n_rows * p.n_steps
         return total
 
     def n_points(self) -> int:
         """Sweep points of the preset (calibration probes not included)."""
-        return sum(len(self.widths_for(b)) for b in self.bed_heights) * len(self.etas)
+        return sum(len(self.widths_for(b)) * len(self.etas_for(b)) for b in self.bed_heights)
 
 
 def first_guess_gravity(eta: float, bed_height: float) -> float:
@@ -153,25 +195,57 @@ def first_guess_gravity(eta: float, bed_height: float) -> float:
     return 0.0075 / eta * (15.0 / bed_height) ** 1.3
 
 
+#: eta* search of the smoke preset: a pipeline check on 50 disks (a = 5 d, b = 10 d), runs of 400 tau.
+#: Its bed is held low (CM = 0.75 b, cm_ratio of the smoke preset): measured here, at CM = 2b no
+#: eta up to 40 gives a flat region in 600 tau, while at CM ~ 7 d eta = 10 does (h = 1.1 d).
+SMOKE_TRANSITION = TransitionSettings(
+    start_brackets=((10.0, 2.0, 10.0),), transient_time=100.0, average_time=300.0, dump_interval=5.0,
+    rel_tolerance=1.0, max_points=4, per_round=2, calibration_times=(20.0, 80.0), calibration_tolerance=0.5, max_probes=2)
+
+#: eta* search of the quick preset at b = 15 d, a = 9 d (135 disks, k = 8000, CM = 30 d).  Measured
+#: here (one core, shared): a calibration probe of 1000 + 2000 tau takes 16-20 s, a measured run of
+#: 1000 + 8000 tau 55-65 s, so a point (3-6 probes, then its run) costs 1.5-3 min.  eta = 3.5 has no
+#: flat region (e'b' = 1.25, solid fraction 0.08) and eta = 6 has one (e'b' = 2.09, h = 4.9 d): the
+#: start bracket.  Its log ratio ln(6/3.5) falls to ln(1.06) <= ln(1.1) in two rounds of two, so the
+#: search measures 6 points, ~9 min with 2 workers.  The averaged window is the 8000 tau of the
+#: b = 20, 30 d searches (README, "Where the solid structure appears"), not shortened: at eta = 6 the
+#: solid fraction rises from ~0.1 to ~0.5 only ~2500 tau into the run, and nearer eta* the cluster
+#: can take longer to form (thousands of tau at b = 30 d), so a 2000 tau window would call late
+#: formers "not flat" and bias eta* upwards.
+QUICK_TRANSITION = TransitionSettings(
+    start_brackets=((15.0, 3.5, 6.0),), transient_time=1000.0, average_time=8000.0, dump_interval=10.0,
+    rel_tolerance=0.1, max_points=8, per_round=2, calibration_times=(1000.0, 2000.0), calibration_tolerance=0.05, max_probes=8)
+
+#: eta* searches of the full preset, started around the brackets measured at b = 20, 30 d (README)
+#: and, at b = 40 d, around their power law in b (eta* ~ b^-1.8: 0.8); 8000 tau averaged
+FULL_TRANSITION = TransitionSettings(
+    start_brackets=((20.0, 2.4, 3.0), (30.0, 1.15, 1.5), (40.0, 0.6, 1.0)), transient_time=1000.0,
+    average_time=8000.0, dump_interval=10.0, rel_tolerance=0.1, max_points=10, per_round=2,
+    calibration_times=(1000.0, 2000.0), calibration_tolerance=0.05, max_probes=12)
+
+#: the sweep etas as multiples of the measured eta*: two below, two above the transition
+ETA_MULTIPLES = (0.5, 0.8, 1.25, 2.0)
+
 PRESETS = {
     "smoke": Preset(
         name="smoke", description="pipeline check only (about a minute): tiny bed, two widths, short runs",
-        bed_heights=(6.0,), etas=(0.9, 4.0), widths=(3.0, 12.0), narrow_width=3.0, target_cm=12.0,
-        calibration_transient=20.0, calibration_average=40.0, calibration_tolerance=0.5, max_probes=2,
-        run_time=120.0, sample_interval=0.1, profile_interval=1.0, restart_interval=60.0, dump_interval=10.0,
-        figure3_bed_height=6.0, figure5_bed_height=6.0),
+        bed_heights=(10.0,), eta_multiples=(0.5, 2.0), transition=SMOKE_TRANSITION, widths=(5.0, 12.0),
+        narrow_width=5.0, cm_ratio=0.75, calibration_transient=20.0, calibration_average=40.0, calibration_tolerance=0.5,
+        max_probes=2, run_time=120.0, sample_interval=0.1, profile_interval=1.0, restart_interval=60.0,
+        dump_interval=10.0, figure3_bed_height=10.0, figure5_bed_height=10.0),
     "quick": Preset(
-        name="quick", description="half-size bed b' = 15 at the paper's e'b' values, 8 widths, 5000 tau runs "
-                                  "(about 20 minutes on 2 cores)",
-        bed_heights=(15.0,), etas=(0.5, 0.7, 1.2, 2.0), widths=(5.0, 8.0, 12.0, 17.0, 20.0, 24.0, 30.0, 40.0),
-        narrow_width=5.0, target_cm=30.0, calibration_transient=300.0, calibration_average=700.0,
-        calibration_tolerance=0.05, max_probes=8, run_time=5000.0, sample_interval=0.25,
-        profile_interval=2.5, restart_interval=250.0, dump_interval=10.0, figure3_bed_height=15.0, figure5_bed_height=15.0),
+        name="quick", description="half-size bed b' = 15: eta* located at a = 9 d, then 8 widths at 0.5, 0.8, "
+                                  "1.25 and 2 eta*, 5000 tau runs (about 30 minutes on 2 cores)",
+        bed_heights=(15.0,), eta_multiples=ETA_MULTIPLES, transition=QUICK_TRANSITION,
+        widths=(5.0, 9.0, 12.0, 17.0, 20.0, 24.0, 30.0, 40.0), narrow_width=9.0, calibration_transient=300.0,
+        calibration_average=700.0, calibration_tolerance=0.05, max_probes=8, run_time=5000.0,
+        sample_interval=0.25, profile_interval=2.5, restart_interval=250.0, dump_interval=10.0,
+        figure3_bed_height=15.0, figure5_bed_height=15.0),
     "full": Preset(
-        name="full", description="the paper's study: b' = 20, 30, 40, six eta, 22 widths up to 5b', 1.1e4 tau "
-                                 "runs (64-256 core-hours: a cluster)",
-        bed_heights=(20.0, 30.0, 40.0), etas=(0.25, 0.35, 0.38, 0.45, 0.6, 1.0), widths=PAPER_WIDTHS,
-        narrow_width=9.0, target_cm=60.0, calibration_transient=1000.0, calibration_average=2000.0,
+        name="full", description="the paper's study: b' = 20, 30, 40, eta* located at a = 9 d, four eta around "
+                                 "it, 22 widths up to 5b', 1.1e4 tau runs (tens of core-hours: a cluster)",
+        bed_heights=(20.0, 30.0, 40.0), eta_multiples=ETA_MULTIPLES, transition=FULL_TRANSITION,
+        widths=PAPER_WIDTHS, narrow_width=9.0, calibration_transient=1000.0, calibration_average=2000.0,
         calibration_tolerance=0.02, max_probes=12, run_time=11000.0, sample_interval=0.25,
         profile_interval=5.0, restart_interval=500.0, dump_interval=50.0, figure3_bed_height=30.0, figure5_bed_height=20.0,
         max_width_ratio=5.0),
@@ -224,7 +298,7 @@ def _calibrate_one(preset: Preset, bed_height: float, eta: float, runs_root: str
         _say(f"  calibration b = {bed_height:g} d, eta = {eta:g}: g = {probe.gravity:.5g} -> CM_y = "
              f"{probe.cm:.2f} +- {probe.cm_error:.2f} d{'' if probe.steady else ' (not steady)'}")
 
-    return calibrate.calibrate(base, preset.target_cm, base.gravity, preset.calibration_transient,
+    return calibrate.calibrate(base, preset.target_cm_for(bed_height), base.gravity, preset.calibration_transient,
                                preset.calibration_average, preset.calibration_tolerance, preset.max_probes,
                                runs_root, table=None, progress=show)
 
@@ -235,7 +309,7 @@ def run_calibrations(preset: Preset, root: str | Path, workers: int) -> dict[tup
     Probes are cached runs, so a repeated call only reads them.  Results go to calibrations.csv.
     """
     directory = preset_dir(preset, root)
-    keys = [(b, eta) for b in preset.bed_heights for eta in preset.etas]
+    keys = preset.sweep_keys()
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=min(workers, len(keys)), mp_context=context) as pool:
         futures = {key: pool.submit(_calibrate_one, preset, *key, str(directory / "calibration")) for key in keys}
@@ -255,13 +329,12 @@ def stored_gravities(preset: Preset, root: str | Path) -> dict[tuple[float, floa
         raise LmpgranError(f"no calibration table {table}: run the preset (or its --export) first")
     frame = pd.read_csv(table)
     found = {}
-    for b in preset.bed_heights:
-        for eta in preset.etas:
-            rows = frame[(frame["eta"] == eta) & (frame["bed_height"] == b) & (frame["k"] == preset.k)
-                         & (frame["width"] == preset.narrow_width) & (frame["target_cm"] == preset.target_cm)]
-            if rows.empty:
-                raise LmpgranError(f"{table} has no calibration for b = {b:g}, eta = {eta:g}")
-            found[(b, eta)] = float(rows["gravity"].iloc[-1])
+    for b, eta in preset.sweep_keys():
+        rows = frame[(frame["eta"] == eta) & (frame["bed_height"] == b) & (frame["k"] == preset.k)
+                     & (frame["width"] == preset.narrow_width) & (frame["target_cm"] == preset.target_cm_for(b))]
+        if rows.empty:
+            raise LmpgranError(f"{table} has no calibration for b = {b:g}, eta = {eta:g}")
+        found[(b, eta)] = float(rows["gravity"].iloc[-1])
     return found
 
 
@@ -290,7 +363,7 @@ def _locations(preset: Preset, root: str | Path) -> dict[tuple[float, float], tu
     layout = _read_json(directory / LAYOUT_FILE, None)
     if layout is None:
         raise LmpgranError(f"{directory} holds no sweeps yet (no {LAYOUT_FILE}): run the preset first")
-    keys = [(b, eta) for b in preset.bed_heights for eta in preset.etas]
+    keys = preset.sweep_keys()
     if layout["mode"] == "local":
         return {k: (directory / "sweeps" / preset.sweep_name(*k), directory / "runs") for k in keys}
     export = Path(layout["export_dir"])
@@ -371,6 +444,19 @@ def collect_results(preset: Preset, root: str | Path, analyse: bool = True) -> p
 
 # ----- the whole pipeline ------------------------------------------------------------------
 
+def run_transition_stage(preset: Preset, root: str | Path, workers: int) -> None:
+    """Locate eta* at every b of the preset's transition settings (cached runs: a repeat only reads them)."""
+    def show(point) -> None:
+        _say(f"  transition: eta = {point.eta:.4g}: g = {point.gravity:.4g}, e'b' = {point.eb:.3f}, solid fraction "
+             f"{point.solid_fraction:.3f} +- {point.solid_fraction_error:.3f}, h = {point.h:.2f} d: "
+             f"{'flat region' if point.flat else 'no flat region'}")
+
+    for b, search in solid_transition.run_searches(preset, preset_dir(preset, root), workers, show).items():
+        (low, high), (eb_low, eb_high) = search.eta_bracket, search.eb_bracket
+        _say(f"eta*(b = {b:g} d) in ({low:.4g}, {high:.4g}], (e'b')* in ({eb_low:.4g}, {eb_high:.4g}]"
+             + ("" if search.monotonic else " (NOT monotonic)") + ("" if search.converged else " (not converged)"))
+
+
 def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, mode: str = "run",
               cluster_dir: str | Path | None = None, lmp_command: str = "lmp", srun_mpi: str | None = "pmi2",
               partition: str | None = None, time_limit: str | None = "04:00:00",
@@ -380,12 +466,12 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
     Parameters
     ----------
     mode : str
-        "run": calibrate, run the sweeps here, analyse, draw, report.  "report": figures and
-        report from stored results only (nothing is run or analysed).  "export": calibrate here,
-        then write the Slurm job arrays to ``cluster_dir``.  "collect": read ``cluster_dir``'s
-        outputs back, analyse, draw, report.
+        "run": locate eta*, calibrate, run the sweeps here, analyse, draw, report.  "report":
+        figures and report from stored results only (nothing is run or analysed).  "export":
+        locate eta* and calibrate here, then write the Slurm job arrays to ``cluster_dir``.
+        "collect": read ``cluster_dir``'s outputs back, analyse, draw, report.
     workers : int
-        Processes at a time (calibrations, sweep points), one core each.
+        Processes at a time (transition points, calibrations, sweep points), one core each.
     lmp_command, srun_mpi, partition, time_limit
         For "export": as for ``lmpgran sweep export``.
     progress : bool, optional
@@ -393,10 +479,19 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
     """
     directory = preset_dir(preset, root)
     directory.mkdir(parents=True, exist_ok=True)
-    _write_json(directory / "preset.json", asdict(preset))
     timer = StageTimer(directory, mode, workers)
     if mode in ("run", "export"):
-        _say(f"preset {preset.name}: {preset.n_points()} points, {preset.planned_atom_steps():.3g} atom-steps "
+        _say(f"preset {preset.name}: locating eta* at b = " + ", ".join(f"{b:g}" for b in preset.transition.bed_heights)
+             + f" d, a = {preset.narrow_width:g} d")
+        started = time.perf_counter()
+        run_transition_stage(preset, root, workers)
+        timer.stage("transition", time.perf_counter() - started)
+    preset = preset.with_sweep_etas(solid_transition.stored_searches(preset, directory))
+    _write_json(directory / "preset.json", asdict(preset))
+    if mode in ("run", "export"):
+        _say(f"preset {preset.name}: sweep etas " + "; ".join(
+            f"b = {b:g}: " + ", ".join(f"{e:g}" for e in preset.etas_for(b)) for b in preset.bed_heights)
+             + f"; {preset.n_points()} points, {preset.planned_atom_steps():.3g} atom-steps "
              f"(~{preset.planned_atom_steps() / ASSUMED_THROUGHPUT / workers / 60:.0f} min on {workers} cores at "
              f"{ASSUMED_THROUGHPUT:.0e} atom-steps/s each), plus calibrations")
         started = time.perf_counter()
@@ -416,14 +511,17 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
         timer.stage("collect", time.perf_counter() - started)
     started = time.perf_counter()
     results = collect_results(preset, root, analyse=mode != "report")
+    searches = solid_transition.stored_searches(preset, directory)
+    measured = solid_transition.TransitionResults(
+        searches, solid_transition.points_table(preset, directory, searches, analyse=mode != "report"))
     timer.stage("results", time.perf_counter() - started)
     from lmpgran.paper import figures  # matplotlib only once there is something to draw
 
     started = time.perf_counter()
-    drawn = figures.draw_all(results, preset, directory / "figures")
+    drawn = figures.draw_all(results, preset, directory / "figures", measured)
     timer.stage("figures", time.perf_counter() - started)
     started = time.perf_counter()
-    path = report.write_report(results, preset, directory, drawn)
+    path = report.write_report(results, preset, directory, drawn, measured)
     timer.stage("report", time.perf_counter() - started)
     _say(f"report: {path} ({timer.record['total_s']:.0f} s in this invocation)")
     return path

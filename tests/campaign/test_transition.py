@@ -72,10 +72,17 @@ def test_a_wide_pipe_is_refused_before_anything_runs(tmp_path):
     assert not any(tmp_path.iterdir())
 
 
-@pytest.mark.parametrize("settings", [dict(calibration_times=(100.0,)), dict(calibration_times=(-1.0, 100.0)),
-                                      dict(calibration_times=(10.0, math.nan)), dict(max_probes=1)])
+@pytest.mark.parametrize("settings", [{"calibration_times": (100.0,)}, {"calibration_times": (-1.0, 100.0)},
+                                      {"calibration_times": (10.0, math.nan)}, {"max_probes": 1}])
 def test_bad_calibration_settings_are_refused_before_anything_runs(tmp_path, settings):
     with pytest.raises(ParameterError, match=next(iter(settings))):
         transition.locate_transition(SimulationParams(width=9.0, bed_height=30.0), 0.5, 4.0, runs_root=tmp_path,
                                      **settings)
+    assert not any(tmp_path.iterdir())
+
+
+def test_a_bad_per_round_is_refused_before_anything_runs(tmp_path):
+    with pytest.raises(ParameterError, match="per_round"):
+        transition.locate_transition(SimulationParams(width=9.0, bed_height=30.0), 0.5, 4.0, runs_root=tmp_path,
+                                     per_round=0)
     assert not any(tmp_path.iterdir())

@@ -1,5 +1,8 @@
 """Each claim check of lmpgran.paper.claims on a made-up results table whose verdict is known.
 
+The transition searches are made up too (:func:`search`): brackets chosen here, h'/b'^2 of their
+flat points from Eq. (3) with a made-up amplitude, critical point and exponent.
+
 The table: b' = 30, k = 8000, eta = 0.25 and 1.0, widths 9-90 d, sigma = 30 d at the narrow
 a = 9 d.  It is built to look like the paper's picture: no flat region at eta = 0.25 (h = 0,
 flat_region false, as analyze_run writes a run without solid rows), one at eta = 1.0 (h = 24 d,
@@ -18,14 +21,15 @@ import pytest
 
 from lmpgran.model import contact
 from lmpgran.paper import claims
-from lmpgran.paper.constants import paper_cluster_length
+from lmpgran.paper.constants import paper_cluster_length, plateau_law
 from lmpgran.paper.reproduce import PRESETS
+from lmpgran.paper.solid_transition import TransitionResults
 
 #: two flat points fit the two parameters of Eq. (3) at exponent 0.3 exactly: scipy finds no covariance
 #: and says so; the estimator reports the error as NaN
 pytestmark = pytest.mark.filterwarnings("ignore:Covariance of the parameters could not be estimated")
 B, K, LOW, HIGH, SIGMA = 30.0, 8000.0, 0.25, 1.0, 30.0
-PRESET = replace(PRESETS["quick"], name="test", bed_heights=(B,), etas=(LOW, HIGH), k=K,
+PRESET = replace(PRESETS["quick"], name="test", bed_heights=(B,), sweep_etas=((B, (LOW, HIGH)),), k=K,
                  widths=(9.0, 15.0, 30.0, 45.0, 90.0), narrow_width=9.0, figure3_bed_height=B, figure5_bed_height=B)
 STATES = {LOW: ["1D", "1D", "1D", "2D", "2D"], HIGH: ["1D", "1D", "1D", "bistable", "2D"]}
 ALPHAS = [2.0, 1.9, 1.1, 1.0, 1.0]
@@ -65,8 +69,41 @@ def set_point(results: pd.DataFrame, eta: float, width: float, **values) -> pd.D
     return results
 
 
-def check(name: str, results: pd.DataFrame) -> claims.Finding:
-    return claims.CHECKS[name](claims.ClaimContext.of(results, PRESET))
+def search(b: float, etas, eta_star: float, law=(0.05, None, 0.3), monotonic=True) -> dict:
+    """A stored search at b: flat above ``eta_star``; e'b' the closed form at b; h'/b'^2 of a flat point
+    from Eq. (3) with ``law`` = (amplitude, critical (default: e'b' of the bracket's low end), exponent),
+    times 1 + 2 % or 1 - 2 % alternately (made-up scatter: exact points would collapse the interval)."""
+    eb_of = [(1 - contact.restitution(K, e)) * b for e in etas]
+    flat = [e > eta_star for e in etas]
+    low = max(e for e, f in zip(etas, flat) if not f)
+    high = min(e for e, f in zip(etas, flat) if f)
+    eb_low, eb_high = eb_of[list(etas).index(low)], eb_of[list(etas).index(high)]
+    amplitude, critical, exponent = law[0], eb_low if law[1] is None else law[1], law[2]
+    points = [{"eta": e, "eb": x, "flat": f, "h": 0.0, "run_id": f"t{b:g}-{e:g}", "gravity": 0.001,
+               "inelasticity": x / b,
+               "h_over_b2": float(plateau_law(x, amplitude, critical, exponent)) * (1 + 0.02 * (-1) ** i) if f else 0.0}
+              for i, (e, x, f) in enumerate(zip(etas, eb_of, flat))]
+    return {"eta_bracket": [low, high], "eb_bracket": [eb_low, eb_high], "points": points, "monotonic": monotonic,
+            "converged": True}
+
+
+def measured_of(*searches) -> TransitionResults:
+    """TransitionResults of stored searches given as (b, search)."""
+    rows = [{"bed_height": b, "eta": p["eta"], "width": 9.0, "run_id": p["run_id"], "run_path": "/nowhere",
+             "search_flat": p["flat"], "search_h": p["h"], "search_h_over_b2": p["h_over_b2"], "search_eb": p["eb"]}
+            for b, s in searches for p in s["points"]]
+    return TransitionResults(dict(searches), pd.DataFrame(rows, columns=TransitionResults.empty().points.columns))
+
+
+#: the paper's picture at b' = 30: eta* in (0.35, 0.4] contains 0.38, and Eq. (3) with exponent 0.3 through
+#: the flat narrow sweep run of paper_like (h = FLAT_H at eta = 1.0), (e'b')* = e'b' at 0.35
+PAPER_AMPLITUDE = FLAT_H / B ** 2 / (eb(HIGH) - eb(0.35)) ** 0.3
+PAPER_SEARCH = (B, search(B, (0.25, 0.35, 0.4, 0.5, 0.6, 0.8), 0.38, law=(PAPER_AMPLITUDE, None, 0.3)))
+
+
+def check(name: str, results: pd.DataFrame, measured: TransitionResults | None = None) -> claims.Finding:
+    measured = measured_of(PAPER_SEARCH) if measured is None else measured
+    return claims.CHECKS[name](claims.ClaimContext.of(results, PRESET, measured))
 
 
 def test_every_claim_has_one_check_in_the_same_order():
@@ -74,64 +111,80 @@ def test_every_claim_has_one_check_in_the_same_order():
 
 
 def test_the_paper_like_table_agrees_where_it_can_be_tested():
-    verdicts = {c["id"]: c["verdict"] for c in claims.claims(paper_like(), PRESET)}
-    assert verdicts.pop("plateau_exponent") == "not tested"               # 1 flat point; 4 are needed
+    verdicts = {c["id"]: c["verdict"] for c in claims.claims(paper_like(), PRESET, measured_of(PAPER_SEARCH))}
+    assert verdicts.pop("eb_star_size_independent").startswith("inconclusive: 1 bed height")
     assert all(v.startswith("agrees") for v in verdicts.values()), verdicts
 
 
 def test_nothing_analysed_tests_nothing():
-    found = claims.claims(paper_like().assign(state=None), PRESET)
+    found = claims.claims(paper_like().assign(state=None), PRESET, measured_of(PAPER_SEARCH))
     assert [c["id"] for c in found] == list(claims.CLAIMS)
     assert {(c["ours"], c["verdict"]) for c in found} == {("no analysed run", "not tested")}
 
 
-def test_eta_star_inverts_the_bracket_of_eb_star():
+def test_eta_star_is_the_searchs_bracket_against_038_at_b30():
     found = check("eta_star", paper_like())
-    assert found.verdict == "agrees"                                      # 0.38 in (0.25, 1.0)
-    # the bracket is (e'b'(0.25), e'b'(1.0)) at b' = 30, so inverting the closed form gives the etas back
-    assert found.values["eta_star_b30_bracket"] == pytest.approx([LOW, HIGH], rel=1e-9)
-    assert found.runs == ["eta0.25-a9", "eta1-a9"]
+    assert found.verdict == "agrees: 0.38 lies in (0.35, 0.4]"
+    assert found.values["30"]["eta_bracket"] == [0.35, 0.4] and found.values["30"]["points"] == 6
+    assert found.runs == [f"t30-{e:g}" for e in (0.25, 0.35, 0.4, 0.5, 0.6, 0.8)]
+    ours = measured_of((B, search(B, (1.0, 1.26, 1.361, 1.6), 1.3)))         # the README's k = 8000 bracket
+    assert check("eta_star", paper_like(), ours).verdict.startswith("disagrees: 0.38 lies outside (1.26, 1.36]")
+    interleaved = measured_of((B, search(B, (0.25, 0.35, 0.4, 0.6), 0.38, monotonic=False)))
+    assert check("eta_star", paper_like(), interleaved).verdict.startswith("inconclusive")
 
 
-def test_eb_star_brackets_the_critical_point():
+def test_eta_star_elsewhere_than_b30_is_inconclusive_and_mapped_through_eb():
+    found = check("eta_star", paper_like(), measured_of((15.0, search(15.0, (3.5, 4.0, 4.6, 6.0), 4.3))))
+    assert found.verdict == "inconclusive: eta* not located at b' = 30 (the paper's bed)"
+    # size independence would put (e'b')* at b' = 30 on the etas whose closed-form e'b' at 30 are the bracket's
+    eb_low, eb_high = ((1 - contact.restitution(K, e)) * 15.0 for e in (4.0, 4.6))
+    for eta, eb_target in zip(found.values["mapped_to_b30"], (eb_low, eb_high)):
+        assert (1 - contact.restitution(K, eta)) * 30 == pytest.approx(eb_target, rel=1e-9)
+
+
+def test_eb_star_brackets_against_0282():
     found = check("eb_star", paper_like())
-    assert found.verdict == "agrees: 0.282 lies in our bracket"
-    assert found.ours.endswith("1 of 2 narrow runs flat (h ≥ 1 d of solid rows)")      # the summaries' flag
-    assert found.values["bracket"] == pytest.approx([eb(LOW), eb(HIGH)])
-    assert found.values["bracket"] == pytest.approx([0.1857, 0.7359], abs=1e-4)    # 30 (x - x²/2 + x³/6), x = π η / 126.49
-    both_flat = check("eb_star", paper_like({LOW: True, HIGH: True}))
-    assert both_flat.verdict == "disagrees: 0.282 lies outside our bracket"     # (0, 0.186)
-    none_flat = check("eb_star", paper_like({LOW: False, HIGH: False}))
-    assert none_flat.verdict == "disagrees: no flat region at any e'b' up to 0.736"
-    unmeasured = check("eb_star", paper_like().assign(flat_region=math.nan))     # no run had dump frames
-    assert unmeasured.verdict == claims.NO_STRUCTURE
+    assert found.verdict == "agrees: 0.282 lies in every bracket"
+    assert found.values["30"] == pytest.approx([eb(0.35), eb(0.4)])
+    assert found.values["30"] == pytest.approx([0.2597, 0.2966], abs=1e-4)    # 30 (x - x²/2 + x³/6), x = π η / 126.49
+    above = measured_of((B, search(B, (1.0, 1.26, 1.361, 1.6), 1.3)))
+    assert check("eb_star", paper_like(), above).verdict.startswith("disagrees: 0.282 lies outside every bracket")
+    assert check("eb_star", paper_like(), TransitionResults.empty()).verdict == claims.NO_SEARCH
 
 
-def test_eta_star_is_inconclusive_when_flat_points_interleave():
-    preset = replace(PRESET, etas=(LOW, 0.6, HIGH))
-    results = pd.concat([paper_like(), paper_like().assign(eta=0.6, eb=eb(0.6))], ignore_index=True)
-    results = set_point(results, LOW, 9.0, h=FLAT_H, h_over_b2=FLAT_H / B ** 2, flat_region=True)   # flat, 0.6 not
-    found = claims.CHECKS["eta_star"](claims.ClaimContext.of(results, preset))
-    assert found.verdict == "inconclusive"
+def test_eb_star_is_size_independent_only_when_the_brackets_overlap():
+    b20 = (20.0, search(20.0, (2.55, 2.63, 2.71, 2.8), 2.67))              # the README's b = 20 d points
+    b30 = (B, search(B, (1.0, 1.26, 1.361, 1.6), 1.3))
+    found = check("eb_star_size_independent", paper_like(), measured_of(b20, b30))
+    assert found.verdict == "disagrees: the brackets of b' = 20 and 30 do not overlap"       # (1.27, 1.31] vs (0.93, 1.0]
+    # b' = 20 at the etas whose e'b' straddle those of b' = 30: e'(eta) b' = const, e' ~ pi eta / sqrt(2k)
+    b20_overlapping = (20.0, search(20.0, (1.5, 1.9, 2.05, 2.4), 2.0))
+    assert (check("eb_star_size_independent", paper_like(), measured_of(b20_overlapping, b30)).verdict
+            == "agrees: every pair of brackets overlaps")
 
 
-def test_plateau_exponent_needs_four_flat_points_and_is_compared_within_two_errors():
-    etas = (0.5, 0.7, 1.0, 1.5, 2.0)
-    preset = replace(PRESET, etas=etas)
+def test_plateau_exponent_is_fitted_with_a_profile_likelihood_interval():
+    etas = (1.0, 1.26, 1.4, 1.6, 1.9, 2.3, 2.8)
+    steep = measured_of((B, search(B, etas, 1.3, law=(0.02, 0.9, 0.8))))   # Eq. (3) points, exponent 0.8, ± 2 %
+    found = check("plateau_exponent", paper_like({LOW: False, HIGH: False}), steep)
+    fit = found.values["30"]
+    assert fit["n_points"] == 5 and fit["interval"][0] <= 0.8 <= fit["interval"][1] and fit["bounded"]
+    assert fit["exponent"] == pytest.approx(0.8, abs=0.2)
+    assert found.verdict == "disagrees: 0.3 lies outside the interval at 1 b"
+    paper = measured_of((B, search(B, etas, 1.3, law=(0.02, 0.9, 0.3))))
+    assert check("plateau_exponent", paper_like({LOW: False, HIGH: False}), paper).verdict.startswith("agrees")
+    few = check("plateau_exponent", paper_like({LOW: False, HIGH: False}),
+                measured_of((B, search(B, (1.0, 1.26, 1.4, 1.6), 1.3))))
+    assert few.verdict == "not tested: too few flat points at every b"
+    assert few.ours.startswith("b' = 30: not measurable: 2 flat points")
 
-    def narrow_points(exponent):
-        rows = []
-        for eta in etas:
-            h_over_b2 = 0.5 * abs(eb(eta) - 0.282) ** exponent             # Eq. (3), made-up amplitude
-            rows.append(paper_like().iloc[5].to_dict() | {"eta": eta, "eb": eb(eta), "h": h_over_b2 * B ** 2,
-                                                         "sigma": h_over_b2 * B ** 2 / 0.8, "h_over_b2": h_over_b2,
-                                                         "flat_region": True, "run_id": f"eta{eta:g}"})
-        return pd.DataFrame(rows)
 
-    steeper = claims.CHECKS["plateau_exponent"](claims.ClaimContext.of(narrow_points(0.6), preset))
-    assert steeper.values["exponent"] == pytest.approx(0.6, rel=1e-3) and steeper.verdict == "disagrees"
-    few = check("plateau_exponent", paper_like({LOW: True, HIGH: True}))
-    assert few.verdict == "not tested" and few.ours.startswith("not measurable: 2 flat points")
+def test_the_narrow_sweep_runs_count_towards_the_exponent():
+    """3 flat search points and the sweep's flat narrow run at eta = 1.0 make the 4 a fit needs."""
+    search_only = measured_of((B, search(B, (0.25, 0.35, 0.4, 0.5, 0.7), 0.38)))
+    assert check("plateau_exponent", paper_like({LOW: False, HIGH: False}), search_only).values["30"] == {"n_points": 3}
+    found = check("plateau_exponent", paper_like(), search_only)
+    assert found.values["30"]["n_points"] == 4 and "eta1-a9" in found.runs
 
 
 def test_cluster_coefficients_compare_our_sigma_with_eq4():
@@ -171,7 +224,12 @@ def test_coexistence_above():
     assert check("coexistence_above", paper_like()).verdict == "agrees"
     moved = set_point(set_point(paper_like(), HIGH, 45.0, state="2D"), HIGH, 15.0, state="bistable")
     assert check("coexistence_above", moved).verdict == "disagrees: no bistable point at a ≳ σ for eta 1"  # 15 < 0.75 σ
-    assert check("coexistence_above", paper_like({LOW: False, HIGH: False})).verdict == "not tested (no flat region)"
+    # "above eta*" is above the search's bracket: here eta* in (1.26, 1.36] lies above both sweep etas
+    higher = measured_of((B, search(B, (1.0, 1.26, 1.361, 1.6), 1.3)))
+    assert check("coexistence_above", paper_like(), higher).verdict == "not tested (no flat region)"
+    # without a search at that b, the narrowest sweep width's flat region decides
+    assert check("coexistence_above", paper_like({LOW: False, HIGH: False}),
+                 TransitionResults.empty()).verdict == "not tested (no flat region)"
 
 
 def test_shape_sequence_at_half_one_and_one_and_a_half_sigma():

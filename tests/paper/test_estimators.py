@@ -38,15 +38,36 @@ def _narrow(eb, h_over_b2, sigma_over_b, flat):
     return pd.DataFrame({"eb_used": eb, "h_over_b2": h_over_b2, "sigma_over_b": sigma_over_b, "flat": flat})
 
 
-def test_critical_point_recovers_a_known_plateau_law():
-    eb = np.array([0.15, 0.22, 0.3, 0.35, 0.45, 0.6, 0.8])
-    truth = (0.4, 0.27, 0.3)                       # amplitude, (e'b')*, exponent: made up
-    flat = eb > truth[1]
-    h = np.where(flat, plateau_law(eb, *truth), 0.01)
-    found = estimators.critical_point(_narrow(eb, h, np.ones_like(eb), flat))
-    assert found.bracket == (0.22, 0.3) and found.monotonic and found.n_flat == 5
-    assert found.fixed_exponent == pytest.approx(truth[:2], rel=1e-4)
-    assert found.full_fit == pytest.approx(truth, rel=1e-3)
+def test_fit_exponent_recovers_a_known_law_and_its_interval_narrows_with_less_scatter():
+    eb = np.array([1.1, 1.25, 1.4, 1.6, 1.9, 2.3])
+    truth = (0.03, 0.95, 0.5)                      # h0, (e'b')*, exponent: made up
+    exact = estimators.fit_exponent(eb, plateau_law(eb, *truth))
+    assert (exact.amplitude, exact.critical, exact.exponent) == pytest.approx(truth, rel=1e-3)
+    scatter = np.array([1, -1, 1, -1, 1, -1])      # alternating relative scatter of the made-up points
+    wide = estimators.fit_exponent(eb, plateau_law(eb, *truth) * (1 + 0.05 * scatter))
+    narrow = estimators.fit_exponent(eb, plateau_law(eb, *truth) * (1 + 0.01 * scatter))
+    assert wide.interval[0] <= narrow.interval[0] <= 0.5 <= narrow.interval[1] <= wide.interval[1]
+    assert narrow.bounded and narrow.n_points == 6
+
+
+def test_fit_exponent_refuses_too_few_or_unflat_points():
+    with pytest.raises(ParameterError, match=">= 4 distinct points"):
+        estimators.fit_exponent([1.0, 1.0, 1.2, 1.3], [0.01, 0.01, 0.02, 0.03])
+    with pytest.raises(ParameterError, match="h'/b'"):
+        estimators.fit_exponent([1.0, 1.1, 1.2, 1.3], [0.0, 0.01, 0.02, 0.03])
+
+
+def test_flat_points_join_the_searches_and_the_narrow_sweep_runs():
+    preset = type("Preset", (), {"narrow_width": 9.0})()
+    points = pd.DataFrame({"bed_height": 15.0, "eta": [3.5, 6.0], "run_id": ["s1", "s2"], "search_flat": [False, True],
+                           "search_eb": [1.25, 2.09], "search_h_over_b2": [0.0, 0.022]})
+    results = pd.DataFrame({"bed_height": 15.0, "eta": [9.0, 9.0], "width": [9.0, 20.0], "flat_region": [True, True],
+                            "h_over_b2": [0.05, 0.06], "eb": [3.0, 3.0], "sigma_error": 1.0, "run_id": ["w1", "w2"]})
+    flat = estimators.flat_points(results, points, preset)
+    assert flat[["run_id", "source", "eb", "h_over_b2"]].values.tolist() == [["s2", "transition", 2.09, 0.022],
+                                                                             ["w1", "sweep", 3.0, 0.05]]
+    fits = estimators.exponent_fits(flat, {15.0: {"eb_bracket": [1.25, 2.09]}})
+    assert fits == {15.0: 2}                       # fewer than 4 points: their count
 
 
 def test_cluster_fit_recovers_the_papers_coefficients():
@@ -58,7 +79,6 @@ def test_cluster_fit_recovers_the_papers_coefficients():
     assert few.coefficients is None and "3 points" in few.note
 
 
-@pytest.mark.filterwarnings("ignore:Covariance of the parameters could not be estimated")   # 2 flat points, 2 parameters
 def test_the_flat_flag_is_the_summarys_and_unmeasured_points_are_left_out():
     """narrow_rows and flat_at read flat_region as analyze_run wrote it (h >= 1 d of solid rows); a
     point without a dump has flat_region NaN in the table: neither flat nor counted as not flat."""
@@ -75,4 +95,3 @@ def test_the_flat_flag_is_the_summarys_and_unmeasured_points_are_left_out():
     # a flag read back from Parquet is an object column of True, False and None
     results["flat_region"] = pd.Series([False, None, True, True, False], dtype=object)
     assert estimators.narrow_rows(results, preset)["flat"].tolist() == [False, True, True]
-    assert estimators.critical_point(narrow).bracket == (0.1, 0.7)

@@ -8,3 +8,30 @@ def test_importing_the_figures_keeps_the_callers_backend():
     # the old module called matplotlib.use("Agg") at import: this printed "agg"
     code = "import matplotlib; matplotlib.use('svg'); import lmpgran.paper.figures; print(matplotlib.get_backend())"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout == "svg\n"
+
+
+def test_figure_4a_draws_the_fit_and_the_bracket_of_made_up_search_points():
+    """Six flat points on Eq. (3) with h0 = 0.03, (e'b')* = 1.3, beta = 0.5 (made up), two without a flat
+    region: the panel shows the fitted exponent and the search's bracket."""
+    import numpy as np
+    import pandas as pd
+
+    from lmpgran.analysis.plots import subplots
+    from lmpgran.paper import figures
+    from lmpgran.paper.constants import plateau_law
+    from lmpgran.paper.reproduce import PRESETS
+    from lmpgran.paper.solid_transition import TransitionResults
+
+    eb = np.array([1.0, 1.25, 1.35, 1.5, 1.7, 2.0, 2.4, 2.9])
+    flat = eb > 1.3
+    h = np.where(flat, plateau_law(eb, 0.03, 1.3, 0.5), 0.0)
+    points = pd.DataFrame({"bed_height": 15.0, "eta": eb * 3, "width": 9.0, "run_id": [f"r{i}" for i in range(8)],
+                           "run_path": "/nowhere", "search_flat": flat, "search_h": h * 225, "search_h_over_b2": h,
+                           "search_eb": eb})
+    measured = TransitionResults({15.0: {"eb_bracket": [1.25, 1.35], "eta_bracket": [3.75, 4.05]}}, points)
+    _, ax = subplots(figsize=(6, 4))
+    figures._figure4a(ax, pd.DataFrame(), PRESETS["quick"], measured)
+    labels = ax.get_legend_handles_labels()[1]
+    assert any(label.startswith("fit: β = 0.50 [") and "(e'b')* = 1.300" in label for label in labels), labels
+    assert "b' = 15: (e'b')* in (1.25, 1.35]" in labels
+    assert any(label.startswith("paper: h0 |e'b' − 0.282|^0.3") for label in labels)

@@ -1,7 +1,9 @@
 """The reproduction pipeline end to end on the smoke preset, and the presets' plans."""
 
 import json
+import math
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import pandas as pd
@@ -9,8 +11,8 @@ import pytest
 
 from lmpgran import cli
 from lmpgran.campaign import calibrate, sweep
-from lmpgran.model import contact
-from lmpgran.paper import claims, figures, report, reproduce
+from lmpgran.errors import LmpgranError
+from lmpgran.paper import claims, figures, report, reproduce, solid_transition
 
 pytestmark = pytest.mark.lammps        # starts LAMMPS or builds its plugin
 
@@ -70,17 +72,37 @@ def test_claim_numbers_come_from_the_runs_summaries(smoke):
     assert f"| {summary['inelasticity_measured']:.5g} |" in text
 
 
-def test_every_point_has_its_solid_structure_and_the_flat_claims_use_it(smoke):
+def _resolved(directory: Path) -> reproduce.Preset:
+    """The smoke preset with the sweep etas its transition stage chose."""
+    return SMOKE.with_sweep_etas(solid_transition.stored_searches(SMOKE, directory))
+
+
+def test_every_point_has_its_solid_structure(smoke):
     """The smoke preset dumps every 10 tau of its 120 tau runs: each analysis measures the structure."""
     directory, _ = smoke
     results = pd.read_parquet(directory / reproduce.RESULTS_FILE)
     complete = results[results["status"] == "complete"]
-    assert len(complete) == SMOKE.n_points()
+    assert len(complete) == _resolved(directory).n_points()
     assert complete["flat_region"].notna().all() and complete["solid_fraction"].between(0, 1).all()
+
+
+def test_the_transition_stage_sets_the_sweep_etas_and_the_eta_star_claims(smoke):
+    directory, text = smoke
+    search = json.loads((solid_transition.search_dir(directory, 10.0) / "transition.json").read_text())
+    low, high = search["eta_bracket"]
+    assert 0 < low < high < math.inf                     # the smoke's start bracket brackets eta*
+    # the sweep etas are the preset's multiples of the bracket's geometric middle, to 3 significant digits
+    expected = sorted(float(f"{m * math.sqrt(low * high):.3g}") for m in SMOKE.eta_multiples)
+    assert list(_resolved(directory).etas_for(10.0)) == expected
+    results = pd.read_parquet(directory / reproduce.RESULTS_FILE)
+    assert sorted(results["eta"].unique()) == expected
     stored = {c["id"]: c for c in json.loads((directory / "claims.json").read_text())}
-    assert stored["eb_star"]["verdict"] != claims.NO_STRUCTURE
-    assert stored["eb_star"]["values"]["n_flat"] == int(complete.loc[complete["width"] == SMOKE.narrow_width,
-                                                                     "flat_region"].astype(bool).sum())
+    assert stored["eb_star"]["values"]["10"] == search["eb_bracket"]
+    assert stored["eta_star"]["values"]["10"]["eta_bracket"] == [low, high]
+    assert f"| 10 | ({low:.4g}, {high:.4g}] |" in text                  # the report's solid-transition table
+    points = pd.read_parquet(directory / solid_transition.POINTS_TABLE)
+    assert points["run_id"].tolist() == [p["run_id"] for p in search["points"]]
+    assert points["analysis_dir"].notna().all()                  # analysed: Fig. 3 draws their profiles
 
 
 def test_rerun_skips_everything_and_report_only_runs_nothing(smoke):
@@ -91,37 +113,52 @@ def test_rerun_skips_everything_and_report_only_runs_nothing(smoke):
     for path in (directory / "figures").iterdir():
         path.unlink()
     assert cli.main(["reproduce", "--smoke", "--report-only", "--root", str(directory.parent)]) == 0
-    assert _status_mtimes(directory) == before                  # no probe or point was started again
+    assert _status_mtimes(directory) == before     # no transition point, probe or sweep point was started again
     assert (directory / "report.md").exists() and len(list((directory / "figures").iterdir())) == 14
-    modes = [i["mode"] for i in json.loads((directory / reproduce.TIMING_FILE).read_text())["invocations"]]
-    assert modes == ["run", "run", "report"]
+    invocations = json.loads((directory / reproduce.TIMING_FILE).read_text())["invocations"]
+    assert [i["mode"] for i in invocations] == ["run", "run", "report"]
+    assert "transition" in invocations[0]["stages"] and "transition" not in invocations[2]["stages"]
+
+
+def _stored_search(directory: Path, preset, bed_height: float, eta_bracket, eb_bracket) -> None:
+    """A transition.json as the transition stage writes it, without its points."""
+    path = solid_transition.search_dir(directory, bed_height) / "transition.json"
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"eta_bracket": eta_bracket, "eb_bracket": eb_bracket, "points": [],
+                                "monotonic": True, "converged": True,
+                                "settings": solid_transition._stored_settings(preset)}))
 
 
 def test_export_writes_one_job_array_per_sweep_and_collect_reads_them_back(tmp_path):
-    gravities = {(b, eta): 0.01 for b in SMOKE.bed_heights for eta in SMOKE.etas}
-    export = reproduce.export_full(SMOKE, tmp_path / "root", tmp_path / "cluster", gravities, "lmp", "pmi2",
+    _stored_search(tmp_path / "root" / "smoke", SMOKE, 10.0, [4.0, 9.0], [1.0, 2.0])     # eta* ~ 6
+    smoke = SMOKE.with_sweep_etas(solid_transition.stored_searches(SMOKE, tmp_path / "root" / "smoke"))
+    assert smoke.etas_for(10.0) == (3.0, 12.0)             # 0.5 and 2 x sqrt(4 x 9)
+    gravities = {key: 0.01 for key in smoke.sweep_keys()}
+    export = reproduce.export_full(smoke, tmp_path / "root", tmp_path / "cluster", gravities, "lmp", "pmi2",
                                    None, "00:10:00")
     names = sorted(p.name for p in export.iterdir() if p.is_dir())
-    assert names == sorted(SMOKE.sweep_name(*key) for key in gravities)
+    assert names == sorted(smoke.sweep_name(*key) for key in gravities)
     for name in names:
         assert "--array=0-1" in (export / name / "submit.sbatch").read_text()      # two widths per sweep
-    for swept in reproduce.sweeps_of(SMOKE, gravities).values():   # the sweep file the cluster side reads
+    for swept in reproduce.sweeps_of(smoke, gravities).values():   # the sweep file the cluster side reads
         assert sweep.Sweep.from_toml(export / swept.name / sweep.SWEEP_FILE) == swept
     assert all(name in (export / "submit_all.sh").read_text() for name in names)
     for (b, eta), g in gravities.items():         # a calibration table, as the export stage writes it
-        key = {"eta": eta, "bed_height": b, "k": SMOKE.k, "bottom_velocity": 2.0, "diameter": 1.0,
-               "width": SMOKE.narrow_width}
-        calibrate.append_to_table(calibrate.Calibration(key, SMOKE.target_cm, g, 12.0, 0.1, True, []),
+        key = {"eta": eta, "bed_height": b, "k": smoke.k, "bottom_velocity": 2.0, "diameter": 1.0,
+               "width": smoke.narrow_width}
+        calibrate.append_to_table(calibrate.Calibration(key, smoke.target_cm_for(b), g, 12.0, 0.1, True, []),
                                   tmp_path / "root" / "smoke" / reproduce.TABLE_FILE)
-    reproduce.collect_full(SMOKE, tmp_path / "root", export)
-    results = reproduce.collect_results(SMOKE, tmp_path / "root")
-    assert len(results) == SMOKE.n_points() and set(results["status"]) == {"missing"}
+    reproduce.collect_full(smoke, tmp_path / "root", export)
+    results = reproduce.collect_results(smoke, tmp_path / "root")
+    assert len(results) == smoke.n_points() and set(results["status"]) == {"missing"}
     assert all(Path(p).parent.parent.parent == export for p in results["run_path"])
     # nothing ran yet: every figure is still drawn and every claim is "not tested"
     directory = tmp_path / "root" / "smoke"
-    drawn = figures.draw_all(results, SMOKE, directory / "figures")
+    measured = solid_transition.TransitionResults(solid_transition.stored_searches(smoke, directory),
+                                                  solid_transition.TransitionResults.empty().points)
+    drawn = figures.draw_all(results, smoke, directory / "figures", measured)
     assert all(path.exists() for figure in drawn.values() for path in figure.paths)
-    report.write_report(results, SMOKE, directory, drawn)
+    report.write_report(results, smoke, directory, drawn, measured)
     assert {c["verdict"] for c in json.loads((directory / "claims.json").read_text())} == {"not tested"}
 
 
@@ -133,17 +170,39 @@ def test_commands_refuse_cluster_options_out_of_place(capsys):
 
 def test_presets_match_the_documented_plans():
     full = reproduce.PRESETS["full"]
+    assert full.transition.bed_heights == full.bed_heights == (20.0, 30.0, 40.0)
+    assert full.transition.average_time == 8000.0 and full.narrow_width == 9.0 and full.cm_ratio == 2.0
     # docs/sweeps.md: 18, 20 and 21 widths at b' = 20, 30, 40 (a' <= 5 b'), here plus the a = 9 d of Fig. 3
     assert [len(full.widths_for(b)) for b in full.bed_heights] == [19, 21, 22]
-    assert full.n_points() == 6 * 62
+    resolved = replace(full, sweep_etas=tuple((b, (1.0, 2.0, 3.0, 4.0)) for b in full.bed_heights))
+    assert resolved.n_points() == 4 * 62
     quick = reproduce.PRESETS["quick"]
-    swept = reproduce.sweeps_of(quick, {(15.0, 1.2): 0.00625})[(15.0, 1.2)]
+    assert quick.transition.bed_heights == quick.bed_heights and quick.narrow_width in quick.widths
+    quick = replace(quick, sweep_etas=((15.0, (2.0, 4.0)),))
+    swept = reproduce.sweeps_of(quick, {(15.0, 4.0): 0.00625})[(15.0, 4.0)]
     assert [p.width for p in swept.points] == sorted(quick.widths, reverse=True)      # longest runs first
-    assert {(p.gravity, p.eta, p.dump_interval) for p in swept.points} == {(0.00625, 1.2, quick.dump_interval)}
+    assert {(p.gravity, p.eta, p.dump_interval) for p in swept.points} == {(0.00625, 4.0, quick.dump_interval)}
     # every run dumps often enough for its solid structure: >= 100 frames after the 10 % minimum transient
     for preset in reproduce.PRESETS.values():
         assert 0.9 * preset.run_time / preset.dump_interval >= (10 if preset.name == "smoke" else 100), preset.name
-    # the quick etas sit at the paper's e'b' values of Fig. 3 (eta = 0.25, 0.35, 0.6, 1.0 at b' = 30)
-    for eta_quick, eta_paper in zip(quick.etas, (0.25, 0.35, 0.6, 1.0)):
-        eb_quick = (1 - contact.restitution(quick.k, eta_quick)) * 15
-        assert eb_quick == pytest.approx((1 - contact.restitution(quick.k, eta_paper)) * 30, rel=0.02)
+        # the searches measure at the narrow width of the sweeps, each averaged window with >= 50 frames
+        assert preset.transition.average_time / preset.transition.dump_interval >= 50, preset.name
+
+
+def test_sweep_etas_need_a_bracket_of_eta_star():
+    search = {"eta_bracket": [2.0, 8.0]}
+    assert solid_transition.sweep_etas(search, (0.5, 0.8, 1.25, 2.0)) == (2.0, 3.2, 5.0, 8.0)   # x sqrt(16) = 4
+    assert solid_transition.sweep_etas({"eta_bracket": [1.26, 1.361]}, (1.0,)) == (1.31,)       # 1.3095...
+    for bracket, reason in (([3.0, math.inf], "no eta had a flat region"), ([0.0, 0.5], "every eta had")):
+        with pytest.raises(LmpgranError, match=reason):
+            solid_transition.sweep_etas({"eta_bracket": bracket}, (1.0,))
+    with pytest.raises(LmpgranError, match="no sweep etas at b = 15"):
+        reproduce.PRESETS["quick"].etas_for(15.0)
+
+
+def test_a_search_run_with_other_settings_is_refused(tmp_path):
+    _stored_search(tmp_path, replace(SMOKE, k=630.0), 10.0, [4.0, 9.0], [1.0, 2.0])
+    with pytest.raises(LmpgranError, match="other transition settings"):
+        solid_transition.stored_searches(SMOKE, tmp_path)
+    with pytest.raises(LmpgranError, match="no transition search"):
+        solid_transition.stored_searches(reproduce.PRESETS["quick"], tmp_path)
