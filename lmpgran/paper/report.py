@@ -62,7 +62,8 @@ CANNOT_SHOW = {
               "1D or 2D when one state happens to dominate. The target CM = 2b scales the paper's CM ≈ 60 d at "
               "b = 30 d to the smaller bed; it is our choice, not the paper's."),
     "smoke": ("**What this preset cannot show.** Anything about the physics: it checks that every stage of "
-              "the pipeline runs and writes its outputs. Its beds (b' = 6), runs (120 τ) and calibrations "
+              "the pipeline runs and writes its outputs. Its bed (b' = 10, held at CM = 0.75 b), runs (120 τ; "
+              "400 τ in its eta* search) and calibrations "
               "(2 probes, 50 % tolerance) are far too small for any of the paper's numbers."),
 }
 

@@ -207,7 +207,9 @@ SMOKE_TRANSITION = TransitionSettings(
 #: 1000 + 8000 tau 55-65 s, so a point (3-6 probes, then its run) costs 1.5-3 min.  eta = 3.5 has no
 #: flat region (e'b' = 1.25, solid fraction 0.08) and eta = 6 has one (e'b' = 2.09, h = 4.9 d): the
 #: start bracket.  Its log ratio ln(6/3.5) falls to ln(1.06) <= ln(1.1) in two rounds of two, so the
-#: search measures 6 points, ~9 min with 2 workers.  The averaged window is the 8000 tau of the
+#: search measures 6 points: 11 min on one worker of the shared machine (load ~9), ~6 min on 2 free
+#: cores.  It found eta* in (5.01, 5.32]; near eta* one run's "flat" is uncertain by ~5 % in eta (a
+#: bisection of the same bracket found 4.90 flat), which is the tolerance's size, not smaller.  The averaged window is the 8000 tau of the
 #: b = 20, 30 d searches (README, "Where the solid structure appears"), not shortened: at eta = 6 the
 #: solid fraction rises from ~0.1 to ~0.5 only ~2500 tau into the run, and nearer eta* the cluster
 #: can take longer to form (thousands of tau at b = 30 d), so a 2000 tau window would call late
