@@ -306,7 +306,8 @@ def _figure4a(ax, results: pd.DataFrame, preset, measured) -> None:
                 ax.plot(at_b["search_eb"][mask], at_b["search_h_over_b2"][mask], "o", fillstyle=fill, color=colour,
                         label=f"b' = {b:g}, search" + ("" if fill == "full" else f" (h < {MIN_FLAT_LENGTH:g} d)"))
         sweep = narrow[narrow["bed_height"] == b] if len(narrow) else narrow
-        for mask, fill in ((sweep["flat"].astype(bool), "full"), (~sweep["flat"].astype(bool), "none")) if len(sweep) else ():
+        masks = ((sweep["flat"].astype(bool), "full"), (~sweep["flat"].astype(bool), "none")) if len(sweep) else ()
+        for mask, fill in masks:
             if mask.any():
                 ax.plot(sweep["eb_used"][mask], sweep["h_over_b2"][mask], "s", fillstyle=fill, color=colour, ms=7,
                         label=f"b' = {b:g}, sweep ({preset.run_time:g} τ)" + ("" if fill == "full" else ", not flat"))

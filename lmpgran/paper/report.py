@@ -57,7 +57,8 @@ CANNOT_SHOW = {
               "the claim that (e'b')* and the rescaled curves do not depend on b is not tested: every point of "
               "Fig. 4 comes from one b'. eta* is bracketed at b' = 15 only, so the paper's eta* ≈ 0.38 (at b' = 30) "
               "is compared only through e'b'. The exponent of Eq. (3) rests on the few flat points of one search "
-              "and two narrow sweep runs, so its interval is wide; the σ'/b' fit has one degree of freedom. Eight widths locate a* only to a bracket between neighbouring widths, and "
+              "and two narrow sweep runs, so its interval is wide; the σ'/b' fit has one degree of freedom. "
+              "Eight widths locate a* only to a bracket between neighbouring widths, and "
               "5000 τ runs hold few switches between coexisting states, so a bistable point may be classified "
               "1D or 2D when one state happens to dominate. The target CM = 2b scales the paper's CM ≈ 60 d at "
               "b = 30 d to the smaller bed; it is our choice, not the paper's."),

@@ -209,14 +209,16 @@ SMOKE_TRANSITION = TransitionSettings(
 #: start bracket.  Its log ratio ln(6/3.5) falls to ln(1.06) <= ln(1.1) in two rounds of two, so the
 #: search measures 6 points: 11 min on one worker of the shared machine (load ~9), ~6 min on 2 free
 #: cores.  It found eta* in (5.01, 5.32]; near eta* one run's "flat" is uncertain by ~5 % in eta (a
-#: bisection of the same bracket found 4.90 flat), which is the tolerance's size, not smaller.  The averaged window is the 8000 tau of the
-#: b = 20, 30 d searches (README, "Where the solid structure appears"), not shortened: at eta = 6 the
-#: solid fraction rises from ~0.1 to ~0.5 only ~2500 tau into the run, and nearer eta* the cluster
-#: can take longer to form (thousands of tau at b = 30 d), so a 2000 tau window would call late
-#: formers "not flat" and bias eta* upwards.
+#: bisection of the same bracket found 4.90 flat), which is the tolerance's size, not smaller.
+#: The averaged window is the 8000 tau of the b = 20, 30 d searches (README, "Where the solid
+#: structure appears"), not shortened: at eta = 6 the solid fraction rises from ~0.1 to ~0.5 only
+#: ~2500 tau into the run, nearer eta* it swings between 0.2 and 0.5 from one 1000 tau block to the
+#: next, and at b = 30 d the cluster took thousands of tau to form, so a 2000 tau window would call
+#: late formers "not flat" and bias eta* upwards.
 QUICK_TRANSITION = TransitionSettings(
     start_brackets=((15.0, 3.5, 6.0),), transient_time=1000.0, average_time=8000.0, dump_interval=10.0,
-    rel_tolerance=0.1, max_points=8, per_round=2, calibration_times=(1000.0, 2000.0), calibration_tolerance=0.05, max_probes=8)
+    rel_tolerance=0.1, max_points=8, per_round=2, calibration_times=(1000.0, 2000.0), calibration_tolerance=0.05,
+    max_probes=8)
 
 #: eta* searches of the full preset, started around the brackets measured at b = 20, 30 d (README)
 #: and, at b = 40 d, around their power law in b (eta* ~ b^-1.8: 0.8); 8000 tau averaged
