@@ -282,7 +282,7 @@ Every preset first locates eta* (where the narrow pipe's solid structure appears
 measured eta* (smoke: 0.5 and 2).
 
   --smoke   pipeline check, under a minute: b' = 10, two eta, two widths, 120 tau runs
-  --quick   about 30 minutes on 2 cores: b' = 15 (half the paper's bed): eta* searched with
+  --quick   about 25 minutes on 2 cores: b' = 15 (half the paper's bed): eta* searched with
             1000 + 8000 tau runs, then 8 widths 5-40 d, 5000 tau runs, g calibrated to CM = 30 d
   --full    the paper's study (b' = 20, 30, 40; eta* at each; four eta; widths 1-200 d up to 5b';
             1.1e4 tau runs; CM = 2b): tens of core-hours, for a cluster:

@@ -289,11 +289,16 @@ def plateau_exponent(context: ClaimContext) -> Finding:
             continue
         low, high = fit.interval
         parts.append(f"b' = {b:g}: β = {number(fit.exponent)} [{number(low)}, {number(high)}], (e'b')* = "
-                     f"{number(fit.critical)}, h0 = {number(fit.amplitude)} ({fit.n_points} points)")
+                     f"{number(fit.critical)}" + (" (at its bound, the smallest flat e'b')" if fit.critical_at_bound else "")
+                     + f", h0 = {number(fit.amplitude)} ({fit.n_points} points)")
         values[f"{b:g}"] = {"exponent": fit.exponent, "interval": [low, high], "critical": fit.critical,
-                            "amplitude": fit.amplitude, "n_points": fit.n_points, "bounded": fit.bounded}
+                            "amplitude": fit.amplitude, "n_points": fit.n_points, "bounded": fit.bounded,
+                            "critical_at_bound": fit.critical_at_bound}
         inside = low <= PAPER_PLATEAU_EXPONENT <= high
-        verdicts.append("agrees" if inside and fit.bounded else "disagrees" if not inside else "inconclusive")
+        if fit.critical_at_bound or not fit.bounded:
+            verdicts.append("inconclusive")
+        else:
+            verdicts.append("agrees" if inside else "disagrees")
     if not verdicts:
         verdict = "not tested: too few flat points at every b"
     elif all(v == "agrees" for v in verdicts):
@@ -301,7 +306,8 @@ def plateau_exponent(context: ClaimContext) -> Finding:
     elif "disagrees" in verdicts:
         verdict = f"disagrees: {PAPER_PLATEAU_EXPONENT} lies outside the interval at {verdicts.count('disagrees')} b"
     else:
-        verdict = "inconclusive: an interval reaches the end of the exponent grid"
+        verdict = ("inconclusive: at some b the fitted (e'b')* sits at the smallest flat e'b' or the interval "
+                   "reaches the end of the exponent grid (more points just above (e'b')* needed)")
     ours = ("; ".join(parts) + " (β: 95 % profile-likelihood interval)") if parts else "not measurable: no flat point"
     return Finding(ours, verdict, values, context.flat["run_id"].tolist(),
                    context.at_searches + "; and the narrow sweep runs with a flat region")

@@ -175,6 +175,9 @@ class ExponentFit:
     bounded : bool
         The interval ends inside :data:`EXPONENT_GRID` (else it reaches the grid's end, and the
         data do not bound beta there).
+    critical_at_bound : bool
+        The fitted (e'b')* sits at its upper bound, the smallest e'b' fitted (within 0.1 %): the
+        data put the transition at their first point, and beta describes how h rises from it.
     """
 
     n_points: int
@@ -183,6 +186,7 @@ class ExponentFit:
     exponent: float
     interval: tuple[float, float]
     bounded: bool
+    critical_at_bound: bool
 
 
 def fit_exponent(eb, h_over_b2) -> ExponentFit:
@@ -211,7 +215,8 @@ def fit_exponent(eb, h_over_b2) -> ExponentFit:
     low, high = (float(inside.min()), float(inside.max())) if len(inside) else (exponent, exponent)
     bounded = low > EXPONENT_GRID[0] and high < EXPONENT_GRID[-1]
     return ExponentFit(n_points=len(x), amplitude=float(amplitude), critical=float(critical), exponent=float(exponent),
-                       interval=(min(low, exponent), max(high, exponent)), bounded=bool(bounded))
+                       interval=(min(low, exponent), max(high, exponent)), bounded=bool(bounded),
+                       critical_at_bound=bool(critical >= 0.999 * float(x.min())))
 
 
 def flat_points(results: pd.DataFrame, points: pd.DataFrame, preset) -> pd.DataFrame:

@@ -38,6 +38,8 @@ FORMATS = ("png", "svg")
 DPI = 110
 STATE_STYLE = {"1D": ("o", "tab:blue"), "2D": ("s", "tab:red"), "bistable": ("^", "tab:green")}
 L_LABEL = r"$L=|\sum_i x_i v_{y,i}|/N$ [$d^2/\tau$]"
+#: Fig. 1's colours of |psi_6|; masked disks (too few contacts for a bond order) are grey
+PSI6_COLOURS = colormaps["viridis"].with_extremes(bad="lightgrey")
 
 
 def _save(fig, directory: Path, name: str) -> list[Path]:
@@ -112,9 +114,11 @@ def figure1(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
             continue
         structure = frame_structure(frame.positions, a, area_fraction=False)
         edges = np.where(structure.solid, "k", "none")
+        # |psi_6| of a disk with one or two bonds is 1 or high by construction: grey them out
+        order = np.ma.masked_where(structure.coordination < 3, structure.psi6)
         disks = EllipseCollection(np.ones(frame.n_atoms), np.ones(frame.n_atoms), np.zeros(frame.n_atoms),
                                   units="xy", offsets=frame.positions, offset_transform=ax.transData,
-                                  array=structure.psi6, cmap="viridis", clim=(0.0, 1.0), edgecolors=edges,
+                                  array=order, cmap=PSI6_COLOURS, clim=(0.0, 1.0), edgecolors=edges,
                                   linewidths=0.6)
         ax.add_collection(disks)
         for x in (-a / 2, a / 2):
@@ -129,7 +133,8 @@ def figure1(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
         ax.set_xlabel(r"$x$ [$d$]")
     axes[0].set_ylabel(r"$y$ [$d$]")
     if disks is not None:
-        fig.colorbar(disks, ax=list(axes), shrink=0.6, pad=0.02, label=r"$|\psi_6|$ (black rim: solid disk)")
+        fig.colorbar(disks, ax=list(axes), shrink=0.6, pad=0.02,
+                     label=r"$|\psi_6|$ (grey: < 3 contacts; black rim: solid disk)")
     fig.suptitle(f"Fig. 1: last dump frame, b = {b:g} d", fontsize=10, y=1.04)   # above the 4-line titles
     paths = [directory / f"fig1_snapshots.{fmt}" for fmt in FORMATS]
     for path in paths:                   # no tight_layout: it does not fit a colour bar shared by 4 axes
@@ -332,12 +337,13 @@ def _figure4a(ax, results: pd.DataFrame, preset, measured) -> None:
                 label=f"paper: h0 |e'b' − 0.282|^0.3 (h0 = {amplitude:.3g} fitted to our flat points)")
     ax.axvline(PAPER_PLATEAU_CRITICAL, color="grey", lw=0.6, ls=":")
     ax.set_xlim(0, x_max)
-    ax.set_ylim(bottom=-0.002)
+    heights = pd.concat([measured.points["search_h_over_b2"]] + ([narrow["h_over_b2"]] if len(narrow) else [])).dropna()
+    ax.set_ylim(-0.002, 1.8 * max(float(heights.max()) if len(heights) else 0.0, 0.01))   # room for the legend
     ax.set_xlabel(r"$e'b'$ ($e'$ measured in LAMMPS)")
     ax.set_ylabel(r"$h'/b'^2$")
     ax.set_title(f"(a) flat-region length, a = {preset.narrow_width:g} d" + "".join(f"\n({n})" for n in notes),
                  fontsize=9)
-    ax.legend(fontsize=7, loc="best")
+    ax.legend(fontsize=7, loc="upper left")      # above the highest point: see the y limits
 
 
 def figure4(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:

@@ -45,7 +45,7 @@ def _md(text) -> str:
 
 
 def _table(header: list[str], rows: list[list]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines = ["| " + " | ".join(_md(h) for h in header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(_md(c) for c in row) + " |" for row in rows]
     return "\n".join(lines)
 
@@ -184,7 +184,9 @@ def _solid_transition_section(preset, measured, found: list[dict]) -> str:
         n_flat = sum(p["flat"] for p in search["points"])
         fit = fits.get(f"{b:g}", {})
         beta = (f"{number(fit['exponent'])} [{number(fit['interval'][0])}, {number(fit['interval'][1])}] "
-                f"({fit['n_points']} points, (e'b')* = {number(fit['critical'])})" if "exponent" in fit
+                f"({fit['n_points']} points, (e'b')* = {number(fit['critical'])}"
+                + (", at its bound: the smallest flat e'b'" if fit["critical_at_bound"] else "") + ")"
+                if "exponent" in fit
                 else f"not measurable ({fit.get('n_points', 0)} flat points, 4 needed)")
         rows.append([f"{b:g}", f"({number(low, 4)}, {number(high, 4)}]", f"({number(eb_low, 4)}, {number(eb_high, 4)}]",
                      f"{len(search['points'])} ({n_flat} flat)",
@@ -194,17 +196,18 @@ def _solid_transition_section(preset, measured, found: list[dict]) -> str:
                    plus_minus(r.solid_fraction, r.solid_fraction_error), f"{r.search_h:.2f}",
                    "yes" if r.search_flat else "no", f"`{r.run_id}`"]
                   for r in measured.points.sort_values(["bed_height", "eta"]).itertuples()]
-    return (f"Before the sweeps, eta* is bracketed at a = {preset.narrow_width:g} d "
+    return (_md(f"Before the sweeps, eta* is bracketed at a = {preset.narrow_width:g} d "
             "(`lmpgran.campaign.transition.locate_transition`): at every eta g is calibrated to CM = "
             f"{preset.cm_ratio:g} b (probes of {t.calibration_times[0]:g} + {t.calibration_times[1]:g} τ, tolerance "
             f"{t.calibration_tolerance:.0%}), the pipe runs {t.transient_time:g} τ + {t.average_time:g} τ with a dump "
             f"every {t.dump_interval:g} τ, and its solid structure over the averaged window decides: a flat region is "
             f"h ≥ {MIN_FLAT_LENGTH:g} d. The bracket (start " + "; ".join(
                 f"b = {b:g}: [{lo:g}, {hi:g}]" for b, lo, hi in t.start_brackets)
-            + f") is k-sected in log eta until its ends are within a factor 1 + {t.rel_tolerance:g}. e'b' uses e' "
+            + f") is k-sected in log eta ({t.per_round} etas per round) until its ends are within a factor "
+              f"{1 + t.rel_tolerance:g}. e'b' uses e' "
               "measured in LAMMPS. The exponent β of h'/b'² = h0 (e'b' − (e'b')*)^β is fitted with h0, (e'b')* and β "
               "free to the flat points above the bracket (the search's and the narrow sweep runs'), with a 95 % "
-              "profile-likelihood interval on β.\n\n"
+              "profile-likelihood interval on β.") + "\n\n"
             + _table(["b [d]", "eta* bracket [1/τ]", "(e'b')* bracket", "points", "converged", "β [95 % interval]"], rows)
             + "\n\n" + _table(["b [d]", "eta [1/τ]", "g [d/τ²]", "e'b'", "solid fraction", "h [d]", "flat region",
                                  "run"], point_rows))

@@ -239,7 +239,7 @@ PRESETS = {
         dump_interval=10.0, figure3_bed_height=10.0, figure5_bed_height=10.0),
     "quick": Preset(
         name="quick", description="half-size bed b' = 15: eta* located at a = 9 d, then 8 widths at 0.5, 0.8, "
-                                  "1.25 and 2 eta*, 5000 tau runs (about 30 minutes on 2 cores)",
+                                  "1.25 and 2 eta*, 5000 tau runs (about 25 minutes on 2 cores)",
         bed_heights=(15.0,), eta_multiples=ETA_MULTIPLES, transition=QUICK_TRANSITION,
         widths=(5.0, 9.0, 12.0, 17.0, 20.0, 24.0, 30.0, 40.0), narrow_width=9.0, calibration_transient=300.0,
         calibration_average=700.0, calibration_tolerance=0.05, max_probes=8, run_time=5000.0,

@@ -244,3 +244,14 @@ def test_cm_independent_of_a():
     found = check("cm_independent_of_a", set_point(paper_like(), LOW, 15.0, mean_cm_y=80.0))
     assert found.verdict == "disagrees (spread up to 33%)"                # 80 / 60 - 1; only a = 9, 15 < b
     assert found.values["spreads"] == pytest.approx([1 / 3, 0.0])
+
+
+def test_a_fit_whose_critical_point_is_its_first_flat_point_is_inconclusive():
+    """h jumps at the first flat point (Eq. 3 with its (e'b')* 1e-4 below it, exponent 0.05): the data hold
+    no point between (e'b')* and the jump, so beta is not measured there."""
+    etas = (1.0, 1.26, 1.4, 1.6, 1.9, 2.3, 2.8)
+    first_flat = (1 - contact.restitution(K, 1.4)) * B
+    jump = measured_of((B, search(B, etas, 1.3, law=(0.02, first_flat - 1e-4, 0.05))))
+    found = check("plateau_exponent", paper_like({LOW: False, HIGH: False}), jump)
+    assert found.values["30"]["critical_at_bound"]
+    assert found.verdict.startswith("inconclusive: at some b the fitted (e'b')* sits at the smallest flat e'b'")

@@ -9,7 +9,11 @@ import pytest
 from lmpgran.errors import ParameterError
 from lmpgran.model import contact
 from lmpgran.paper import estimators
-from lmpgran.paper.constants import PAPER_CLUSTER_COEFFICIENTS, paper_cluster_length, plateau_law
+from lmpgran.paper.constants import (
+    PAPER_CLUSTER_COEFFICIENTS,
+    paper_cluster_length,
+    plateau_law,
+)
 from lmpgran.paper.estimators import fit_plateau_law
 
 
