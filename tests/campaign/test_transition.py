@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from lmpgran.campaign import transition
-from lmpgran.errors import CalibrationError
+from lmpgran.errors import CalibrationError, ParameterError
 from lmpgran.model.params import SimulationParams
 
 
@@ -71,6 +71,22 @@ def test_first_gravity_interpolates_a_power_law_exactly():
 def test_a_wide_pipe_is_refused_before_anything_runs(tmp_path):
     with pytest.raises(CalibrationError, match="not narrow"):
         transition.locate_transition(SimulationParams(width=40.0, bed_height=30.0), 0.5, 4.0, runs_root=tmp_path)
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("settings", [{"calibration_times": (100.0,)}, {"calibration_times": (-1.0, 100.0)},
+                                      {"calibration_times": (10.0, math.nan)}, {"max_probes": 1}])
+def test_bad_calibration_settings_are_refused_before_anything_runs(tmp_path, settings):
+    with pytest.raises(ParameterError, match=next(iter(settings))):
+        transition.locate_transition(SimulationParams(width=9.0, bed_height=30.0), 0.5, 4.0, runs_root=tmp_path,
+                                     **settings)
+    assert not any(tmp_path.iterdir())
+
+
+def test_a_bad_per_round_is_refused_before_anything_runs(tmp_path):
+    with pytest.raises(ParameterError, match="per_round"):
+        transition.locate_transition(SimulationParams(width=9.0, bed_height=30.0), 0.5, 4.0, runs_root=tmp_path,
+                                     per_round=0)
     assert not any(tmp_path.iterdir())
 
 
