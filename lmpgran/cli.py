@@ -252,6 +252,8 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--average-time", type=float, default=2000.0, metavar="tau",
                     help="averaged part of every measured run [tau] (default 2000; calibration probes always "
                          "run 1000 + 2000 tau)")
+    tr.add_argument("--min-flat-length", type=float, default=None, metavar="d",
+                    help="least h of a flat region [d] (default 3: about three close-packed rows)")
     tr.add_argument("--seeds", type=int, default=1, metavar="N",
                     help="runs per eta, seeds --seed .. --seed + N - 1, their snapshots pooled (default 1)")
     tr.add_argument("--root", type=Path, default=Path("transition"), metavar="DIR",
@@ -480,9 +482,10 @@ def _transition(args) -> int:
     _check_directory_option("--root", args.root)
     target = 2.0 * base.bed_height if args.target_cm is None else args.target_cm
     label = (f"b{base.bed_height:g}-k{base.k:g}-a{base.width:g}-cm{target:g}-t{args.average_time:g}"
-             + (f"-s{args.seeds}" if args.seeds > 1 else ""))
+             + (f"-s{args.seeds}" if args.seeds > 1 else "")
+             + (f"-h{args.min_flat_length:g}" if args.min_flat_length is not None else ""))
     print(f"locating eta* at a = {base.width:g} d, b = {base.bed_height:g} d, k = {base.k:g}, CM = {target:g} d "
-          f"(flat region: h >= {MIN_FLAT_LENGTH:g} d)")
+          f"(flat region: h >= {MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length:g} d)")
 
     def show(p: transition.TransitionPoint) -> None:
         print(f"  eta = {p.eta:.4g}: g = {p.gravity:.4g} (CM {p.cm:.1f} d{'' if p.calibrated else ', NOT calibrated'}), "
@@ -495,7 +498,8 @@ def _transition(args) -> int:
     search = transition.locate_transition(
         base, args.eta_low, args.eta_high, target, args.rel_tolerance, args.max_points, args.workers,
         args.root / "runs", show, transient_time=args.transient_time, average_time=args.average_time,
-        dump_interval=args.dump_interval or TRANSITION_DUMP_INTERVAL, seeds=args.seeds)
+        dump_interval=args.dump_interval or TRANSITION_DUMP_INTERVAL, seeds=args.seeds,
+        min_flat_length=MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length)
     path = transition.write_search(search, args.root / label)
     (low, high), (eb_low, eb_high) = search.eta_bracket, search.eb_bracket
     print(f"eta* in ({low:.4g}, {high:.4g}] 1/tau, (e'b')* in ({eb_low:.4g}, {eb_high:.4g}]"

@@ -23,8 +23,9 @@ a fraction f of the frames at a fixed u would jump from its full length to 0 as 
 1/2.  The *plateau level* is the d x d profile averaged with the same weights
 clip(2 phi - 1, 0, 1), to compare with the close-packed level
 ``close_packed_line_density(a, d) d^2 / a`` (10/9 = 1.111 at a = 9 d); it is undefined
-(NaN) when h = 0.  A run **has a flat region** when h >= ``MIN_FLAT_LENGTH`` (one
-close-packed row): the threshold only decides the yes/no flag, h itself is reported as is.
+(NaN) when h = 0.  A run **has a flat region** when h >= ``MIN_FLAT_LENGTH`` (3 d, about
+three close-packed rows; see its note): the threshold only decides the yes/no flag, h itself
+is reported as is.
 
 **In situ.**  A run with ``structure_interval`` > 0 has the same test measured by LAMMPS
 (``structure.dat``, ``solid_profile.dat``: :mod:`lmpgran.io.insitu`); :func:`insitu_structure`
@@ -60,8 +61,11 @@ from lmpgran.analysis.timeseries import MIN_BLOCKS, batch_means_error
 from lmpgran.errors import ParameterError
 from lmpgran.io.dumps import Frame
 
-#: least flat-region length that counts as a solid structure: one close-packed row [d]
-MIN_FLAT_LENGTH = 1.0
+#: least flat-region length that counts as a solid structure, about three close-packed rows [d]:
+#: measured at a = 9 d (b = 15-40 d, k = 62-8000), dense beds below eta* hold short-lived ordered
+#: patches with h up to 1.9 d, steady over 8000 tau and three seeds, while the floating block
+#: above eta* has h >= 4.2 d; 1 d (one row) fell inside the first group
+MIN_FLAT_LENGTH = 3.0
 
 
 @dataclass(frozen=True)
@@ -93,7 +97,9 @@ class StructureSummary:
     profile_maximum : float
         Maximum of ``cell_profile`` [-].
     diameter : float
-        Disk diameter d, the unit of MIN_FLAT_LENGTH [d].
+        Disk diameter d, the unit of ``min_flat_length`` [d].
+    min_flat_length : float
+        Least h of a flat region, in d (default MIN_FLAT_LENGTH) [-].
     """
 
     solid_fraction: np.ndarray
@@ -110,11 +116,20 @@ class StructureSummary:
     close_packed_level: float
     profile_maximum: float
     diameter: float
+    min_flat_length: float = MIN_FLAT_LENGTH
 
     @property
     def flat_region(self) -> bool:
-        """True when there is a flat region: h >= MIN_FLAT_LENGTH d."""
-        return self.h >= MIN_FLAT_LENGTH * self.diameter
+        """True when there is a flat region: h >= min_flat_length d."""
+        return self.h >= self.min_flat_length * self.diameter
+
+
+def check_min_flat_length(value) -> float:
+    """``value`` as a float, refused unless a finite number > 0 (a flat-region threshold, in d)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not (math.isfinite(value) and value > 0):
+        raise ParameterError("min_flat_length", value, "a finite number > 0 [d]")
+    return float(value)
 
 
 class _BinSums:
@@ -171,12 +186,15 @@ class StructureSeries:
         Width of the bins of y - y_CM, 0 < bin_width <= d [d].
     criterion : SolidCriterion
         Thresholds of the solid test.
+    min_flat_length : float
+        Least h of a flat region, in d [-].
     """
 
     def __init__(self, width: float, *, diameter: float = 1.0, bin_width: float = 0.1,
-                 criterion: SolidCriterion = SolidCriterion()):
+                 criterion: SolidCriterion = SolidCriterion(), min_flat_length: float = MIN_FLAT_LENGTH):
         self.width, self.diameter = check_pipe(width, diameter)
         self.bin_width = check_bin_width(bin_width, self.diameter)
+        self.min_flat_length = check_min_flat_length(min_flat_length)
         if not isinstance(criterion, SolidCriterion):
             raise ParameterError("criterion", type(criterion).__name__, "a SolidCriterion")
         self.criterion = criterion
@@ -243,13 +261,13 @@ class StructureSeries:
             solid_row_fraction=phi, cell_profile=cell_profile, h=h,
             plateau_level=_plateau_level(weight, cell_profile, h),
             close_packed_level=close_packed_line_density(self.width, self.diameter) * self.diameter ** 2 / self.width,
-            profile_maximum=float(cell_profile.max()), diameter=self.diameter)
+            profile_maximum=float(cell_profile.max()), diameter=self.diameter, min_flat_length=self.min_flat_length)
 
 
 def analyse_snapshots(snapshots: Iterable, width: float, **settings) -> StructureSummary:
     """:class:`StructureSummary` of snapshots: lmpgran Frames or (N, 2) arrays of centres [d].
 
-    ``settings`` are those of :class:`StructureSeries` (diameter, bin_width, criterion).
+    ``settings`` are those of :class:`StructureSeries` (diameter, bin_width, criterion, min_flat_length).
     """
     series = StructureSeries(width, **settings)
     for snapshot in snapshots:

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 #: 3: h and the flat region from the solid structure of the dump (flat_region.py); solid fraction,
 #:    largest solid cluster, plateau and close-packed levels added; the profile-shape h and h_error gone
 #: 4: structure_source; the solid structure from the in-situ structure.dat when a run has it
-SCHEMA_VERSION = 4
+#: 5: flat_region is h >= 3 d (was 1 d: flat_region.MIN_FLAT_LENGTH's note)
+SCHEMA_VERSION = 5
 
 
 @dataclass(frozen=True)
@@ -88,7 +89,7 @@ FIELDS: tuple[SummaryField, ...] = (
                  "time-averaged solid fraction of the disks crossing each height (in situ: of the d x d row holding "
                  "it; flat_region.py); 0 without solid",
                  "number"),
-    SummaryField("flat_region", "-", "true when h >= MIN_FLAT_LENGTH = 1 d (one close-packed row)", "number"),
+    SummaryField("flat_region", "-", "true when h >= MIN_FLAT_LENGTH = 3 d (about three close-packed rows)", "number"),
     SummaryField("plateau_level", "-", "d x d profile averaged over the flat region (weights clip(2 phi - 1, 0, 1)); "
                  "None without one", "number"),
     SummaryField("close_packed_level", "-", "d x d profile of a close-packed solid filling the pipe (10/9 at a = 9 d)",

@@ -19,7 +19,7 @@ for any (b, k, a) the way the paper sets each point up:
    seeds 1-3), so with several seeds the kept snapshots of all of them are pooled into one
    structure: h is that of the seeds' pooled solid row fraction.  A point
    **has a flat region** when h >= MIN_FLAT_LENGTH
-   (:data:`lmpgran.analysis.flat_region.MIN_FLAT_LENGTH`, one close-packed row);
+   (:data:`lmpgran.analysis.flat_region.MIN_FLAT_LENGTH`, 3 d: about three close-packed rows);
 2. **the search** (:func:`locate_transition`): from a bracket [eta_low, eta_high] (widened by
    factors of 2 until its ends differ), k-section in log eta: each round measures ``workers``
    points splitting the bracket into equal parts in log eta, in parallel, and keeps the part
@@ -45,6 +45,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, check_min_flat_length
 from lmpgran.campaign import calibrate
 from lmpgran.errors import CalibrationError, ParameterError
 from lmpgran.lifecycle import runner
@@ -77,7 +78,7 @@ class TransitionPoint:
     plateau_level: float          # d x d profile over the flat region [-] (NaN without one)
     close_packed_level: float     # the d x d profile of a close-packed pipe [-]
     profile_maximum: float        # maximum of the d x d profile [-]
-    flat: bool                    # h >= flat_region.MIN_FLAT_LENGTH d
+    flat: bool                    # h >= min_flat_length d (default flat_region.MIN_FLAT_LENGTH)
     window_start: float           # latest start of the averaged snapshots over the seeds (MSER-5 cut) [tau]
     stationary: bool              # in every seed the solid fraction of the window's halves agrees within 3 errors
     h_by_seed: tuple[float, ...]  # h of each seed's run alone [d]
@@ -111,8 +112,9 @@ def check_base(base: SimulationParams) -> None:
 def check_measurement(base: SimulationParams, transient_time: float = 1000.0, average_time: float = 2000.0,
                       dump_interval: float = 10.0, tolerance: float = 0.05,
                       calibration_times: tuple[float, float] = CALIBRATION_TIMES, max_probes: int = MAX_PROBES,
-                      seeds: int = 1) -> None:
+                      seeds: int = 1, min_flat_length: float = MIN_FLAT_LENGTH) -> None:
     """Refuse measurement settings before any calibration runs: the measured run must be a valid run."""
+    check_min_flat_length(min_flat_length)
     times_ok = (isinstance(calibration_times, (tuple, list)) and len(calibration_times) == 2
                 and calibration_times[0] >= 0 and calibration_times[1] > 0)
     last_seed = base.seed + seeds - 1 if isinstance(seeds, int) and not isinstance(seeds, bool) else None
@@ -139,7 +141,8 @@ def point_params(at_eta: SimulationParams, gravity: float, run_time: float, dump
 def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start: float, runs_root: str | Path,
                   transient_time: float = 1000.0, average_time: float = 2000.0, dump_interval: float = 10.0,
                   tolerance: float = 0.05, calibration_times: tuple[float, float] = CALIBRATION_TIMES,
-                  max_probes: int = MAX_PROBES, seeds: int = 1) -> TransitionPoint:
+                  max_probes: int = MAX_PROBES, seeds: int = 1,
+                  min_flat_length: float = MIN_FLAT_LENGTH) -> TransitionPoint:
     """Calibrate g at ``eta`` for CM = ``target_cm``, run the pipe with dumps, measure its solid structure.
 
     The calibration probes (with ``base.seed``, at most ``max_probes``) run ``calibration_times``
@@ -147,6 +150,7 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
     [tau], so a longer measurement reuses them; the pipe is then run at the calibrated g with seeds
     ``base.seed`` .. ``base.seed + seeds - 1`` and their snapshots pooled (module notes).  Probes go
     to ``<runs_root>/calibration``, the measured runs to ``runs_root``; all are cached by run id.
+    A point is flat when its h >= ``min_flat_length`` d.
     """
     from lmpgran.engines.lammps.restitution import cached_inelasticity
     from lmpgran.io.dumps import iter_frames
@@ -163,7 +167,7 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
         runs.append((params.run_id, [frame for frame in iter_frames(run_dir / "dump.lammpstrj")
                                      if frame.step >= first_step]))
     structure, starts, stationary, h_by_seed = pooled_structure([frames for _, frames in runs], params.width,
-                                                                params.diameter)
+                                                                params.diameter, min_flat_length)
     inelasticity = cached_inelasticity(params)
     b = params.bed_height / params.diameter
     return TransitionPoint(
@@ -176,46 +180,49 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
         h_by_seed=h_by_seed, run_id=runs[0][0])
 
 
-def steady_structure(frames: list, width: float, diameter: float = 1.0):
+def steady_structure(frames: list, width: float, diameter: float = 1.0, min_flat_length: float = MIN_FLAT_LENGTH):
     """(StructureSummary, snapshots cut as transient, stationary) of the snapshots after the least transient.
 
     The MSER-5 rule on the per-snapshot solid fraction ends the transient (at most half the
     snapshots cut); the summary is of the snapshots after it.  ``stationary``: the two halves
     of what is kept agree within 3 combined batch-means errors; with fewer than 4 x MIN_BLOCKS
-    snapshots nothing is cut and the point cannot be called stationary.  ``width``, ``diameter`` [d].
+    snapshots nothing is cut and the point cannot be called stationary.  ``width``, ``diameter`` [d];
+    ``min_flat_length`` [d] decides the summary's flat_region.
     """
     from lmpgran.analysis.flat_region import (
         analyse_snapshots,  # freud: only where structure is measured
     )
     from lmpgran.analysis.timeseries import MIN_BLOCKS, steady_mean
 
-    structure = analyse_snapshots(frames, width, diameter=diameter)
+    structure = analyse_snapshots(frames, width, diameter=diameter, min_flat_length=min_flat_length)
     if len(frames) < 4 * MIN_BLOCKS:
         return structure, 0, False
     steady = steady_mean(structure.solid_fraction)
     if steady.truncation:
-        structure = analyse_snapshots(frames[steady.truncation:], width, diameter=diameter)
+        structure = analyse_snapshots(frames[steady.truncation:], width, diameter=diameter,
+                                      min_flat_length=min_flat_length)
     return structure, steady.truncation, steady.halves_agree
 
 
-def pooled_structure(runs: list[list], width: float, diameter: float = 1.0):
+def pooled_structure(runs: list[list], width: float, diameter: float = 1.0, min_flat_length: float = MIN_FLAT_LENGTH):
     """(StructureSummary, first kept step of each run, all stationary, h of each run) of independent runs.
 
     ``runs`` holds each seed's Frames after the least transient; each run is cut where its own
     transient ends (:func:`steady_structure`) and the kept snapshots of all runs are pooled into
     one summary, so h is that of the pooled solid row fraction, not a mean of the runs' h.
-    ``width``, ``diameter`` [d].
+    ``width``, ``diameter``, ``min_flat_length`` [d].
     """
     from lmpgran.analysis.flat_region import analyse_snapshots  # freud: only where structure is measured
 
     kept, starts, stationary, h_by_run = [], [], True, []
     for frames in runs:
-        structure, cut, steady = steady_structure(frames, width, diameter)
+        structure, cut, steady = steady_structure(frames, width, diameter, min_flat_length)
         kept.extend(frames[cut:])
         starts.append(frames[cut].step)
         stationary = stationary and steady
         h_by_run.append(structure.h)
-    pooled = structure if len(runs) == 1 else analyse_snapshots(kept, width, diameter=diameter)
+    pooled = structure if len(runs) == 1 else analyse_snapshots(kept, width, diameter=diameter,
+                                                                min_flat_length=min_flat_length)
     return pooled, starts, stationary, tuple(h_by_run)
 
 
@@ -296,7 +303,7 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, t
     per_round : etas per round of the k-section (default ``workers``); fixing it makes the etas
         measured, and so the cached runs, independent of ``workers``.
     settings : ``transient_time``, ``average_time``, ``dump_interval``, ``tolerance``,
-        ``calibration_times``, ``max_probes``, ``seeds`` of :func:`measure_point`.
+        ``calibration_times``, ``max_probes``, ``seeds``, ``min_flat_length`` of :func:`measure_point`.
     """
     check_base(base)
     target_cm = 2.0 * base.bed_height if target_cm is None else target_cm

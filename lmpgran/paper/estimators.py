@@ -3,7 +3,7 @@
 The results table has one row per point (:func:`lmpgran.paper.reproduce.collect_results`).
 
 * **flat region**: the summary's ``flat_region``, from the solid structure of the run's dump
-  (:mod:`lmpgran.analysis.flat_region`: h >= ``MIN_FLAT_LENGTH`` = 1 d); a point whose
+  (:mod:`lmpgran.analysis.flat_region`: h >= ``MIN_FLAT_LENGTH`` = 3 d); a point whose
   structure was not measured (no dump) has neither a flat region nor its absence;
 * **(e'b')***: bracketed by the transition searches (:mod:`lmpgran.paper.solid_transition`);
   the law ``h'/b'^2 = h0 (e'b' - c)^beta`` is fitted (:func:`fit_exponent`, all three free,

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
 from lmpgran.campaign import transition
 from lmpgran.errors import LmpgranError, ParameterError
 from lmpgran.model.params import SimulationParams
@@ -59,6 +60,8 @@ class TransitionSettings:
         Accepted relative misfit of the calibrated CM [-].
     max_probes : int
         Most calibration probes per eta.
+    min_flat_length : float
+        Least h of a flat region [d] (default flat_region.MIN_FLAT_LENGTH).
     """
 
     start_brackets: tuple[tuple[float, float, float], ...]
@@ -71,6 +74,7 @@ class TransitionSettings:
     calibration_times: tuple[float, float]
     calibration_tolerance: float
     max_probes: int
+    min_flat_length: float = MIN_FLAT_LENGTH
 
     @property
     def bed_heights(self) -> tuple[float, ...]:
@@ -81,7 +85,8 @@ class TransitionSettings:
         """The keyword settings of :func:`~lmpgran.campaign.transition.measure_point`."""
         return {"transient_time": self.transient_time, "average_time": self.average_time,
                 "dump_interval": self.dump_interval, "tolerance": self.calibration_tolerance,
-                "calibration_times": tuple(self.calibration_times), "max_probes": self.max_probes}
+                "calibration_times": tuple(self.calibration_times), "max_probes": self.max_probes,
+                "min_flat_length": self.min_flat_length}
 
 
 def stage_dir(directory: str | Path) -> Path:

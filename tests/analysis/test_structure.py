@@ -182,12 +182,14 @@ def test_square_block_gives_its_length_within_one_row_spacing():
     assert abs(summary.h - 12.0) <= 1.0
 
 
-def test_a_flat_region_needs_one_close_packed_row_of_solid():
-    """flat_region is h >= MIN_FLAT_LENGTH d: a solid layer thinner than one row is not a flat region."""
+def test_a_flat_region_needs_about_three_close_packed_rows_of_solid():
+    """flat_region is h >= MIN_FLAT_LENGTH d (3 d: its note gives the measured gap it sits in)."""
     block = analyse_snapshots([hexagonal_columns(15, 20.0)], A)
-    assert MIN_FLAT_LENGTH == 1.0
-    assert not replace(block, h=0.99).flat_region and replace(block, h=1.0).flat_region
-    assert not replace(block, h=1.5, diameter=2.0).flat_region          # 1 d of 2 length units
+    assert MIN_FLAT_LENGTH == 3.0
+    assert not replace(block, h=2.99).flat_region and replace(block, h=3.0).flat_region
+    assert not replace(block, h=4.5, diameter=2.0).flat_region          # 2.25 d of 2 length units
+    two_rows = analyse_snapshots([hexagonal_columns(2, 20.0)], A)         # a 2 d block is solid but not flat
+    assert two_rows.solid_fraction_mean > 0.5 and not two_rows.flat_region
 
 
 def test_dilute_gas_has_no_flat_region():

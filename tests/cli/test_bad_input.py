@@ -220,6 +220,8 @@ CASES = [
     ("transition-dump-too-sparse", ["transition", "--dump-interval", "1e6"], {}, {}, "parameter 'dump_interval'"),
     ("transition-workers-0", ["transition", "--workers", "0"], {}, {}, "parameter 'workers' = 0"),
     ("transition-seeds-0", ["transition", "--seeds", "0"], {}, {}, "parameter 'seeds' = 0"),
+    ("transition-flat-length-0", ["transition", "--min-flat-length", "0"], {}, {}, "parameter 'min_flat_length' = 0.0"),
+    ("transition-flat-length-nan", ["transition", "--min-flat-length", "nan"], {}, {}, "parameter 'min_flat_length' = nan"),
     ("transition-seeds-past-the-last", ["transition", "--seed", "2147483647", "--seeds", "2"], {}, {},
      "parameter 'seeds' = 2"),
     ("transition-max-points-1", ["transition", "--max-points", "1"], {}, {}, "parameter 'max_points' = 1"),

@@ -84,7 +84,7 @@ def test_cluster_fit_recovers_the_papers_coefficients():
 
 
 def test_the_flat_flag_is_the_summarys_and_unmeasured_points_are_left_out():
-    """narrow_rows and flat_at read flat_region as analyze_run wrote it (h >= 1 d of solid rows); a
+    """narrow_rows and flat_at read flat_region as analyze_run wrote it (h >= MIN_FLAT_LENGTH of solid rows); a
     point without a dump has flat_region NaN in the table: neither flat nor counted as not flat."""
     preset = type("Preset", (), {"narrow_width": 9.0})()
     results = pd.DataFrame({
