@@ -211,8 +211,19 @@ def fit_exponent(eb, h_over_b2) -> ExponentFit:
             rss_min = max(float(np.sum((y - plateau_law(x, *params)) ** 2)), 1e-300)
     except (RuntimeError, ValueError):        # no convergence from the grid's best: keep the grid point
         pass
-    inside = EXPONENT_GRID[len(x) * np.log(np.maximum(profile[:, 0], 1e-300) / rss_min) <= PROFILE_THRESHOLD]
-    low, high = (float(inside.min()), float(inside.max())) if len(inside) else (exponent, exponent)
+    def excess(beta: float) -> float:       # > 0 outside the interval
+        return len(x) * math.log(max(_best_at_exponent(x, y, beta)[0], 1e-300) / rss_min) - PROFILE_THRESHOLD
+
+    inside = np.flatnonzero(len(x) * np.log(np.maximum(profile[:, 0], 1e-300) / rss_min) <= PROFILE_THRESHOLD)
+    if len(inside):                          # each end refined between its grid point and the next one out
+        first, last = int(inside.min()), int(inside.max())
+        low, high = float(EXPONENT_GRID[first]), float(EXPONENT_GRID[last])
+        if first > 0:
+            low = optimize.brentq(excess, float(EXPONENT_GRID[first - 1]), min(low, exponent))
+        if last < len(EXPONENT_GRID) - 1:
+            high = optimize.brentq(excess, max(high, exponent), float(EXPONENT_GRID[last + 1]))
+    else:
+        low, high = exponent, exponent
     bounded = low > EXPONENT_GRID[0] and high < EXPONENT_GRID[-1]
     return ExponentFit(n_points=len(x), amplitude=float(amplitude), critical=float(critical), exponent=float(exponent),
                        interval=(min(low, exponent), max(high, exponent)), bounded=bool(bounded),

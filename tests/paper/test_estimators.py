@@ -54,6 +54,20 @@ def test_fit_exponent_recovers_a_known_law_and_its_interval_narrows_with_less_sc
     assert narrow.bounded and narrow.n_points == 6
 
 
+def test_fit_exponent_interval_ends_where_the_profile_crosses_its_threshold_not_on_the_grid():
+    """With 1 % scatter the interval on beta is far narrower than the grid's 0.02 steps; its ends are the
+    betas whose profiled RSS gives n ln(RSS / RSS_min) = chi^2_1(0.95) = 3.84 (the interval's definition)."""
+    eb = np.array([1.1, 1.25, 1.4, 1.6, 1.9, 2.3])
+    scatter = np.array([1, -1, 1, -1, 1, -1])
+    h = plateau_law(eb, 0.03, 0.95, 0.5) * (1 + 0.01 * scatter)       # made-up law, as above
+    fit = estimators.fit_exponent(eb, h)
+    rss_min = float(np.sum((h - plateau_law(eb, fit.amplitude, fit.critical, fit.exponent)) ** 2))
+    for end in fit.interval:
+        rss = estimators._best_at_exponent(eb, h, end)[0]
+        assert len(eb) * np.log(rss / rss_min) == pytest.approx(3.841458820694124, rel=1e-4)
+    assert fit.interval[0] < fit.exponent < fit.interval[1]
+
+
 def test_fit_exponent_refuses_too_few_or_unflat_points():
     with pytest.raises(ParameterError, match=">= 4 distinct points"):
         estimators.fit_exponent([1.0, 1.0, 1.2, 1.3], [0.01, 0.01, 0.02, 0.03])
