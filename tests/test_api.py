@@ -79,6 +79,12 @@ def test_example_files_parse():
     sweep = Sweep.from_toml(REPOSITORY / "examples" / "sweep.toml")
     assert sweep.name == "example-narrow-wide"
     assert [(p.eta, p.width) for p in sweep.points] == [(0.38, 9.0), (0.38, 40.0), (1.0, 9.0), (1.0, 40.0)]
+    # the Fig. 5 sweeps of README "Where the solid structure appears": the widths of its table, b' = 20
+    below = Sweep.from_toml(REPOSITORY / "examples" / "fig5-below.toml")
+    above = Sweep.from_toml(REPOSITORY / "examples" / "fig5-above.toml")
+    assert [p.width for p in below.points] == [13.0, 16.0, 19.0, 22.0, 26.0]
+    assert [p.width for p in above.points] == [10.0, 13.0, 15.0, 17.0, 18.0, 19.0, 20.0, 23.0, 26.0]
+    assert {(p.bed_height, p.eta) for p in below.points + above.points} == {(20.0, 1.591623), (20.0, 2.8)}
 
 
 def test_a_parameter_error_survives_pickling():

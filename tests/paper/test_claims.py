@@ -127,7 +127,7 @@ def test_eta_star_is_the_searchs_bracket_against_038_at_b30():
     assert found.verdict == "agrees: 0.38 lies in (0.35, 0.4]"
     assert found.values["30"]["eta_bracket"] == [0.35, 0.4] and found.values["30"]["points"] == 6
     assert found.runs == [f"t30-{e:g}" for e in (0.25, 0.35, 0.4, 0.5, 0.6, 0.8)]
-    ours = measured_of((B, search(B, (1.0, 1.26, 1.361, 1.6), 1.3)))         # the README's k = 8000 bracket
+    ours = measured_of((B, search(B, (1.0, 1.26, 1.361, 1.6), 1.3)))         # a bracket like b' = 30's (made up)
     assert check("eta_star", paper_like(), ours).verdict.startswith("disagrees: 0.38 lies outside (1.26, 1.36]")
     interleaved = measured_of((B, search(B, (0.25, 0.35, 0.4, 0.6), 0.38, monotonic=False)))
     assert check("eta_star", paper_like(), interleaved).verdict.startswith("inconclusive")
