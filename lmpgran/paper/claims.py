@@ -22,7 +22,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
 from lmpgran.paper.constants import (
     PAPER_BED_HEIGHT,
     PAPER_CLUSTER_COEFFICIENTS,
@@ -143,7 +142,7 @@ class ClaimContext:
         t = self.preset.transition
         return (f"a = {self.preset.narrow_width:g} d; b' = " + ", ".join(f"{b:g}" for b, _ in self.searched())
                 + f"; k = {self.preset.k:g}; CM = {self.preset.cm_ratio:g} b; {t.transient_time:g} τ transient + "
-                  f"{t.average_time:g} τ averaged; dump every {t.dump_interval:g} τ; flat: h ≥ {MIN_FLAT_LENGTH:g} d")
+                  f"{t.average_time:g} τ averaged; dump every {t.dump_interval:g} τ; flat: h ≥ {t.min_flat_length:g} d")
 
     @property
     def narrow_ids(self) -> list[str]:

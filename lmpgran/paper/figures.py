@@ -18,7 +18,6 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
-from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
 from lmpgran.analysis.plots import subplots
 from lmpgran.io import dumps
 from lmpgran.optional import require
@@ -309,7 +308,7 @@ def _figure4a(ax, results: pd.DataFrame, preset, measured) -> None:
         for mask, fill in ((at_b["search_flat"].astype(bool), "full"), (~at_b["search_flat"].astype(bool), "none")):
             if mask.any():
                 ax.plot(at_b["search_eb"][mask], at_b["search_h_over_b2"][mask], "o", fillstyle=fill, color=colour,
-                        label=f"b' = {b:g}, search" + ("" if fill == "full" else f" (h < {MIN_FLAT_LENGTH:g} d)"))
+                        label=f"b' = {b:g}, search" + ("" if fill == "full" else f" (h < {preset.transition.min_flat_length:g} d)"))
         sweep = narrow[narrow["bed_height"] == b] if len(narrow) else narrow
         masks = ((sweep["flat"].astype(bool), "full"), (~sweep["flat"].astype(bool), "none")) if len(sweep) else ()
         for mask, fill in masks:

@@ -17,7 +17,6 @@ from pathlib import Path
 
 import pandas as pd
 
-from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
 from lmpgran.campaign.calibrate import KEY_FIELDS
 from lmpgran.errors import LmpgranError
 from lmpgran.lifecycle.rundir import RunDirectory
@@ -200,8 +199,8 @@ def _solid_transition_section(preset, measured, found: list[dict]) -> str:
             "(`lmpgran.campaign.transition.locate_transition`): at every eta g is calibrated to CM = "
             f"{preset.cm_ratio:g} b (probes of {t.calibration_times[0]:g} + {t.calibration_times[1]:g} τ, tolerance "
             f"{t.calibration_tolerance:.0%}), the pipe runs {t.transient_time:g} τ + {t.average_time:g} τ with a dump "
-            f"every {t.dump_interval:g} τ, and its solid structure over the averaged window decides: a flat region is "
-            f"h ≥ {MIN_FLAT_LENGTH:g} d. The bracket (start " + "; ".join(
+            f"every {t.dump_interval:g} τ, and its solid structure over the averaged window (from where its solid "
+            f"fraction stops growing, MSER-5) decides: a flat region is h ≥ {t.min_flat_length:g} d. The bracket (start " + "; ".join(
                 f"b = {b:g}: [{lo:g}, {hi:g}]" for b, lo, hi in t.start_brackets)
             + f") is k-sected in log eta ({t.per_round} etas per round) until its ends are within a factor "
               f"{1 + t.rel_tolerance:g}. e'b' uses e' "
