@@ -203,10 +203,19 @@ class StructureSeries:
             _BinSums(), _BinSums(), _BinSums(), _BinSums())
 
     def add(self, positions) -> FrameStructure:
-        """Analyse one snapshot (centres (N, 2) [d]), add it to the sums, and return its structure
-        (without the Voronoi area fractions, which no sum uses)."""
-        s = frame_structure(positions, self.width, diameter=self.diameter, criterion=self.criterion,
-                            area_fraction=False)
+        """Analyse one snapshot (centres (N, 2) [d]), add it to the sums, and return its structure."""
+        s = self.structure_of(positions)
+        self.add_structure(s)
+        return s
+
+    def structure_of(self, positions) -> FrameStructure:
+        """The structure of one snapshot (centres (N, 2) [d]) under this series' pipe and criterion,
+        without the Voronoi area fractions, which no sum uses; not added to the sums."""
+        return frame_structure(positions, self.width, diameter=self.diameter, criterion=self.criterion,
+                               area_fraction=False)
+
+    def add_structure(self, s: FrameStructure) -> None:
+        """Add an already analysed snapshot (:meth:`structure_of`) to the sums."""
         w, d = self.bin_width, self.diameter
         y, y_cm = s.positions[:, 1], s.y_cm
         u = y - y_cm
@@ -238,7 +247,6 @@ class StructureSeries:
         self._solid_fraction.append(s.solid_fraction)
         self._largest.append(s.largest_cluster)
         self._y_cm.append(y_cm)
-        return s
 
     def summary(self) -> StructureSummary:
         """The series and time averages of the snapshots added so far (at least one)."""

@@ -180,6 +180,38 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
         h_by_seed=h_by_seed, run_id=runs[0][0])
 
 
+def _frame_structures(frames: list, width: float, diameter: float) -> list:
+    """The per-snapshot structure of each of ``frames`` (Frames or (N, 2) centres [d]), computed once."""
+    from lmpgran.analysis.flat_region import StructureSeries  # freud: only where structure is measured
+    from lmpgran.io.dumps import Frame
+
+    series = StructureSeries(width, diameter=diameter)
+    return [series.structure_of(f.positions if isinstance(f, Frame) else f) for f in frames]
+
+
+def _summary_of(structures: list, width: float, diameter: float, min_flat_length: float):
+    """The StructureSummary of already analysed snapshots."""
+    from lmpgran.analysis.flat_region import StructureSeries
+
+    series = StructureSeries(width, diameter=diameter, min_flat_length=min_flat_length)
+    for structure in structures:
+        series.add_structure(structure)
+    return series.summary()
+
+
+def _steady(structures: list, width: float, diameter: float, min_flat_length: float):
+    """(summary after the MSER-5 cut, snapshots cut, stationary) of analysed snapshots (:func:`steady_structure`)."""
+    from lmpgran.analysis.timeseries import MIN_BLOCKS, steady_mean
+
+    summary = _summary_of(structures, width, diameter, min_flat_length)
+    if len(structures) < 4 * MIN_BLOCKS:
+        return summary, 0, False
+    steady = steady_mean(summary.solid_fraction)
+    if steady.truncation:
+        summary = _summary_of(structures[steady.truncation:], width, diameter, min_flat_length)
+    return summary, steady.truncation, steady.halves_agree
+
+
 def steady_structure(frames: list, width: float, diameter: float = 1.0, min_flat_length: float = MIN_FLAT_LENGTH):
     """(StructureSummary, snapshots cut as transient, stationary) of the snapshots after the least transient.
 
@@ -187,21 +219,9 @@ def steady_structure(frames: list, width: float, diameter: float = 1.0, min_flat
     snapshots cut); the summary is of the snapshots after it.  ``stationary``: the two halves
     of what is kept agree within 3 combined batch-means errors; with fewer than 4 x MIN_BLOCKS
     snapshots nothing is cut and the point cannot be called stationary.  ``width``, ``diameter`` [d];
-    ``min_flat_length`` [d] decides the summary's flat_region.
+    ``min_flat_length`` [d] decides the summary's flat_region.  Each snapshot is analysed once.
     """
-    from lmpgran.analysis.flat_region import (
-        analyse_snapshots,  # freud: only where structure is measured
-    )
-    from lmpgran.analysis.timeseries import MIN_BLOCKS, steady_mean
-
-    structure = analyse_snapshots(frames, width, diameter=diameter, min_flat_length=min_flat_length)
-    if len(frames) < 4 * MIN_BLOCKS:
-        return structure, 0, False
-    steady = steady_mean(structure.solid_fraction)
-    if steady.truncation:
-        structure = analyse_snapshots(frames[steady.truncation:], width, diameter=diameter,
-                                      min_flat_length=min_flat_length)
-    return structure, steady.truncation, steady.halves_agree
+    return _steady(_frame_structures(frames, width, diameter), width, diameter, min_flat_length)
 
 
 def pooled_structure(runs: list[list], width: float, diameter: float = 1.0, min_flat_length: float = MIN_FLAT_LENGTH):
@@ -210,19 +230,17 @@ def pooled_structure(runs: list[list], width: float, diameter: float = 1.0, min_
     ``runs`` holds each seed's Frames after the least transient; each run is cut where its own
     transient ends (:func:`steady_structure`) and the kept snapshots of all runs are pooled into
     one summary, so h is that of the pooled solid row fraction, not a mean of the runs' h.
-    ``width``, ``diameter``, ``min_flat_length`` [d].
+    ``width``, ``diameter``, ``min_flat_length`` [d].  Each snapshot is analysed once.
     """
-    from lmpgran.analysis.flat_region import analyse_snapshots  # freud: only where structure is measured
-
     kept, starts, stationary, h_by_run = [], [], True, []
     for frames in runs:
-        structure, cut, steady = steady_structure(frames, width, diameter, min_flat_length)
-        kept.extend(frames[cut:])
+        structures = _frame_structures(frames, width, diameter)
+        summary, cut, steady = _steady(structures, width, diameter, min_flat_length)
+        kept.extend(structures[cut:])
         starts.append(frames[cut].step)
         stationary = stationary and steady
-        h_by_run.append(structure.h)
-    pooled = structure if len(runs) == 1 else analyse_snapshots(kept, width, diameter=diameter,
-                                                                min_flat_length=min_flat_length)
+        h_by_run.append(summary.h)
+    pooled = summary if len(runs) == 1 else _summary_of(kept, width, diameter, min_flat_length)
     return pooled, starts, stationary, tuple(h_by_run)
 
 

@@ -42,8 +42,9 @@ def _sample_lines(path: str | Path):
                 yield number, line
 
 
-def read_series(path: str | Path, time_step: float) -> pd.DataFrame:
-    """Series as a DataFrame (step, time [tau], L, L_net, cm_y, ke, resets); a partly written last line is dropped.
+def _read_rows(path: str | Path, columns: tuple[str, ...], parse) -> pd.DataFrame:
+    """The whole lines of a one-line-per-sample file, each ``parse``d from its fields (ValueError if it
+    is not a sample), as a DataFrame of ``columns``, the last line of a repeated step kept.
 
     Raises ValueError naming the line when a whole line is not a sample.
     """
@@ -51,14 +52,22 @@ def read_series(path: str | Path, time_step: float) -> pd.DataFrame:
     for number, line in _sample_lines(path):
         fields = line.split()
         try:
-            if len(fields) != len(SERIES_COLUMNS):
+            if len(fields) != len(columns):
                 raise ValueError
-            rows.append([int(fields[0])] + [float(v) for v in fields[1:]])
+            rows.append(parse(fields))
         except ValueError:
-            raise ValueError(f"line {number} of {path} is not a sample ({' '.join(SERIES_COLUMNS)}): "
+            raise ValueError(f"line {number} of {path} is not a sample ({' '.join(columns)}): "
                              f"{line.strip()[:60]!r}") from None
-    frame = pd.DataFrame(rows, columns=list(SERIES_COLUMNS))
-    frame = frame.drop_duplicates("step", keep="last").reset_index(drop=True)
+    frame = pd.DataFrame(rows, columns=list(columns))
+    return frame.drop_duplicates("step", keep="last").reset_index(drop=True)
+
+
+def read_series(path: str | Path, time_step: float) -> pd.DataFrame:
+    """Series as a DataFrame (step, time [tau], L, L_net, cm_y, ke, resets); a partly written last line is dropped.
+
+    Raises ValueError naming the line when a whole line is not a sample.
+    """
+    frame = _read_rows(path, SERIES_COLUMNS, lambda fields: [int(fields[0])] + [float(v) for v in fields[1:]])
     frame["resets"] = frame["resets"].astype("int64")
     frame.insert(1, "time", frame["step"] * time_step)
     return frame
@@ -119,21 +128,13 @@ def read_structure(path: str | Path) -> pd.DataFrame:
     Raises ValueError naming the line when a whole line is not a sample (four numbers, the counts
     whole numbers in [0, inf), |psi6| in [0, 1]).
     """
-    rows = []
-    for number, line in _sample_lines(path):
-        fields = line.split()
-        try:
-            if len(fields) != len(STRUCTURE_COLUMNS):
-                raise ValueError
-            step, n_solid, largest, psi6 = int(fields[0]), float(fields[1]), float(fields[2]), float(fields[3])
-            if not (n_solid.is_integer() and largest.is_integer() and 0 <= largest <= n_solid and 0 <= psi6 <= 1):
-                raise ValueError
-            rows.append([step, int(n_solid), int(largest), psi6])
-        except ValueError:
-            raise ValueError(f"line {number} of {path} is not a sample ({' '.join(STRUCTURE_COLUMNS)}): "
-                             f"{line.strip()[:60]!r}") from None
-    frame = pd.DataFrame(rows, columns=list(STRUCTURE_COLUMNS))
-    frame = frame.drop_duplicates("step", keep="last").reset_index(drop=True)
+    def parse(fields: list[str]) -> list:
+        step, n_solid, largest, psi6 = int(fields[0]), float(fields[1]), float(fields[2]), float(fields[3])
+        if not (n_solid.is_integer() and largest.is_integer() and 0 <= largest <= n_solid and 0 <= psi6 <= 1):
+            raise ValueError
+        return [step, int(n_solid), int(largest), psi6]
+
+    frame = _read_rows(path, STRUCTURE_COLUMNS, parse)
     return frame.astype({"step": "int64", "n_solid": "int64", "largest_cluster": "int64", "mean_psi6": "float64"})
 
 
