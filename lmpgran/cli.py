@@ -184,6 +184,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("params_file", nargs="?", type=Path, metavar="PARAMS_OR_RUN_DIR",
                      help="TOML file of parameters (name = value), or a run directory")
     _add_run_options(run)
+    run.add_argument("--until", type=float, default=None, metavar="TAU",
+                     help="stop at this time, at the first restart checkpoint at or after it, and mark the run "
+                          "stopped; running it again (with a later --until or none) continues it [tau]")
     lmp = run.add_argument_group("the lmp engine elsewhere (e.g. a Slurm task)")
     lmp.add_argument("--lmp", dest="lmp_command", metavar="COMMAND",
                      help="the LAMMPS executable (default: the wheel's)")
@@ -369,14 +372,17 @@ def _report(result) -> None:
     from lmpgran.engines.lammps import deck
 
     run_dir = result.run_dir
-    if result.already_complete:
-        print(f"run {run_dir.path} is already complete: nothing to do")
+    if result.already_done:
+        print(f"run {run_dir.path} is already {run_dir.status()['state']} at step {result.end_step}: nothing to do")
+    elif result.end_step < run_dir.params().n_steps:
+        print(f"run {run_dir.path} stopped at step {result.end_step} of {run_dir.params().n_steps} as asked; "
+              "running it again without --until continues it")
     series = run_dir.series()
     late = series[series["time"] >= series["time"].iloc[-1] / 2]
     manifest = run_dir.manifest()
     params = run_dir.params()
     figure = run_dir / "series.png"
-    if not (result.already_complete and figure.exists()):    # a no-op rerun writes nothing
+    if not (result.already_done and figure.exists()):    # a no-op rerun writes nothing
         try:
             from lmpgran.analysis import plots
         except MissingDependencyError as exc:
@@ -386,7 +392,7 @@ def _report(result) -> None:
                               f"a = {params.width:g} d, b = {params.bed_height:g} d, eta = {params.eta:g}, "
                               f"g = {params.gravity:g}, e'b' = {params.inelasticity_times_height:.3g}")
     print(f"run directory: {run_dir.path}")
-    print(f"  {manifest['n_atoms']} particles, {manifest['n_steps']} steps, {manifest['wall_time_s']:.1f} s, "
+    print(f"  {manifest['n_atoms']} particles, {manifest.get('end_step', manifest['n_steps'])} steps, {manifest['wall_time_s']:.1f} s, "
           f"{manifest['atom_steps_per_s']:.3g} atom-steps/s")
     print(f"  second half: <CM_y> = {late['cm_y'].mean():.2f} d, <L> = {late['L'].mean():.3f} d^2/tau, "
           f"bottom resets = {int(series['resets'].iloc[-1])}")
@@ -410,9 +416,10 @@ def _run(args, base: dict | None = None) -> int:
         if overrides:
             raise LmpgranError(f"{source} is a run directory: its params.json decides; parameter flags "
                                f"(--{overrides[0].replace('_', '-')}) are refused")
-        _report(runner.run_directory(source, engine=engine, progress=progress))
+        _report(runner.run_directory(source, engine=engine, progress=progress, until=getattr(args, "until", None)))
     else:
-        _report(runner.run(_params_from_args(args, base), args.runs_root, engine=engine, progress=progress))
+        _report(runner.run(_params_from_args(args, base), args.runs_root, engine=engine, progress=progress,
+                           until=getattr(args, "until", None)))
     return 0
 
 

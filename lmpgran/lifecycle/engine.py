@@ -36,11 +36,13 @@ class Engine(Protocol):
     def stage(self, directory: Path, params: SimulationParams, checkpoint: Path | None) -> str:
         """Write what a fresh start (``checkpoint`` None) or a resume needs; return a label for status.json."""
 
-    def advance(self, directory: Path, params: SimulationParams, start_step: int,
+    def advance(self, directory: Path, params: SimulationParams, start_step: int, end_step: int,
                 progress: Callable[[int], None], hold_fds: Sequence[int] = ()) -> dict:
-        """Integrate from ``start_step`` to ``params.n_steps``, calling ``progress(step)`` on the way.
+        """Integrate from ``start_step`` to ``end_step``, calling ``progress(step)`` on the way.
 
-        Child processes inherit ``hold_fds`` (the run lock).  Returns facts for the manifest.
+        ``end_step`` is ``params.n_steps`` or, for a run stopped on the way, a multiple of
+        ``params.restart_every`` below it: the engine leaves a checkpoint there.  Child processes
+        inherit ``hold_fds`` (the run lock).  Returns facts for the manifest.
         """
 
     def provenance(self, directory: Path) -> dict:

@@ -3,7 +3,8 @@
 One record per run directory, rewritten at the end of every invocation that advanced it: the
 versions of lmpgran (and its git commit when it runs from a checkout), of the engine (LAMMPS and
 the plugin, or the reference simulator) and of the numerical libraries; the host; and one
-segment per invocation with its start step, steps, wall time and atom-steps/s.
+segment per invocation with its start step, steps, wall time and atom-steps/s; ``end_step``
+is the step the run has reached (``n_steps``, or less for a stopped run).
 """
 
 from __future__ import annotations
@@ -66,6 +67,7 @@ def build_manifest(previous: dict | None, params: SimulationParams, n_atoms: int
     return {
         "run_id": params.run_id, "lmpgran_version": __version__, "lmpgran_commit": source_commit(),
         "seed": params.seed, "n_atoms": n_atoms, "n_steps": params.n_steps,
+        "end_step": segments[-1]["start_step"] + segments[-1]["steps"],
         "wall_time_s": sum(s["wall_time_s"] for s in segments), "atom_steps_per_s": segments[-1]["atom_steps_per_s"],
         "segments": segments, "host": socket.gethostname(), "platform": platform.platform(),
         "python": sys.version.split()[0], "libraries": library_versions(), **provenance,

@@ -14,7 +14,7 @@ Layout of ``runs/<run id>/``::
     dump.lammpstrj     trajectory, if dumps were asked for
     restart.<step>.bin restart files (restart.<step>.npz: reference engine); a complete run keeps
                        the latest, at the last multiple of restart_interval
-    status.json        state: running | interrupted | failed | complete
+    status.json        state: running | interrupted | failed | stopped (at a step asked for) | complete
     manifest.json      versions, plugin hash, command line, timings
 
 The id is a hash of the canonical parameters, so the same parameters always
@@ -44,8 +44,10 @@ _RESTART = re.compile(r"restart\.(\d+)\.(bin|npz)")
 #: the in-situ text files a resume cuts back and appends to
 INSITU_TEXT_FILES = ("series.dat", "profile.dat", "structure.dat", "solid_profile.dat")
 
+#: the in-situ tables written as <name>.parquet when a run ends or stops
+EXPORTED_TABLES = ("series", "profile", "structure", "solid_profile")
 #: the states status.json may hold
-STATES = ("running", "interrupted", "failed", "complete")
+STATES = ("running", "interrupted", "failed", "stopped", "complete")
 #: a directory named like a run: run id, then an engine suffix
 _RUN_NAME = re.compile(r"([0-9a-f]{16})(-reference.*)?")
 
@@ -231,11 +233,16 @@ class RunDirectory:
             raise RunDirectoryError(f"{self.path}: {parquet_name.split('.')[0]} holds no samples yet")
         return table
 
+    def remove_exports(self) -> None:
+        """Delete the Parquet exports (a stopped run that goes on rewrites them at its new end)."""
+        for name in EXPORTED_TABLES:
+            (self / f"{name}.parquet").unlink(missing_ok=True)
+
     def export_outputs(self) -> None:
         """Write series.parquet (and profile, structure, solid_profile.parquet) from the raw in-situ files."""
         insitu.read_series(self / "series.dat", self.params().time_step).to_parquet(
             self / "series.parquet", index=False)
-        for name, read in (("profile", insitu.read_profile), ("structure", insitu.read_structure),
-                           ("solid_profile", insitu.read_solid_profile)):
+        for name, read in zip(EXPORTED_TABLES[1:], (insitu.read_profile, insitu.read_structure,
+                                                    insitu.read_solid_profile)):
             if (self / f"{name}.dat").exists():
                 read(self / f"{name}.dat").to_parquet(self / f"{name}.parquet", index=False)

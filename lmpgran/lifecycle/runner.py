@@ -4,23 +4,33 @@
 :func:`run_directory` continues a directory that is already staged (what a Slurm array task
 does with an exported point).  Both then:
 
-1. return at once if status.json says complete;
+1. return at once if status.json says complete (or stopped at or after the step asked for);
 2. take the directory's lock (a second process is refused; the lock passes to LAMMPS child
    processes, so it stays held while any of them lives);
 3. write params.json once (a directory holding other parameters is refused);
 4. resume from the latest readable checkpoint (an unreadable one, e.g. cut short by a crash, is
    renamed ``*.unreadable``), dropping series and profile samples and dump frames from its step
    on; without one, start afresh and remove the outputs of any earlier attempt;
-5. let the engine advance to ``n_steps``, with a progress bar, status.json updated as steps
+5. let the engine advance to ``n_steps`` (or, asked to stop ``until`` a time, to the checkpoint
+   at or after it: :func:`stop_step`), with a progress bar, status.json updated as steps
    complete and only the latest KEPT_RESTARTS checkpoints kept;
 6. on Ctrl-C, SIGTERM or SIGHUP mark the run interrupted, on an error failed (with the message);
 7. at the end write series.parquet (profile.parquet), keep the latest checkpoint, write the
-   manifest (:mod:`lmpgran.lifecycle.manifest`) and mark the run complete.
+   manifest (:mod:`lmpgran.lifecycle.manifest`) and mark the run complete, or **stopped** at its
+   step when it was asked to stop before ``n_steps``.
+
+A stopped run is whole up to its step (Parquet files, manifest) and continues from its
+checkpoint when it is run again with a later ``until`` or none.  A run continued from a
+checkpoint is the same run to round-off, not bit for bit (LAMMPS rebuilds its neighbour
+lists there), so a run stopped at 2000 tau and continued differs in its last digits after
+2000 tau from one run straight through; the stop steps are part of how a run was made and
+the manifest lists them (``segments``).
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import signal
 import socket
@@ -31,14 +41,14 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from lmpgran.errors import RunInterrupted
+from lmpgran.errors import ParameterError, RunInterrupted
 from lmpgran.io import insitu
 from lmpgran.lifecycle.engine import ENGINES, Engine, make_engine
 from lmpgran.lifecycle.manifest import build_manifest
 from lmpgran.lifecycle.rundir import INSITU_TEXT_FILES, RunDirectory
 from lmpgran.model.params import SimulationParams
 
-__all__ = ["ENGINES", "RunResult", "run", "run_directory"]
+__all__ = ["ENGINES", "RunResult", "run", "run_directory", "stop_step"]
 
 #: checkpoints kept while a run goes on (the latest may be cut short by a crash)
 KEPT_RESTARTS = 2
@@ -52,16 +62,31 @@ STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 
 @dataclass(frozen=True)
 class RunResult:
-    """A finished run: its directory and what it cost."""
+    """A run that reached the step asked for: its directory and what it cost."""
 
     run_dir: RunDirectory
     wall_time: float      # [s] of this invocation (0 when nothing had to run)
     steps_done: int       # steps integrated by this invocation
-    already_complete: bool
+    already_done: bool    # the run was complete (or stopped at or after the step asked for): nothing ran
+    end_step: int         # the step the run has reached (params.n_steps when complete)
+
+
+def stop_step(params: SimulationParams, until: float | None) -> int:
+    """The step a run asked to stop at time ``until`` [tau] ends at.
+
+    The first multiple of ``restart_interval`` at or after ``until`` (so that a checkpoint is
+    there to continue from), at most ``n_steps``; ``n_steps`` for ``until`` None.
+    """
+    if until is None:
+        return params.n_steps
+    if not (isinstance(until, (int, float)) and not isinstance(until, bool) and until > 0 and math.isfinite(until)):
+        raise ParameterError("until", until, "a time > 0 [tau], or None for the whole run")
+    every = params.restart_every
+    return min(params.n_steps, -(-params.steps(until) // every) * every)
 
 
 def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str | Engine = "python",
-        n_procs: int = 1, progress: bool | None = None) -> RunResult:
+        n_procs: int = 1, progress: bool | None = None, until: float | None = None) -> RunResult:
     """Run (or resume, or find finished) the simulation of ``params`` in ``<runs_root>/<run id>``.
 
     Parameters
@@ -71,33 +96,45 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str | 
         made by :func:`lmpgran.lifecycle.engine.make_engine`.
     n_procs : MPI ranks for the 'lmp' engine (``mpirun -np n_procs``).
     progress : show a progress bar (default: only on a terminal).
+    until : stop at this time [tau] (at the checkpoint at or after it, :func:`stop_step`) and
+        mark the run stopped; None (default) runs to ``params.run_time``.
     """
     if isinstance(engine, str):
         engine = make_engine(engine, n_procs)
     run_dir = RunDirectory(Path(runs_root) / (params.run_id + engine.directory_suffix))
-    return _live(run_dir, params, engine, n_procs, progress)
+    return _live(run_dir, params, engine, n_procs, progress, stop_step(params, until))
 
 
 def run_directory(path: str | Path, engine: str | Engine = "python", n_procs: int = 1,
-                  progress: bool | None = None) -> RunResult:
+                  progress: bool | None = None, until: float | None = None) -> RunResult:
     """Run, resume or find finished the run directory ``path``, whose params.json says what to run."""
     if isinstance(engine, str):
         engine = make_engine(engine, n_procs)
     run_dir = RunDirectory(path)
-    return _live(run_dir, run_dir.params(), engine, getattr(engine, "n_procs", 1), progress)
+    params = run_dir.params()
+    return _live(run_dir, params, engine, getattr(engine, "n_procs", 1), progress, stop_step(params, until))
+
+
+def reached_step(run_dir: RunDirectory) -> int | None:
+    """The step a complete or stopped run has reached, else None."""
+    status = run_dir.status()
+    return int(status["step"]) if status["state"] in ("complete", "stopped") else None
 
 
 def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_procs: int,
-          progress: bool | None) -> RunResult:
-    if run_dir.is_complete:
-        return RunResult(run_dir, 0.0, 0, already_complete=True)
+          progress: bool | None, end_step: int) -> RunResult:
+    reached = reached_step(run_dir)
+    if reached is not None and reached >= end_step:
+        return RunResult(run_dir, 0.0, 0, already_done=True, end_step=reached)
     engine.check(params)
     n_atoms = params.n_disks
     with run_dir.lock() as lock_fd:
-        if run_dir.is_complete:                 # finished by another process while we waited
-            return RunResult(run_dir, 0.0, 0, already_complete=True)
+        reached = reached_step(run_dir)
+        if reached is not None and reached >= end_step:     # done by another process while we waited
+            return RunResult(run_dir, 0.0, 0, already_done=True, end_step=reached)
         run_dir.write_params(params)
         start_step, checkpoint = _resume_point(run_dir, params, engine)
+        run_dir.remove_exports()
         label = engine.stage(run_dir.path, params, checkpoint)
         status = {"engine": engine.name, "deck": label, "pid": os.getpid(), "host": socket.gethostname()}
         run_dir.set_status("running", step=start_step, **status)
@@ -105,7 +142,7 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
         try:
             with _stop_signals_interrupt(), _Progress(run_dir, params, n_atoms, start_step, status,
                                                       progress) as report:
-                facts = engine.advance(run_dir.path, params, start_step, report, hold_fds=(lock_fd,))
+                facts = engine.advance(run_dir.path, params, start_step, end_step, report, hold_fds=(lock_fd,))
         except KeyboardInterrupt:
             run_dir.set_status("interrupted", step=insitu.last_sample_step(run_dir / "series.dat"), **status)
             raise
@@ -116,13 +153,13 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
         wall = time.perf_counter() - started
         run_dir.export_outputs()
         run_dir.prune_restarts(keep=1)          # the latest checkpoint, for continuing by hand
-        steps_done = params.n_steps - start_step
+        steps_done = end_step - start_step
         run_dir.write_manifest(build_manifest(
             run_dir.manifest() if (run_dir / "manifest.json").exists() else None, params, n_atoms, engine.name,
             facts, engine.provenance(run_dir.path),
             {"start_step": start_step, "steps": steps_done, "wall_time_s": wall, "n_procs": n_procs}))
-        run_dir.set_status("complete", step=params.n_steps, engine=engine.name)
-    return RunResult(run_dir, wall, steps_done, already_complete=False)
+        run_dir.set_status("complete" if end_step == params.n_steps else "stopped", step=end_step, engine=engine.name)
+    return RunResult(run_dir, wall, steps_done, already_done=False, end_step=end_step)
 
 
 def _resume_point(run_dir: RunDirectory, params: SimulationParams, engine: Engine) -> tuple[int, Path | None]:

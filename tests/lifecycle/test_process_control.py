@@ -76,7 +76,7 @@ def test_kill_9_of_lmpgran_leaves_no_lammps_and_the_rerun_resumes(tmp_path, n_pr
     assert run_dir.status()["state"] == "interrupted"   # status.json says running; nobody holds the lock
     params = SimulationParams(**VALUES)
     resumed = runner.run(params, tmp_path / "runs", engine="lmp", n_procs=n_procs, progress=False)
-    assert not resumed.already_complete and resumed.steps_done < params.n_steps
+    assert not resumed.already_done and resumed.steps_done < params.n_steps
     restart_step = params.n_steps - resumed.steps_done
     straight = runner.run(params, tmp_path / "straight", engine="lmp", n_procs=n_procs, progress=False)
     series, reference = run_dir.series(), straight.run_dir.series()

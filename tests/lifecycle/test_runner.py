@@ -12,7 +12,7 @@ import pytest
 from conftest import read_text_dump
 
 from lmpgran.engines.lammps import deck, lammps_env, plugin
-from lmpgran.errors import LammpsError, PluginBuildError
+from lmpgran.errors import LammpsError, ParameterError, PluginBuildError
 from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
@@ -79,8 +79,47 @@ def test_run_directory_contents_and_noop_rerun(tmp_path, monkeypatch):
     assert "pair_style      gran/hooke" in log and "Loop time of" in log          # commands echoed, run done
     mtime = (run_dir / "series.parquet").stat().st_mtime_ns
     again = runner.run(params, "runs", progress=False)
-    assert again.already_complete and again.steps_done == 0
+    assert again.already_done and again.steps_done == 0
     assert (run_dir / "series.parquet").stat().st_mtime_ns == mtime
+
+
+def test_stop_step_is_the_first_checkpoint_at_or_after_until():
+    """until is rounded up to a multiple of restart_interval (a checkpoint to continue from), capped at the end."""
+    params = SimulationParams(**SMALL, run_time=10.0, restart_interval=2.0)
+    every = params.steps(2.0)
+    assert runner.stop_step(params, 3.0) == 2 * every
+    assert runner.stop_step(params, 4.0) == 2 * every
+    assert runner.stop_step(params, 50.0) == runner.stop_step(params, None) == params.n_steps
+    for bad in (0.0, -1.0, float("nan"), True):
+        with pytest.raises(ParameterError, match="until"):
+            runner.stop_step(params, bad)
+
+
+@pytest.mark.parametrize("engine", ["python", "lmp", "reference"])
+def test_stopped_run_is_whole_at_its_step_and_continues(tmp_path, engine):
+    """A run stopped at 4 tau: status, Parquet and manifest end there, a checkpoint is there; run again
+    it continues to the end, and up to the stop its series is that of a run made straight through
+    (the reference engine's checkpoint holds its whole state: the rest is identical too)."""
+    params = SimulationParams(**SMALL, run_time=8.0, restart_interval=2.0)
+    stop = runner.stop_step(params, 3.0)
+    first = runner.run(params, tmp_path / "stopped", engine=engine, progress=False, until=3.0)
+    run_dir = first.run_dir
+    assert (first.end_step, first.steps_done, first.already_done) == (stop, stop, False)
+    assert run_dir.status()["state"] == "stopped" and run_dir.status()["step"] == stop
+    assert run_dir.manifest()["end_step"] == stop and run_dir.restart_files()[0][0] == stop
+    assert stop - params.sample_every < run_dir.series()["step"].iloc[-1] <= stop
+    again = runner.run(params, tmp_path / "stopped", engine=engine, progress=False, until=2.0)
+    assert again.already_done and again.end_step == stop
+    rest = runner.run(params, tmp_path / "stopped", engine=engine, progress=False)
+    assert rest.steps_done == params.n_steps - stop and run_dir.is_complete
+    series = run_dir.series()
+    np.testing.assert_array_equal(series["step"], np.arange(len(series)) * params.sample_every)
+    assert [s["steps"] for s in run_dir.manifest()["segments"]] == [stop, params.n_steps - stop]
+    straight = runner.run(params, tmp_path / "straight", engine=engine, progress=False).run_dir.series()
+    before = series["step"] < stop
+    pd.testing.assert_frame_equal(series[before], straight[straight["step"] < stop], check_exact=True)
+    if engine == "reference":
+        pd.testing.assert_frame_equal(series, straight, check_exact=True)
 
 
 def test_python_engine_equals_lmp_executable(tmp_path):
@@ -125,7 +164,7 @@ def test_killed_run_is_readable_and_resumes(tmp_path, engine):
     latest.write_bytes(latest.read_bytes()[:1000])          # as if killed while writing it
     resumed = runner.run(params, root, engine=engine, progress=False)
     assert (run_dir / f"{latest.name}.unreadable").exists()   # set aside, the previous one used
-    assert not resumed.already_complete and resumed.steps_done == params.n_steps - restart_step
+    assert not resumed.already_done and resumed.steps_done == params.n_steps - restart_step
     assert engine == "reference" or (run_dir / "in.resume.lammps").exists()
     series = run_dir.series()
     sample_every = params.steps(params.sample_interval)

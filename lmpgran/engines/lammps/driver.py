@@ -97,9 +97,9 @@ class LammpsInProcess(_LammpsEngine):
         finally:
             lmp.close()
 
-    def advance(self, directory: Path, params: SimulationParams, start_step: int,
+    def advance(self, directory: Path, params: SimulationParams, start_step: int, end_step: int,
                 progress: Callable[[int], None], hold_fds: Sequence[int] = ()) -> dict:
-        """Run the staged deck up to ``params.n_steps`` in chunks of ~CHUNK_SECONDS, reporting each."""
+        """Run the staged deck up to ``end_step`` in chunks of ~CHUNK_SECONDS, reporting each."""
         setup = deck.split_run_command(self.deck_file.read_text())
         with lammps_env.working_directory(directory):
             lmp = lammps_env.open_lammps(log_file="log.lammps")
@@ -107,8 +107,8 @@ class LammpsInProcess(_LammpsEngine):
                 lammps_env.command(lmp, f"variable plugin_file index {deck.safe_path('plugin_file', self.plugin_file)}")
                 lammps_env.command(lmp, setup)
                 step, chunk, first = start_step, FIRST_CHUNK_STEPS, True
-                while step < params.n_steps:
-                    target = min(params.n_steps, step + chunk)
+                while step < end_step:
+                    target = min(end_step, step + chunk)
                     tick = time.perf_counter()
                     lammps_env.command(lmp, f"run {target} upto pre {'yes' if first else 'no'} post no")
                     rate = (target - step) / max(time.perf_counter() - tick, 1e-9)
@@ -157,13 +157,16 @@ class LammpsExecutable(_LammpsEngine):
                                   cwd=scratch, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         return proc.returncode == 0
 
-    def advance(self, directory: Path, params: SimulationParams, start_step: int,
+    def advance(self, directory: Path, params: SimulationParams, start_step: int, end_step: int,
                 progress: Callable[[int], None], hold_fds: Sequence[int] = ()) -> dict:
-        """Run the staged deck to its end in a child process group; report the series' last step."""
+        """Run the staged deck to ``end_step`` (its ``n_steps`` variable) in a child process group;
+        report the series' last step."""
         log_name = "log.lammps" if start_step == 0 else f"log.resume-{start_step}.lammps"
         lmp, env = self._lmp()
         command = lmp + ["-in", self.deck_file.name, "-var", "plugin_file", str(self.plugin_file), "-log", log_name,
                          "-screen", "none", "-nocite"]
+        if end_step != params.n_steps:
+            command += ["-var", "n_steps", str(end_step)]
         if self._launcher:
             command = list(self._launcher) + command
         elif self.n_procs > 1:

@@ -73,9 +73,9 @@ class ReferenceEngine:
                                                   coulomb_cap=self.coulomb_cap)
         return "reference"
 
-    def advance(self, directory: Path, params: SimulationParams, start_step: int,
+    def advance(self, directory: Path, params: SimulationParams, start_step: int, end_step: int,
                 progress: Callable[[int], None], hold_fds: Sequence[int] = ()) -> dict:
-        """Advance to ``params.n_steps``, writing every sample, profile, frame and checkpoint on its step.
+        """Advance to ``end_step``, writing every sample, profile, frame and checkpoint on its step.
 
         Returns the paper's displacement bound reached, ``max_step_displacement`` = max |v| dt [d].
         """
@@ -106,9 +106,9 @@ class ReferenceEngine:
                                        state.velocities, params)
                 if state.step % restart_every == 0 and state.step > 0:
                     simulator.save_state(state, directory / f"restart.{state.step}.npz")
-                if state.step >= params.n_steps:
+                if state.step >= end_step:
                     break
-                events = [params.n_steps, state.step + chunk] + [
+                events = [end_step, state.step + chunk] + [
                     (state.step // every + 1) * every
                     for every in (sample_every, profile_every, dump_every, restart_every) if every]
                 state = simulator.advance(state, params, min(events) - state.step, coulomb_cap=self.coulomb_cap)
