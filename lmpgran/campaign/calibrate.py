@@ -27,6 +27,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
 import pandas as pd
 
 from lmpgran.analysis.base import check_setting, is_number
@@ -229,6 +230,44 @@ def lookup_gravity(table: str | Path, params: SimulationParams, target_cm: float
         raise CalibrationError(f"no converged calibration in {table} for eta = {params.eta}, b = {params.bed_height}, "
                                f"k = {params.k}, V = {params.bottom_velocity}, target CM = {target_cm}: run lmpgran calibrate")
     return float(rows["gravity"].iloc[-1])
+
+
+#: log g = c0 + c1 log eta + c2 log b' through 24 calibrations of this project (k = 8000, V = 2,
+#: a = 9 d, CM = 2b, b' = 15-40, eta = 0.5-6; docs/model.md §6): it predicts their g to a median
+#: 4.7 % (max 14.5 %); the starting guess when a table holds too few calibrations of its own
+MEASURED_GRAVITY_FIT = (-1.716, -0.790, -1.361)
+
+
+def gravity_guess(table: str | Path | None, base: SimulationParams, target_cm: float) -> float:
+    """g [d/tau^2] to start calibrating ``base`` (its eta, b, k, V, d, a) for CM = ``target_cm`` [d].
+
+    A least-squares fit of log g against log eta and log b' through the converged rows of
+    ``table`` with the same k, V, d, width and target_cm / b: all three coefficients with at
+    least two etas and two bs among >= 4 rows, else the exponents of MEASURED_GRAVITY_FIT with
+    only c0 fitted (from >= 1 row), else MEASURED_GRAVITY_FIT itself.
+    """
+    x = (math.log(base.eta), math.log(base.bed_height / base.diameter))
+    rows = _similar_rows(table, base, target_cm) if table is not None and Path(table).exists() else None
+    c0, c1, c2 = MEASURED_GRAVITY_FIT
+    if rows is not None and len(rows):
+        log_eta, log_b = np.log(rows["eta"].to_numpy()), np.log((rows["bed_height"] / rows["diameter"]).to_numpy())
+        log_g = np.log(rows["gravity"].to_numpy())
+        if len(rows) >= 4 and len(set(log_eta)) >= 2 and len(set(log_b)) >= 2:
+            design = np.column_stack([np.ones_like(log_eta), log_eta, log_b])
+            (c0, c1, c2), *_ = np.linalg.lstsq(design, log_g, rcond=None)
+        else:
+            c0 = float(np.mean(log_g - c1 * log_eta - c2 * log_b))
+    return float(math.exp(c0 + c1 * x[0] + c2 * x[1]))
+
+
+def _similar_rows(table: str | Path, base: SimulationParams, target_cm: float) -> pd.DataFrame:
+    """Converged rows of ``table`` calibrated like ``base`` (same k, V, d, width, CM / b)."""
+    frame = read_table(table)
+    match = frame["converged"].astype(bool)
+    for name in ("k", "bottom_velocity", "diameter", "width"):
+        match &= np.isclose(frame[name], getattr(base, name))
+    match &= np.isclose(frame["target_cm"] / frame["bed_height"], target_cm / base.bed_height)
+    return frame[match]
 
 
 #: columns a calibration table must have, with their kinds

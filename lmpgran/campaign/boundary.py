@@ -1,0 +1,524 @@
+"""The phase diagram by search: the transition width a* of each (b, eta), bracketed adaptively.
+
+The paper's a* is the widest pipe in which the 2D state is not observed.  Instead of a grid of
+widths, each **line** (b, eta) of a study is searched:
+
+1. **calibration** of g at the narrow width (CM = ``cm_ratio`` b), starting from
+   :func:`lmpgran.campaign.calibrate.gravity_guess` through the study's calibration table
+   (cached probes, the table's format), so that most lines need one or two probes;
+2. **the widths**: the first is the first guess of a* (``first_width``, by default 0.9 b',
+   the paper's a* ~ sigma with its Eq. (4)); then, while no 1D width (or no width that is not
+   1D) is known, the search steps down (up) by ``expand``; once both are known, each round
+   splits the bracket [widest 1D width, narrowest width not 1D) into ``per_round`` + 1 equal
+   parts, until it is no wider than ``resolution`` (max of the absolute and relative one).
+   A bistable width is not 1D: the bracket sits on the 1D/bistable edge, as the paper's does;
+3. **each width's run** is advanced in segments (``segment_time``) from ``transient_time`` +
+   ``min_time`` on and judged after each (:mod:`lmpgran.campaign.stopping`) until its state
+   is decided or its cap ``cap_time`` is reached (undecided: reported, never guessed).  An
+   undecided width inside a bracket ends its line there.
+
+The search is a pure function of the runs on disk: every **wave** replays it from the cached
+runs, collects what each line needs next (a probe, a segment of a run), runs those tasks
+(locally, ``workers`` at a time, or as one Slurm job array waited for with ``sbatch --wait``)
+and replays again.  Interrupted at any moment, the same command resumes; a line's starting g
+is fixed in plan.json the first time it is computed, so a resumed search asks for the same runs.
+
+Layout of ``<root>/<study name>/``::
+
+    study.toml          the study file, copied
+    plan.json           the lines, their first g and the cost estimate
+    calibrations.csv    the calibrations (lmpgran calibrate's table)
+    runs/               every run (calibration probes under runs/calibration/)
+    waves/<n>/          a Slurm wave's tasks.txt, submit.sbatch and logs
+    boundary.json       per line: g, the a* bracket, the state of every width with its verdict
+    points.csv          one row per measured width
+    timing.json         wall time and atom-steps per wave and per stage
+
+Units: lengths [d], eta [1/tau], g [d/tau^2], times [tau].
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import multiprocessing
+import time
+import tomllib
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+from lmpgran.campaign import calibrate
+from lmpgran.campaign.stopping import UNDECIDED, StoppingRule, Verdict, judge
+from lmpgran.errors import LmpgranError, ParameterError
+from lmpgran.lifecycle import runner
+from lmpgran.lifecycle.rundir import RunDirectory
+from lmpgran.model.params import SimulationParams
+
+STUDY_FILE, PLAN_FILE, RESULT_FILE, POINTS_FILE = "study.toml", "plan.json", "boundary.json", "points.csv"
+TABLE_FILE, TIMING_FILE = "calibrations.csv", "timing.json"
+#: throughput assumed by the plan before any run of the study has measured one [atom-steps/s per core]
+ASSUMED_THROUGHPUT = 3e7
+
+
+@dataclass(frozen=True)
+class Study:
+    """What one adaptive study searches, and how (see the module notes).
+
+    Attributes
+    ----------
+    name : str
+        Directory name of the study.
+    lines : tuple of (b [d], eta [1/tau])
+        The (bed height, dissipation) pairs whose a* is searched.
+    base : dict
+        SimulationParams fields common to every run (k, sample_interval, restart_interval, ...).
+    narrow_width, cm_ratio : float
+        Calibration pipe a [d] and its target CM in units of b [-].
+    calibration_times : (float, float)
+        Transient and averaged time of every probe [tau].
+    calibration_tolerance : float
+        Accepted relative misfit of the calibrated CM [-].
+    max_probes : int
+        Most probes per line.
+    first_width : float
+        First guess of a* in units of b [-] (paper: a* ~ sigma ~ 0.9 b').
+    expand : float
+        Factor by which the search steps down or up while one side is unknown [-].
+    min_width, max_width : float
+        Widths searched [d]; a line reaching either without crossing says a* lies beyond.
+    width_step : float
+        Widths are multiples of it [d].
+    resolution, rel_resolution : float
+        A bracket no wider than max(resolution, rel_resolution x its low end) is done [d], [-].
+    per_round : int
+        Widths per line per round (1: bisection).
+    segment_time, cap_time : float
+        Run time added between two judgements; a run's cap (its run_time) [tau].
+    rule : StoppingRule
+        When a run's state is decided.
+    """
+
+    name: str
+    lines: tuple[tuple[float, float], ...]
+    base: dict = field(default_factory=dict)
+    narrow_width: float = 9.0
+    cm_ratio: float = 2.0
+    calibration_times: tuple[float, float] = (1000.0, 2000.0)
+    calibration_tolerance: float = 0.05
+    max_probes: int = 8
+    first_width: float = 0.9
+    expand: float = 1.5
+    min_width: float = 3.0
+    max_width: float = 200.0
+    width_step: float = 1.0
+    resolution: float = 1.0
+    rel_resolution: float = 0.05
+    per_round: int = 1
+    segment_time: float = 1000.0
+    cap_time: float = 11000.0
+    rule: StoppingRule = field(default_factory=StoppingRule)
+
+    def __post_init__(self):
+        lines = tuple((float(b), float(eta)) for b, eta in self.lines)
+        object.__setattr__(self, "lines", lines)
+        object.__setattr__(self, "calibration_times", tuple(float(t) for t in self.calibration_times))
+        checks = (
+            ("lines", bool(lines) and all(b > 0 and eta > 0 for b, eta in lines) and len(set(lines)) == len(lines),
+             "a non-empty list of distinct [b, eta] pairs, both > 0"),
+            ("first_width", 0 < self.first_width, "a number > 0 [b]"),
+            ("expand", self.expand > 1, "a factor > 1"),
+            ("min_width", 0 < self.min_width < self.max_width, f"0 < min_width < max_width = {self.max_width} [d]"),
+            ("width_step", 0 < self.width_step <= self.min_width, f"in (0, min_width = {self.min_width}] [d]"),
+            ("resolution", self.resolution >= self.width_step, f">= width_step = {self.width_step} [d]"),
+            ("rel_resolution", 0 <= self.rel_resolution < 1, "a fraction in [0, 1)"),
+            ("per_round", isinstance(self.per_round, int) and self.per_round >= 1, "a whole number >= 1"),
+            ("segment_time", self.segment_time > 0, "a number > 0 [tau]"),
+            ("cap_time", self.cap_time >= self.rule.transient_time + self.rule.min_time,
+             f">= the rule's transient_time + min_time = {self.rule.transient_time + self.rule.min_time} [tau]"),
+            ("max_probes", isinstance(self.max_probes, int) and self.max_probes >= 2, "a whole number >= 2"))
+        for name, ok, accepted in checks:
+            if not ok:
+                raise ParameterError(name, getattr(self, name), accepted)
+        for b, eta in lines:                      # every run of the study must be a valid run
+            if self.narrow_width >= b:
+                raise ParameterError("narrow_width", self.narrow_width, f"a width < b = {b:g} d (the calibration "
+                                     "pipe is narrow: a << b)")
+            self.point_params(b, eta, 1e-3, self.min_width)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Study:
+        """A study file: top-level names as the attributes, ``[base]`` and ``[rule]`` tables."""
+        try:
+            data = tomllib.loads(Path(path).read_text())
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            raise LmpgranError(f"study file {path}: {exc}") from None
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ParameterError(unknown[0], data[unknown[0]], "one of " + ", ".join(sorted(known)))
+        rule = data.pop("rule", {})
+        try:
+            return cls(**data, rule=StoppingRule(**rule))
+        except TypeError as exc:
+            raise LmpgranError(f"study file {path}: {exc}") from None
+
+    def point_params(self, b: float, eta: float, gravity: float, width: float) -> SimulationParams:
+        """The run of one width of a line, capped at ``cap_time``."""
+        return SimulationParams.from_mapping({**self.base, "bed_height": b, "eta": eta, "gravity": gravity,
+                                              "width": width, "run_time": self.cap_time})
+
+    def calibration_base(self, b: float, eta: float, gravity: float) -> SimulationParams:
+        """The narrow pipe of a line's calibration."""
+        return SimulationParams.from_mapping({**self.base, "bed_height": b, "eta": eta, "gravity": gravity,
+                                              "width": self.narrow_width, "dump_interval": 0.0})
+
+    def snap(self, width: float) -> float:
+        """``width`` [d] on the grid of width_step, inside [min_width, max_width]."""
+        return min(self.max_width, max(self.min_width, round(width / self.width_step) * self.width_step))
+
+
+# ----- one line: a deterministic replay of the search over what is on disk -------------------
+
+@dataclass(frozen=True)
+class Task:
+    """A run to advance: its parameters, where it lives, and the time to stop at (None: its end)."""
+
+    params: SimulationParams
+    runs_root: str
+    until: float | None
+    kind: str                  # "calibration" or "width"
+
+
+class _Pending(Exception):
+    """Raised inside a replay when a run it needs has not reached the step asked for."""
+
+    def __init__(self, task: Task):
+        self.task = task
+
+
+def _finished(params: SimulationParams, runs_root: Path, until: float | None, kind: str) -> RunDirectory:
+    """The run directory of ``params`` if it has reached ``until``, else raise _Pending with its task."""
+    run_dir = RunDirectory(runs_root / params.run_id)
+    reached = runner.reached_step(run_dir) if (run_dir / "status.json").exists() else None
+    if reached is None or reached < runner.stop_step(params, until):
+        raise _Pending(Task(params, str(runs_root), until, kind))
+    return run_dir
+
+
+@dataclass(frozen=True)
+class WidthResult:
+    """One width of a line: its run and the verdict on it."""
+
+    width: float               # [d]
+    run_id: str
+    state: str                 # 1D, 2D, bistable or undecided (at the cap)
+    run_time: float            # time the run was advanced to [tau]
+    verdict: dict              # :class:`lmpgran.campaign.stopping.Verdict` as a dict
+    atom_steps: float
+
+
+@dataclass(frozen=True)
+class LineResult:
+    """The search of one (b, eta) so far."""
+
+    bed_height: float
+    eta: float
+    gravity: float | None
+    calibrated: bool
+    widths: tuple[WidthResult, ...]      # by width
+    a_star: tuple[float, float]          # widest 1D width, narrowest width not 1D [d] (0 / inf: none)
+    done: bool
+    note: str                            # how the line ended or why it waits
+    pending: tuple[Task, ...] = ()       # what it needs next (empty when done)
+    calibration: calibrate.Calibration | None = None
+
+    def to_json(self) -> dict:
+        record = {name: getattr(self, name) for name in ("bed_height", "eta", "gravity", "calibrated", "a_star",
+                                                         "done", "note")}
+        return {**record, "widths": [asdict(w) for w in self.widths],
+                "pending": [{"run_id": t.params.run_id, "kind": t.kind, "until": t.until} for t in self.pending]}
+
+
+def judge_width(study: Study, params: SimulationParams, runs_root: Path) -> WidthResult:
+    """The verdict on a width's run at the step it has reached; raise _Pending while undecided below its cap.
+
+    A run is first advanced to the rule's transient_time + min_time, then by segment_time at a
+    time; each judgement is of its whole series so far.
+    """
+    first = min(study.rule.transient_time + study.rule.min_time, study.cap_time)
+    run_dir = _finished(params, runs_root, first, "width")
+    series = run_dir.series()
+    verdict: Verdict = judge(series["time"].to_numpy(), series["L_net"].to_numpy(), study.rule)
+    reached = runner.reached_step(run_dir)
+    if verdict.decided or reached >= params.n_steps:
+        return WidthResult(params.width, params.run_id, verdict.state, reached * params.time_step,
+                           verdict.to_dict(), float(run_dir.manifest()["n_atoms"]) * reached)
+    raise _Pending(Task(params, str(runs_root), reached * params.time_step + study.segment_time, "width"))
+
+
+def line_gravity(study: Study, b: float, eta: float, g_start: float, runs_root: Path) -> calibrate.Calibration:
+    """The line's calibration, replayed over its cached probes; raise _Pending for the next probe."""
+    transient, average = study.calibration_times
+    base = study.calibration_base(b, eta, g_start)
+
+    def measure(g: float) -> calibrate.Probe:
+        params = calibrate.probe_params(base, g, transient, average)
+        _finished(params, runs_root / "calibration", None, "calibration")
+        return calibrate.run_probe(params, transient, runs_root / "calibration")
+
+    gravity, best, converged, probes = calibrate.find_gravity(measure, study.cm_ratio * b, g_start,
+                                                              study.calibration_tolerance, study.max_probes)
+    key = {name: getattr(base, name) for name in calibrate.KEY_FIELDS}
+    return calibrate.Calibration(key, study.cm_ratio * b, gravity, best.cm, best.cm_error, converged, probes)
+
+
+def bracket(known: dict[float, str]) -> tuple[float, float]:
+    """(widest 1D width below the narrowest 2D or bistable one, that width) [d]; 0 / inf when absent.
+
+    Undecided widths count on neither side.
+    """
+    crossed = [a for a, state in known.items() if state in ("2D", "bistable")]
+    high = min(crossed) if crossed else math.inf
+    ones = [a for a, state in known.items() if state == "1D" and a < high]
+    return (max(ones) if ones else 0.0), high
+
+
+def next_widths(study: Study, b: float, known: dict[float, str]) -> tuple[list[float], str]:
+    """(widths to measure next, note) of a line given the states of its widths; no widths: done."""
+    if not known:
+        return [study.snap(study.first_width * b)], "first guess"
+    low, high = bracket(known)
+    lowest, highest = min(known), max(known)
+    if low == 0.0:
+        step = study.snap(lowest / study.expand)
+        if lowest <= study.min_width or step in known:
+            return [], f"no 1D width down to {lowest:g} d" + (f": a* < {lowest:g} d" if high == lowest else "")
+        return [step], "stepping down"
+    if math.isinf(high):
+        step = study.snap(highest * study.expand)
+        if highest >= study.max_width or step in known:
+            return [], f"no 2D or bistable width up to {highest:g} d" + (f": a* >= {highest:g} d" if low == highest else "")
+        return [step], "stepping up"
+    undecided = sorted(a for a, state in known.items() if state == UNDECIDED and low < a < high)
+    if undecided:
+        return [], f"undecided at {', '.join(f'{a:g}' for a in undecided)} d inside the bracket"
+    if high - low <= max(study.resolution, study.rel_resolution * low):
+        return [], "resolved"
+    parts = study.per_round + 1
+    new = sorted({study.snap(low + (high - low) * i / parts) for i in range(1, parts)} - set(known))
+    new = [a for a in new if low < a < high]
+    return (new, "narrowing") if new else ([], "resolved (on the width grid)")
+
+
+def search_line(study: Study, b: float, eta: float, g_start: float, runs_root: Path) -> LineResult:
+    """Replay one line's search over the runs on disk: its result so far and the tasks it needs next."""
+    try:
+        found = line_gravity(study, b, eta, g_start, runs_root)
+    except _Pending as pending:
+        return LineResult(b, eta, None, False, (), (0.0, math.inf), False, "calibrating", (pending.task,))
+    widths: dict[float, WidthResult] = {}
+    pending: list[Task] = []
+    while not pending:
+        todo, note = next_widths(study, b, {a: w.state for a, w in widths.items()})
+        if not todo:
+            break
+        for a in todo:
+            try:
+                widths[a] = judge_width(study, study.point_params(b, eta, found.gravity, a), runs_root)
+            except _Pending as waiting:
+                pending.append(waiting.task)
+        note = "measuring " + ", ".join(f"{t.params.width:g}" for t in pending) + " d" if pending else note
+    return LineResult(b, eta, found.gravity, found.converged, tuple(widths[a] for a in sorted(widths)),
+                      bracket({a: w.state for a, w in widths.items()}), not pending, note, tuple(pending), found)
+
+
+def monotonic(line: LineResult) -> bool:
+    """No 1D width above a width that is not 1D."""
+    high = line.a_star[1]
+    return not any(w.state == "1D" and w.width > high for w in line.widths)
+
+
+# ----- the study: plan, waves, progress, results ----------------------------------------------
+
+def study_dir(study: Study, root: str | Path) -> Path:
+    """``<root>/<study name>``: everything of one study."""
+    return Path(root) / study.name
+
+
+def line_key(b: float, eta: float) -> str:
+    """Name of a line in plan.json, e.g. b20-eta2.8."""
+    return f"b{b:g}-eta{eta:g}"
+
+
+def plan(study: Study, root: str | Path) -> dict:
+    """plan.json: each line's first g (fixed once computed) and the estimated cost of the search.
+
+    The estimate: per line, the probes a good first g needs (2) of the narrow pipe, and the
+    widths of a bisection from the first guess to the resolution, each run on average to the
+    middle of [transient_time + min_time, cap_time]; at the throughput measured by the
+    study's runs so far (else ASSUMED_THROUGHPUT) on ``workers`` cores.
+    """
+    directory = study_dir(study, root)
+    path = directory / PLAN_FILE
+    stored = json.loads(path.read_text()) if path.exists() else {"lines": {}}
+    table = directory / TABLE_FILE
+    lines, atom_steps = {}, 0.0
+    for b, eta in study.lines:
+        key = line_key(b, eta)
+        g_start = stored["lines"].get(key, {}).get("g_start")
+        if g_start is None:
+            g_start = calibrate.gravity_guess(table, study.calibration_base(b, eta, 1e-3), study.cm_ratio * b)
+        probe = study.calibration_base(b, eta, g_start)
+        a0 = study.snap(study.first_width * b)
+        rounds = 2 + math.ceil(math.log2(max(2.0, a0 * (study.expand - 1) / max(study.resolution,
+                                                                                 study.rel_resolution * a0))))
+        mean_time = 0.5 * (study.rule.transient_time + study.rule.min_time + study.cap_time)
+        cost = (2 * probe.n_disks * probe.steps(sum(study.calibration_times))
+                + rounds * study.point_params(b, eta, g_start, a0).n_disks * probe.steps(mean_time))
+        lines[key] = {"bed_height": b, "eta": eta, "g_start": g_start, "first_width": a0,
+                      "estimated_widths": rounds, "estimated_atom_steps": cost}
+        atom_steps += cost
+    record = {"study": study.name, "lines": lines, "estimated_atom_steps": atom_steps}
+    directory.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(record, indent=2) + "\n")
+    return record
+
+
+def measured_throughput(directory: Path) -> float:
+    """Median atom-steps/s of the study's finished run segments [1/s per core], else ASSUMED_THROUGHPUT."""
+    rates = sorted(json.loads(m.read_text())["atom_steps_per_s"] for m in (directory / "runs").rglob("manifest.json"))
+    return rates[len(rates) // 2] if rates else ASSUMED_THROUGHPUT
+
+
+def replay(study: Study, root: str | Path) -> list[LineResult]:
+    """Every line's search over the runs on disk (nothing is run)."""
+    directory = study_dir(study, root)
+    stored = json.loads((directory / PLAN_FILE).read_text())["lines"]
+    return [search_line(study, b, eta, stored[line_key(b, eta)]["g_start"], directory / "runs")
+            for b, eta in study.lines]
+
+
+def _advance(task: Task) -> float:           # a worker process: one task; returns its wall time [s]
+    started = time.perf_counter()
+    runner.run(task.params, task.runs_root, progress=False, until=task.until)
+    return time.perf_counter() - started
+
+
+def run_local(tasks: list[Task], workers: int) -> None:
+    """Run a wave's tasks here, ``workers`` processes at a time (one core each)."""
+    context = multiprocessing.get_context("spawn")          # no fork of a process that may hold LAMMPS
+    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=context, max_tasks_per_child=1) as pool:
+        list(pool.map(_advance, tasks))
+
+
+def spent_atom_steps(directory: Path) -> float:
+    """Atom-steps integrated by every run of the study so far (all segments) [-]."""
+    total = 0.0
+    for manifest in (directory / "runs").rglob("manifest.json"):
+        record = json.loads(manifest.read_text())
+        total += record["n_atoms"] * sum(s["steps"] for s in record["segments"])
+    return total
+
+
+def progress_text(lines: list[LineResult], spent: float, planned: float, wave: int) -> str:
+    """One view of the whole study: per line its g, bracket, widths decided and running."""
+    rows = [f"wave {wave}: {sum(l.done for l in lines)}/{len(lines)} lines done, atom-steps {spent:.3g} spent "
+            f"of ~{planned:.3g} planned"]
+    for line in lines:
+        g = "calibrating" if line.gravity is None else f"g = {line.gravity:.4g}"
+        states = " ".join(f"{w.width:g}:{w.state}" for w in line.widths) or "-"
+        low, high = line.a_star
+        rows.append(f"  b = {line.bed_height:g}, eta = {line.eta:g}: {g}; a* in [{low:g}, {high:g}); "
+                    f"widths {states}; {'done: ' if line.done else ''}{line.note}")
+    return "\n".join(rows)
+
+
+def write_results(study: Study, directory: Path, lines: list[LineResult]) -> Path:
+    """boundary.json and points.csv; returns the JSON's path."""
+    import pandas as pd
+
+    record = {"study": study.name, "lines": [{**line.to_json(), "monotonic": monotonic(line)} for line in lines]}
+    path = directory / RESULT_FILE
+    path.write_text(json.dumps(record, indent=2, default=float) + "\n")
+    rows = [{"bed_height": l.bed_height, "eta": l.eta, "gravity": l.gravity, "width": w.width, "state": w.state,
+             "run_time": w.run_time, "run_id": w.run_id, "atom_steps": w.atom_steps,
+             **{f"verdict_{k}": (json.dumps(v) if isinstance(v, (list, tuple)) else v) for k, v in w.verdict.items()}}
+            for l in lines for w in l.widths]
+    pd.DataFrame(rows).to_csv(directory / POINTS_FILE, index=False)
+    return path
+
+
+def _record_calibrations(lines: list[LineResult], directory: Path) -> None:
+    """Add every finished calibration to the study's table (once per line)."""
+    table = directory / TABLE_FILE
+    present = set()
+    if table.exists() and table.stat().st_size:
+        present = {(float(r.bed_height), float(r.eta)) for r in calibrate.read_table(table).itertuples()}
+    for line in lines:
+        if line.calibration is not None and (line.bed_height, line.eta) not in present:
+            calibrate.append_to_table(line.calibration, table)
+
+
+def run_study(study: Study, root: str | Path = "studies", workers: int = 2,
+              execute: Callable[[list[Task], Path, int], None] | None = None,
+              say: Callable[[str], None] = print) -> list[LineResult]:
+    """Run the study in waves until every line is done; returns the lines (also boundary.json).
+
+    ``execute(tasks, wave_dir, wave)`` runs one wave's tasks (default: :func:`run_local` with
+    ``workers``); :func:`lmpgran.campaign.slurm.run_wave` runs them as a Slurm job array.
+    """
+    directory = study_dir(study, root)
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / STUDY_FILE).write_text(study_toml(study))
+    record = plan(study, root)
+    throughput = measured_throughput(directory)
+    say(f"study {study.name}: {len(study.lines)} lines, ~{record['estimated_atom_steps']:.3g} atom-steps, "
+        f"~{record['estimated_atom_steps'] / throughput / workers / 3600:.2f} h on {workers} cores at "
+        f"{throughput:.3g} atom-steps/s each")
+    for key, line in record["lines"].items():
+        say(f"  {key}: first g {line['g_start']:.4g}, first width {line['first_width']:g} d, "
+            f"~{line['estimated_widths']} widths")
+    timing_path = directory / TIMING_FILE
+    timing = json.loads(timing_path.read_text()) if timing_path.exists() else {"waves": []}
+    wave = len(timing["waves"])
+    while True:
+        lines = replay(study, root)
+        _record_calibrations(lines, directory)
+        write_results(study, directory, lines)
+        spent = spent_atom_steps(directory)
+        say(progress_text(lines, spent, max(record["estimated_atom_steps"], spent), wave))
+        tasks = [task for line in lines for task in line.pending]
+        if not tasks:
+            break
+        started = time.perf_counter()
+        if execute is None:
+            run_local(tasks, workers)
+        else:
+            execute(tasks, directory / "waves" / str(wave), wave)
+        timing["waves"].append({"wave": wave, "tasks": len(tasks),
+                                "calibration_tasks": sum(t.kind == "calibration" for t in tasks),
+                                "wall_time_s": round(time.perf_counter() - started, 2),
+                                "atom_steps": spent_atom_steps(directory) - spent})
+        timing["total_wall_time_s"] = round(sum(w["wall_time_s"] for w in timing["waves"]), 2)
+        timing["atom_steps"] = spent_atom_steps(directory)
+        timing_path.write_text(json.dumps(timing, indent=2) + "\n")
+        wave += 1
+    return lines
+
+
+def study_toml(study: Study) -> str:
+    """The study as a study file (what from_toml reads)."""
+    def value(v) -> str:
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return repr(float(v)) if isinstance(v, float) else str(v).lower() if isinstance(v, bool) else str(v)
+
+    data = asdict(study)
+    rule, base = data.pop("rule"), data.pop("base")
+    text = "".join(f"{k} = {value(v)}\n" for k, v in data.items())
+    text += "[base]\n" + "".join(f"{k} = {value(v)}\n" for k, v in base.items())
+    return text + "[rule]\n" + "".join(f"{k} = {value(v)}\n" for k, v in rule.items())

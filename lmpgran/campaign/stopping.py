@@ -1,0 +1,173 @@
+"""When a run of a study has answered its question: its effective dimension, decided or not.
+
+A run of the phase-diagram search (:mod:`lmpgran.campaign.boundary`) is advanced in segments
+and judged after each one on its series L_net(t) from ``transient_time`` on (the window).  Its
+state is **decided** when all of these hold:
+
+1. the window is at least ``min_time`` long;
+2. the state of the window (:func:`lmpgran.analysis.dimension_state.classify_state`: 1D, 2D
+   or bistable, by the position of the highest mode of P(L) and Hartigan's dip test on
+   thinned samples) is also the state of each of its two halves, so that it is no accident
+   of one stretch (a state that changes during the run, such as a solid still forming, fails
+   this);
+3. a bistable state holds at least ``min_dwells`` complete dwells in each of its two states,
+   so that the dwell times it reports are measured (the coexistence above (e'b')* switches
+   every few hundred tau);
+4. in a 1D or 2D state, the mean of L_net is known to ``rel_error`` (batch-means standard error
+   over mean, which accounts for the autocorrelation of the series); in a bistable one the
+   mean moves with the share of time in each state, and the dwell counts of 3 stand for it.
+
+**Bistable** is what classify_state calls bistable, or a run that **switches**: its P(L) has
+two modes, the hysteresis segmentation between them (classify_state's) gives at least
+``min_dwells`` complete dwells in each state, and the mean dwell of each state is at least
+``DWELL_FACTOR`` integrated autocorrelation times of the fluctuations within the states (L
+minus the mean of the state it is in).  The second route is needed because the dip test is
+given samples two autocorrelation times of the whole series apart, and in a switching series
+that time is set by the switching itself: 13000 tau of dwells of ~300 tau leave it ~40
+samples, too few to reject unimodality (p ~ 0.08 on such a synthetic series, tests), while
+noise that only wobbles across a spurious second mode dwells for about one correlation time.
+``lmpgran analyze`` uses classify_state alone.
+
+A run that reaches its cap (the run's ``run_time``) undecided is reported as **undecided**
+with the condition that failed, never as a guessed state.
+
+Units: times [tau], L [d^2/tau].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from lmpgran.analysis.timeseries import MIN_BLOCKS, batch_means_error
+from lmpgran.errors import ParameterError
+
+#: the answer of a run that reached its cap undecided
+UNDECIDED = "undecided"
+#: least mean dwell of a switching run, in autocorrelation times of the fluctuations within its states
+DWELL_FACTOR = 10.0
+
+
+@dataclass(frozen=True)
+class StoppingRule:
+    """Settings of :func:`judge`.
+
+    Attributes
+    ----------
+    transient_time : float
+        Start of the window: never judged [tau].
+    min_time : float
+        Least length of the window before anything is decided [tau].
+    min_dwells : int
+        Fewest complete dwells in each state of a bistable run [-].
+    rel_error : float
+        Largest relative standard error of the window's mean L_net [-].
+    significance : float
+        Level of the dip test [-].
+    """
+
+    transient_time: float = 1000.0
+    min_time: float = 2000.0
+    min_dwells: int = 5
+    rel_error: float = 0.1
+    significance: float = 0.05
+
+    def __post_init__(self):
+        for name, ok, accepted in (
+                ("transient_time", _number(self.transient_time) and self.transient_time >= 0, "a number >= 0 [tau]"),
+                ("min_time", _number(self.min_time) and self.min_time > 0, "a number > 0 [tau]"),
+                ("min_dwells", isinstance(self.min_dwells, int) and not isinstance(self.min_dwells, bool)
+                 and self.min_dwells >= 1, "a whole number >= 1"),
+                ("rel_error", _number(self.rel_error) and 0 < self.rel_error < 1, "a fraction in (0, 1)"),
+                ("significance", _number(self.significance) and 0 < self.significance < 1, "a number in (0, 1)")):
+            if not ok:
+                raise ParameterError(name, getattr(self, name), accepted)
+
+
+def _number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """What a run says after a segment.
+
+    ``state`` is "1D", "2D", "bistable" when decided, else :data:`UNDECIDED`; ``reason`` says
+    which condition is not met yet (empty when decided).
+    """
+
+    state: str
+    decided: bool
+    reason: str
+    window: float              # length of the judged window [tau]
+    mean_L: float              # mean L_net of the window [d^2/tau]
+    mean_L_error: float        # its batch-means standard error [d^2/tau]
+    halves: tuple[str, str]    # the states of the window's two halves
+    main_mode: float           # highest mode of P(L_net) [d^2/tau]
+    dip_pvalue: float          # of the window
+    dwells: tuple[int, int]    # complete dwells in the low (1D) and high (2D) states
+    mean_dwells: tuple[float, float]   # their mean lengths [tau] (NaN without one)
+    fraction_high: float       # share of the window in the high state (NaN without two modes)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def judge(time, L_net, rule: StoppingRule = StoppingRule()) -> Verdict:
+    """The verdict on a series L_net(t) [d^2/tau] at times ``time`` [tau] (equally spaced).
+
+    Decided or not by the rule of the module notes; the caller reports a run whose verdict is
+    still undecided at its cap as undecided.
+    """
+    from lmpgran.analysis.dimension_state import (
+        classify_state,  # diptest: only where states are judged
+    )
+    from lmpgran.analysis.timeseries import integrated_autocorrelation_time
+
+    time = np.asarray(time, dtype=float).reshape(-1)
+    L = np.asarray(L_net, dtype=float).reshape(-1)
+    if time.shape != L.shape:
+        raise ParameterError("time", f"{len(time)} values", f"one per sample of L_net ({len(L)})")
+    keep = time >= rule.transient_time
+    time, L = time[keep], L[keep]
+    window = float(time[-1] - time[0]) if len(time) > 1 else 0.0
+    empty = dict(mean_L=math.nan, mean_L_error=math.nan, halves=(UNDECIDED, UNDECIDED), main_mode=math.nan,
+                 dip_pvalue=math.nan, dwells=(0, 0), mean_dwells=(math.nan, math.nan), fraction_high=math.nan)
+    if window < rule.min_time or len(L) < 4 * MIN_BLOCKS:
+        return Verdict(UNDECIDED, False, f"window {window:g} tau < min_time {rule.min_time:g} tau", window, **empty)
+    def state_of(t, x) -> tuple[str, object]:
+        found = classify_state(t, x, significance=rule.significance)
+        segmentation = found.segmentation
+        if found.state != "bistable" and segmentation is not None and \
+                min(len(segmentation.dwell_low), len(segmentation.dwell_high)) >= rule.min_dwells:
+            states = segmentation.states
+            defined = states >= 0
+            level = np.where(states == 1, x[defined & (states == 1)].mean(), x[defined & (states == 0)].mean())
+            within = integrated_autocorrelation_time((x - level)[defined]) * (t[1] - t[0])
+            if min(segmentation.mean_dwell_low, segmentation.mean_dwell_high) >= DWELL_FACTOR * within:
+                return "bistable", found
+        return found.state, found
+
+    state, whole = state_of(time, L)
+    half = len(L) // 2
+    halves = tuple(state_of(t, x)[0] for t, x in ((time[:half], L[:half]), (time[half:], L[half:])))
+    mean, (error, _) = float(L.mean()), batch_means_error(L)
+    segmentation = whole.segmentation
+    dwells = (len(segmentation.dwell_low), len(segmentation.dwell_high)) if segmentation is not None else (0, 0)
+    measured = dict(
+        mean_L=mean, mean_L_error=error, halves=halves, main_mode=whole.main_mode, dip_pvalue=whole.dip_pvalue,
+        dwells=dwells,
+        mean_dwells=((segmentation.mean_dwell_low, segmentation.mean_dwell_high) if segmentation is not None
+                     else (math.nan, math.nan)),
+        fraction_high=segmentation.fraction_high if segmentation is not None else math.nan)
+    if halves != (state, state):
+        reason = f"the window is {state} but its halves are {halves[0]} and {halves[1]}"
+    elif state == "bistable" and min(dwells) < rule.min_dwells:
+        reason = f"bistable with {dwells[0]} and {dwells[1]} complete dwells (< {rule.min_dwells} in a state)"
+    elif state != "bistable" and not error <= rule.rel_error * mean:
+        reason = f"<L_net> = {mean:.4g} +- {error:.2g} d^2/tau: relative error above {rule.rel_error:g}"
+    else:
+        return Verdict(state, True, "", window, **measured)
+    return Verdict(UNDECIDED, False, reason, window, **measured)

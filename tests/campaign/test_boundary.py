@@ -1,0 +1,145 @@
+"""The adaptive a* search: its width logic against oracles with a known a*, and one tiny study end to end."""
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lmpgran.campaign import boundary, calibrate
+from lmpgran.campaign.boundary import Study, bracket, next_widths
+from lmpgran.campaign.stopping import UNDECIDED, StoppingRule
+from lmpgran.errors import ParameterError
+from lmpgran.model.params import SimulationParams
+
+STUDY = Study(name="logic", lines=((30.0, 1.0),))
+
+
+def search(study, b, state_of, limit=40):
+    """Run next_widths against an oracle ``state_of(width)``; the known states and the final note."""
+    known = {}
+    for _ in range(limit):
+        todo, note = next_widths(study, b, known)
+        if not todo:
+            return known, note
+        known.update({a: state_of(a) for a in todo})
+    raise AssertionError(f"no end after {limit} rounds: {known}")
+
+
+@settings(max_examples=60, deadline=None)
+@given(a_star=st.floats(4.0, 150.0), first=st.floats(0.3, 3.0), per_round=st.integers(1, 4),
+       above=st.sampled_from(["2D", "bistable"]))
+def test_the_search_brackets_any_a_star_to_its_resolution(a_star, first, per_round, above):
+    """Oracle: 1D up to a*, 2D (or bistable: the same side) above.  The bracket holds a* and is
+    no wider than the resolution (1 d or 5 % of its low end), on the width grid."""
+    study = Study(name="logic", lines=((30.0, 1.0),), first_width=first, per_round=per_round)
+    known, note = search(study, 30.0, lambda a: "1D" if a <= a_star else above)
+    low, high = bracket(known)
+    assert low <= a_star < high and note.startswith("resolved")
+    assert high - low <= max(study.resolution, study.rel_resolution * low) + 1e-9
+    assert all(a == round(a) for a in known)
+    # bisection from a first guess within a factor 3: a handful of rounds, not a grid
+    assert len(known) <= per_round * (math.ceil(math.log2(150)) + 8)
+
+
+def test_beyond_the_searched_widths_the_note_says_where_a_star_lies():
+    known, note = search(STUDY, 30.0, lambda a: "1D")
+    assert max(known) == STUDY.max_width and note == f"no 2D or bistable width up to {STUDY.max_width:g} d: a* >= 200 d"
+    known, note = search(STUDY, 30.0, lambda a: "2D")
+    assert min(known) == STUDY.min_width and note == "no 1D width down to 3 d: a* < 3 d"
+
+
+def test_an_undecided_width_inside_the_bracket_ends_its_line_there():
+    """a* = 20.5 with the width 21 undecided (at its cap): the line stops with [20, 24) and says so."""
+    def state_of(a):
+        return UNDECIDED if a == 21.0 else ("1D" if a <= 20.5 else "2D")
+    known, note = search(replace_study(first_width=0.8), 30.0, state_of)    # first guess 24 d
+    assert note == "undecided at 21 d inside the bracket"
+    low, high = bracket(known)
+    assert low <= 20.5 < high and 21.0 in known
+
+
+def replace_study(**changes):
+    from dataclasses import replace
+    return replace(STUDY, **changes)
+
+
+def test_bracket_ignores_undecided_widths_and_1d_widths_above_the_first_crossing():
+    assert bracket({10.0: "1D", 12.0: UNDECIDED, 14.0: "bistable", 16.0: "1D", 18.0: "2D"}) == (10.0, 14.0)
+    assert bracket({10.0: UNDECIDED}) == (0.0, math.inf)
+
+
+def test_gravity_guess_fits_the_table_and_falls_back_on_the_measured_fit(tmp_path):
+    """Rows made from g = 0.02 eta^-0.7 b^-1.2 exactly: the fit through them gives that law at a new point;
+    one row fixes only the prefactor (the measured exponents -0.790, -1.361 kept)."""
+    table = tmp_path / "calibrations.csv"
+    rows = []
+    for eta, b in ((0.5, 20.0), (1.0, 20.0), (1.0, 40.0), (2.0, 30.0)):
+        rows.append({"eta": eta, "bed_height": b, "k": 8000.0, "bottom_velocity": 2.0, "diameter": 1.0, "width": 9.0,
+                     "target_cm": 2 * b, "gravity": 0.02 * eta ** -0.7 * b ** -1.2, "converged": True})
+    rows.append({**rows[0], "k": 900.0, "gravity": 1.0})              # another k: not used
+    pd.DataFrame(rows).to_csv(table, index=False)
+    base = SimulationParams(width=9.0, bed_height=25.0, eta=1.5)
+    assert calibrate.gravity_guess(table, base, 50.0) == pytest.approx(0.02 * 1.5 ** -0.7 * 25.0 ** -1.2, rel=1e-9)
+    pd.DataFrame(rows[:1]).to_csv(table, index=False)
+    c0, c1, c2 = calibrate.MEASURED_GRAVITY_FIT
+    one = rows[0]["gravity"] * (1.5 / 0.5) ** c1 * (25.0 / 20.0) ** c2
+    assert calibrate.gravity_guess(table, base, 50.0) == pytest.approx(one, rel=1e-9)
+    assert calibrate.gravity_guess(None, base, 50.0) == pytest.approx(math.exp(c0) * 1.5 ** c1 * 25.0 ** c2)
+
+
+@pytest.mark.parametrize("field, value", [("lines", []), ("lines", [[30.0, -1.0]]), ("expand", 1.0),
+                                          ("per_round", 0), ("resolution", 0.5), ("narrow_width", 40.0),
+                                          ("cap_time", 100.0)])
+def test_bad_study_settings_are_refused(field, value):
+    with pytest.raises(ParameterError, match=field):
+        Study(**{"name": "bad", "lines": ((30.0, 1.0),), field: value})
+
+
+def test_a_study_file_round_trips_and_unknown_names_are_refused(tmp_path):
+    study = Study(name="file", lines=((20.0, 2.8), (30.0, 1.2)), base={"k": 8000.0, "sample_interval": 0.25},
+                  per_round=2, rule=StoppingRule(min_dwells=7))
+    path = tmp_path / "study.toml"
+    path.write_text(boundary.study_toml(study))
+    assert Study.from_toml(path) == study
+    path.write_text(boundary.study_toml(study) .replace("per_round", "per_rounds"))
+    with pytest.raises(ParameterError, match="per_rounds"):
+        Study.from_toml(path)
+
+
+TINY = Study(name="tiny", lines=((6.0, 2.0),), base={"sample_interval": 0.1, "restart_interval": 10.0},
+             narrow_width=3.0, cm_ratio=1.0, calibration_times=(10.0, 30.0), calibration_tolerance=0.5,
+             max_probes=2, min_width=2.0, max_width=12.0, segment_time=20.0, cap_time=60.0,
+             rule=StoppingRule(transient_time=10.0, min_time=20.0, rel_error=0.5))
+
+
+@pytest.mark.lammps
+def test_a_tiny_study_runs_in_waves_records_its_cost_and_a_rerun_runs_nothing(tmp_path):
+    """36-72 disks, runs of at most 60 tau: the plumbing, not the physics.  Every width ends decided or
+    at its cap, the bracket is that of the states, the calibration is in the table, timing.json counts
+    the waves' atom-steps as the manifests do, and the same command again replays without running."""
+    said = []
+    lines = boundary.run_study(TINY, tmp_path, workers=2, say=said.append)
+    directory = tmp_path / "tiny"
+    (line,) = lines
+    assert line.done and line.gravity is not None and line.widths
+    for w in line.widths:
+        assert w.state != UNDECIDED or w.run_time == pytest.approx(TINY.cap_time)
+        assert w.state == UNDECIDED or w.verdict["decided"]
+    assert line.a_star == bracket({w.width: w.state for w in line.widths})
+    table = calibrate.read_table(directory / "calibrations.csv")
+    assert len(table) == 1 and table["gravity"].iloc[0] == line.gravity
+    timing = json.loads((directory / "timing.json").read_text())
+    assert timing["waves"] and timing["waves"][0]["calibration_tasks"] == 1
+    assert sum(w["atom_steps"] for w in timing["waves"]) == boundary.spent_atom_steps(directory) == timing["atom_steps"]
+    result = json.loads((directory / "boundary.json").read_text())["lines"][0]
+    assert result["a_star"][0] == line.a_star[0] and len(result["widths"]) == len(line.widths)
+    assert len(pd.read_csv(directory / "points.csv")) == len(line.widths)
+    assert any(text.startswith("study tiny: 1 lines") for text in said)
+    again = boundary.run_study(TINY, tmp_path, workers=2, say=lambda text: None)
+    assert again[0].a_star == line.a_star and len(json.loads((directory / "timing.json").read_text())["waves"]) \
+        == len(timing["waves"])
+    assert np.isclose(boundary.spent_atom_steps(directory), timing["atom_steps"])
