@@ -263,6 +263,25 @@ def build_parser() -> argparse.ArgumentParser:
                     help="runs under DIR/runs, results under DIR/<b, k, a, CM, averaged time> (default transition)")
     _add_param_options(tr)
 
+    bd = commands.add_parser(
+        "boundary", help="the phase diagram by search: bracket a* of each (b, eta) of a study file",
+        description="For each (b, eta) line of a study file: calibrate g (CM = cm_ratio b, starting from a fit "
+                    "through the study's calibrations), then bisect the width between a 1D run and a 2D or "
+                    "bistable one from a* ~ first_width b, each run advanced in segments only until its state "
+                    "is decided (or its cap: undecided). Prints the plan and its cost first, one progress view "
+                    "per wave; writes boundary.json, points.csv and timing.json. Interrupted, the same command "
+                    "resumes. Study files: examples/boundary-*.toml.")
+    bd.add_argument("study_file", type=Path, help="TOML study file (lines = [[b, eta], ...], [base], [rule])")
+    bd.add_argument("--root", type=Path, default=Path("studies"), metavar="DIR",
+                    help="the study goes to DIR/<name>/ (default studies)")
+    bd.add_argument("--workers", type=int, default=2, metavar="N", help="runs at a time, one core each (default 2)")
+    bd.add_argument("--plan", action="store_true", help="print the plan and its estimated cost, run nothing")
+    bd.add_argument("--slurm", action="store_true",
+                    help="run each wave as a Slurm job array (sbatch --wait) instead of local workers")
+    bd.add_argument("--partition", default=None, help="with --slurm: the partition (default: the cluster's)")
+    bd.add_argument("--time", dest="time_limit", default=None, metavar="HH:MM:SS",
+                    help="with --slurm: time limit of each array task (default: the partition's)")
+
     xc = commands.add_parser(
         "crosscheck", help="compare LAMMPS with the NumPy reference simulator",
         description="Cross-check LAMMPS against the independent NumPy reference on one parameter set: contact "
@@ -480,6 +499,35 @@ def _calibrate(args) -> int:
     return 0 if result.converged else 1
 
 
+def _boundary(args) -> int:
+    import time
+
+    require_extra("analysis")
+    from lmpgran.campaign import boundary, slurm
+
+    _check_directory_option("--root", args.root)
+    _check_option("--workers", args.workers, "a whole number >= 1", lambda v: v >= 1)
+    study = boundary.Study.from_toml(args.study_file)
+    if args.plan:
+        record = boundary.plan(study, args.root)
+        rate = boundary.measured_throughput(boundary.study_dir(study, args.root))
+        print(json.dumps(record, indent=2))
+        print(f"~{record['estimated_atom_steps'] / rate / args.workers / 3600:.2f} h on {args.workers} cores at "
+              f"{rate:.3g} atom-steps/s each")
+        return 0
+    execute = None
+    if args.slurm:
+        slurm.check_settings(partition=args.partition, time_limit=args.time_limit)
+
+        def execute(tasks, wave_dir, wave):
+            slurm.run_wave(tasks, wave_dir, wave, partition=args.partition, time_limit=args.time_limit)
+
+    lines = boundary.run_study(study, args.root, args.workers, execute,
+                               say=lambda text: print(f"[{time.strftime('%H:%M:%S')}] {text}", flush=True))
+    print(f"results: {boundary.study_dir(study, args.root) / boundary.RESULT_FILE}")
+    return 0 if all(line.done and boundary.monotonic(line) for line in lines) else 1
+
+
 def _transition(args) -> int:
     require_extra("analysis")
     from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
@@ -617,6 +665,8 @@ def main(argv: list[str] | None = None) -> int:
             return _calibrate(args)
         if args.command == "transition":
             return _transition(args)
+        if args.command == "boundary":
+            return _boundary(args)
         if args.command == "demo":
             require_extra("analysis")                   # before the run: a missing extra is said at once
             from lmpgran.analysis import run_analysis

@@ -25,6 +25,7 @@ import re
 import shlex
 import shutil
 import subprocess
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -164,6 +165,52 @@ def wait_for(job_id: str, poll_interval: float = 0.2, timeout: float | None = No
         for index in _task_indices(task or "0"):
             codes[index] = 128 + int(signal) if int(signal) else int(code)
     return dict(sorted(codes.items()))
+
+
+#: the list of a wave's tasks: one "<run directory> <until [tau] or 'end'>" per line
+WAVE_TASKS = "tasks.txt"
+
+
+def run_wave(tasks: Sequence, wave_dir: str | Path, wave: int, lmpgran_command: str | None = None,
+             partition: str | None = None, time_limit: str | None = None) -> dict[int, int]:
+    """Run one wave of an adaptive study (:func:`lmpgran.campaign.boundary.run_study`) as a job array.
+
+    Each task (a :class:`lmpgran.campaign.boundary.Task`) becomes one array task, ``lmpgran run
+    <run directory> --until <t>`` (the in-process engine, one core), through the same run
+    lifecycle as a local run.  The array is submitted with ``sbatch --wait``, which returns when
+    every task has ended; returns task -> exit code (from ``scontrol``, as :func:`wait_for`).
+    A task that failed leaves its run marked failed; the next replay of the study asks for it again.
+    """
+    command = lmpgran_command or f"{shlex.quote(sys.executable)} -m lmpgran.cli"
+    check_settings(partition=partition, time_limit=time_limit, lmpgran_command=command)
+    wave_dir = Path(wave_dir).absolute()
+    (wave_dir / LOG_DIR).mkdir(parents=True, exist_ok=True)
+    lines = []
+    for task in tasks:
+        run_dir = RunDirectory(Path(task.runs_root).absolute() / task.params.run_id)
+        run_dir.write_params(task.params)            # lmpgran run <directory> reads what to run from it
+        lines.append(f"{run_dir.path} {'end' if task.until is None else repr(float(task.until))}")
+    (wave_dir / WAVE_TASKS).write_text("\n".join(lines) + "\n")
+    options = [f"--job-name=lmpgran-wave{wave}", f"--array=0-{len(tasks) - 1}", "--ntasks=1", "--cpus-per-task=1",
+               f"--output={LOG_DIR}/%A_%a.out"]
+    options += [f"--partition={partition}"] if partition else []
+    options += [f"--time={time_limit}"] if time_limit else []
+    _write_script(wave_dir / SBATCH_FILE, "#!/bin/bash\n" + "\n".join(f"#SBATCH {o}" for o in options) + f"""
+# lmpgran adaptive study, wave {wave}: array task i advances the run of line i+1 of {WAVE_TASKS}
+set -u
+read -r run until < <(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$SLURM_SUBMIT_DIR/{WAVE_TASKS}")
+if [ "$until" = end ]; then exec {command} run "$run" --no-progress; fi
+exec {command} run "$run" --until "$until" --no-progress
+""")
+    try:           # with --wait, sbatch exits non-zero when a task failed, after printing the job id
+        proc = subprocess.run(["sbatch", "--wait", "--parsable", SBATCH_FILE], cwd=wave_dir, capture_output=True,
+                              text=True)
+    except FileNotFoundError:
+        raise SlurmError("'sbatch' not found: is this a Slurm login node?") from None
+    job_id = proc.stdout.strip().split(";")[0]
+    if not job_id:
+        raise SlurmError(f"sbatch --wait {wave_dir / SBATCH_FILE} failed ({proc.returncode}): {proc.stderr.strip()}")
+    return wait_for(job_id, timeout=60.0)
 
 
 def collect(directory: str | Path, summaries: Sequence[RunSummary] = SUMMARIES) -> pd.DataFrame:

@@ -8,6 +8,7 @@ where Slurm is not wanted or cannot be started; LMPGRAN_REQUIRE_SLURM=1 turns a 
 failure.
 """
 
+import json
 import os
 import shutil
 import signal
@@ -203,3 +204,24 @@ def test_resubmitted_point_resumes_from_its_restart_and_writes_a_manifest(finish
     assert list(point.path.glob("log.resume-*.lammps")) and point.manifest()["host"]
     series = point.series()
     assert series["step"].is_monotonic_increasing and series["step"].iloc[0] == 0
+
+
+def test_an_adaptive_study_runs_its_waves_as_job_arrays(tmp_path, slurm_cluster):
+    """The tiny study of test_boundary through Slurm, each wave one array waited for by sbatch --wait:
+    the same lines as the same study run by local workers (same runs, same verdicts)."""
+    from test_boundary import TINY
+
+    from lmpgran.campaign import boundary
+
+    def execute(tasks, wave_dir, wave):
+        codes = slurm.run_wave(tasks, wave_dir, wave)
+        assert codes == {i: 0 for i in range(len(tasks))}, codes
+        assert (wave_dir / slurm.WAVE_TASKS).read_text().count("\n") == len(tasks)
+
+    on_slurm = boundary.run_study(TINY, tmp_path / "slurm", execute=execute, say=lambda text: None)
+    local = boundary.run_study(TINY, tmp_path / "local", workers=2, say=lambda text: None)
+    assert [(w.width, w.run_id, w.state, w.run_time) for w in on_slurm[0].widths] == \
+        [(w.width, w.run_id, w.state, w.run_time) for w in local[0].widths]
+    assert on_slurm[0].a_star == local[0].a_star and on_slurm[0].done
+    waves = sorted((tmp_path / "slurm" / "tiny" / "waves").iterdir(), key=lambda p: int(p.name))
+    assert len(waves) == len(json.loads((tmp_path / "slurm" / "tiny" / "timing.json").read_text())["waves"])
