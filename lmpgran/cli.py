@@ -524,7 +524,12 @@ def _boundary(args) -> int:
 
     lines = boundary.run_study(study, args.root, args.workers, execute,
                                say=lambda text: print(f"[{time.strftime('%H:%M:%S')}] {text}", flush=True))
-    print(f"results: {boundary.study_dir(study, args.root) / boundary.RESULT_FILE}")
+    directory = boundary.study_dir(study, args.root)
+    from lmpgran.paper.figures import boundary_phase_diagram     # matplotlib: the analysis extra, required above
+
+    drawn = boundary_phase_diagram(json.loads((directory / boundary.RESULT_FILE).read_text()),
+                                   directory / "phase_diagram")
+    print(f"results: {directory / boundary.RESULT_FILE}; phase diagram: {drawn[0]}")
     return 0 if all(line.done and boundary.monotonic(line) for line in lines) else 1
 
 

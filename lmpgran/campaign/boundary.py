@@ -11,11 +11,13 @@ widths, each **line** (b, eta) of a study is searched:
    1D) is known, the search steps down (up) by ``expand``; once both are known, each round
    splits the bracket [widest 1D width, narrowest width not 1D) into ``per_round`` + 1 equal
    parts, until it is no wider than ``resolution`` (max of the absolute and relative one).
-   A bistable width is not 1D: the bracket sits on the 1D/bistable edge, as the paper's does;
+   A bistable width is not 1D: the bracket sits on the 1D/bistable edge, as the paper's does.
+   A width undecided at its cap (a marginal one, whose P(L) peak wanders on and off 0) counts
+   on neither side: the search goes on narrowing the gaps between it and its neighbours, and
+   the result lists it inside the bracket;
 3. **each width's run** is advanced in segments (``segment_time``) from ``transient_time`` +
    ``min_time`` on and judged after each (:mod:`lmpgran.campaign.stopping`) until its state
-   is decided or its cap ``cap_time`` is reached (undecided: reported, never guessed).  An
-   undecided width inside a bracket ends its line there.
+   is decided or its cap ``cap_time`` is reached (undecided: reported, never guessed).
 
 The search is a pure function of the runs on disk: every **wave** replays it from the cached
 runs, collects what each line needs next (a probe, a segment of a run), runs those tasks
@@ -302,14 +304,17 @@ def next_widths(study: Study, b: float, known: dict[float, str]) -> tuple[list[f
             return [], f"no 2D or bistable width up to {highest:g} d" + (f": a* >= {highest:g} d" if low == highest else "")
         return [step], "stepping up"
     undecided = sorted(a for a, state in known.items() if state == UNDECIDED and low < a < high)
-    if undecided:
-        return [], f"undecided at {', '.join(f'{a:g}' for a in undecided)} d inside the bracket"
-    if high - low <= max(study.resolution, study.rel_resolution * low):
-        return [], "resolved"
+    inside = [low, *undecided, high]
+    gaps = [(a, c) for a, c in zip(inside, inside[1:]) if c - a > max(study.resolution, study.rel_resolution * a)]
+    done = "resolved" + (f"; undecided at {', '.join(f'{a:g}' for a in undecided)} d inside the bracket"
+                         if undecided else "")
+    if not gaps:
+        return [], done
+    a, c = max(gaps, key=lambda gap: gap[1] - gap[0])
     parts = study.per_round + 1
-    new = sorted({study.snap(low + (high - low) * i / parts) for i in range(1, parts)} - set(known))
-    new = [a for a in new if low < a < high]
-    return (new, "narrowing") if new else ([], "resolved (on the width grid)")
+    new = sorted({study.snap(a + (c - a) * i / parts) for i in range(1, parts)} - set(known))
+    new = [w for w in new if a < w < c]
+    return (new, "narrowing") if new else ([], done + " (on the width grid)")
 
 
 def search_line(study: Study, b: float, eta: float, g_start: float, runs_root: Path) -> LineResult:
@@ -413,10 +418,10 @@ def run_local(tasks: list[Task], workers: int) -> None:
         list(pool.map(_advance, tasks))
 
 
-def spent_atom_steps(directory: Path) -> float:
-    """Atom-steps integrated by every run of the study so far (all segments) [-]."""
+def spent_atom_steps(runs_root: Path) -> float:
+    """Atom-steps integrated by every run under ``runs_root`` so far (all segments) [-]."""
     total = 0.0
-    for manifest in (directory / "runs").rglob("manifest.json"):
+    for manifest in Path(runs_root).rglob("manifest.json"):
         record = json.loads(manifest.read_text())
         total += record["n_atoms"] * sum(s["steps"] for s in record["segments"])
     return total
@@ -435,11 +440,22 @@ def progress_text(lines: list[LineResult], spent: float, planned: float, wave: i
     return "\n".join(rows)
 
 
+def line_inelasticity(study: Study, line: LineResult) -> float:
+    """e' of a line, measured in LAMMPS at its runs' dt (cached per k, eta, dt, d) [-]."""
+    from lmpgran.engines.lammps.restitution import cached_inelasticity
+
+    return cached_inelasticity(study.point_params(line.bed_height, line.eta, 1e-3, study.narrow_width))
+
+
 def write_results(study: Study, directory: Path, lines: list[LineResult]) -> Path:
-    """boundary.json and points.csv; returns the JSON's path."""
+    """boundary.json (per line also e' and e'b', for the phase diagram) and points.csv; returns the JSON's path."""
     import pandas as pd
 
-    record = {"study": study.name, "lines": [{**line.to_json(), "monotonic": monotonic(line)} for line in lines]}
+    record = {"study": study.name, "lines": []}
+    for line in lines:
+        inelasticity = line_inelasticity(study, line)
+        record["lines"].append({**line.to_json(), "monotonic": monotonic(line), "inelasticity": inelasticity,
+                                "eb": inelasticity * line.bed_height / study.base.get("diameter", 1.0)})
     path = directory / RESULT_FILE
     path.write_text(json.dumps(record, indent=2, default=float) + "\n")
     rows = [{"bed_height": l.bed_height, "eta": l.eta, "gravity": l.gravity, "width": w.width, "state": w.state,
@@ -487,7 +503,7 @@ def run_study(study: Study, root: str | Path = "studies", workers: int = 2,
         lines = replay(study, root)
         _record_calibrations(lines, directory)
         write_results(study, directory, lines)
-        spent = spent_atom_steps(directory)
+        spent = spent_atom_steps(directory / "runs")
         say(progress_text(lines, spent, max(record["estimated_atom_steps"], spent), wave))
         tasks = [task for line in lines for task in line.pending]
         if not tasks:
@@ -500,9 +516,9 @@ def run_study(study: Study, root: str | Path = "studies", workers: int = 2,
         timing["waves"].append({"wave": wave, "tasks": len(tasks),
                                 "calibration_tasks": sum(t.kind == "calibration" for t in tasks),
                                 "wall_time_s": round(time.perf_counter() - started, 2),
-                                "atom_steps": spent_atom_steps(directory) - spent})
+                                "atom_steps": spent_atom_steps(directory / "runs") - spent})
         timing["total_wall_time_s"] = round(sum(w["wall_time_s"] for w in timing["waves"]), 2)
-        timing["atom_steps"] = spent_atom_steps(directory)
+        timing["atom_steps"] = spent_atom_steps(directory / "runs")
         timing_path.write_text(json.dumps(timing, indent=2) + "\n")
         wave += 1
     return lines

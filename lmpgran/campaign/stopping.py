@@ -71,7 +71,7 @@ class StoppingRule:
     transient_time: float = 1000.0
     min_time: float = 2000.0
     min_dwells: int = 5
-    rel_error: float = 0.1
+    rel_error: float = 0.2
     significance: float = 0.05
 
     def __post_init__(self):

@@ -412,6 +412,42 @@ def figure7(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
     return _save(fig, directory, "fig7_phase_diagram")
 
 
+def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
+    """Fig. 7 of an adaptive study (boundary.json): each line's a* bracket in a'/b' against its e'b',
+    with the paper's a = sigma (Eq. 4).  A bracket open on one side is drawn as an arrow from its
+    known end; an undecided or unfinished line is drawn hollow."""
+    fig, ax = subplots(figsize=(7, 5))
+    colours = dict(zip(sorted({line["bed_height"] for line in record["lines"]}), ("tab:blue", "tab:orange",
+                                                                                   "tab:green", "tab:red")))
+    labelled = set()
+    for line in record["lines"]:
+        b, x = line["bed_height"], line["eb"]
+        low, high = (v / b for v in line["a_star"])
+        colour = colours.get(b, "black")
+        label = None if b in labelled else f"b' = {b:g}"
+        labelled.add(b)
+        face = colour if line["done"] and line["note"].startswith("resolved") else "white"
+        if math.isfinite(high) and low > 0:
+            ax.errorbar([x], [0.5 * (low + high)], yerr=[[0.5 * (high - low)]], fmt="o", color=colour,
+                        mfc=face, capsize=3, label=label)
+        else:
+            end = high if math.isfinite(high) else low
+            ax.annotate("", (x, end * (0.8 if math.isfinite(high) else 1.25)), (x, end),
+                        arrowprops={"arrowstyle": "->", "color": colour})
+            ax.plot([x], [end], "o", color=colour, mfc="white", label=label)
+    eb = [line["eb"] for line in record["lines"]]
+    grid = np.linspace(0.08, 1.2 * max(eb), 200)
+    ax.plot(grid, paper_cluster_length(grid), "k--", lw=1, label="a = σ, σ from the paper's Eq. (4)")
+    ax.axvline(PAPER_PLATEAU_CRITICAL, color="grey", lw=0.6, ls=":")
+    ax.set_xlim(0, 1.2 * max(eb))
+    ax.set_xlabel(r"$e'b'$")
+    ax.set_ylabel(r"$a^*/b'$ (bracket: widest 1D, narrowest 2D or bistable width)")
+    ax.set_title(f"Fig. 7 by search: study {record['study']}", fontsize=9)
+    ax.legend(fontsize=7)
+    path = Path(path)
+    return _save(fig, path.parent, path.stem)
+
+
 FIGURES = {"fig1_snapshots": (figure1, "Fig. 1: snapshots, a << b and a >> b, eta above and below eta*"),
            "fig2_p_of_L": (figure2, "Fig. 2: P(L) for a << b and a >> b"),
            "fig3_packing": (figure3, "Fig. 3: packing-fraction profiles at the narrow width across eta*"),

@@ -38,7 +38,7 @@ def test_the_search_brackets_any_a_star_to_its_resolution(a_star, first, per_rou
     study = Study(name="logic", lines=((30.0, 1.0),), first_width=first, per_round=per_round)
     known, note = search(study, 30.0, lambda a: "1D" if a <= a_star else above)
     low, high = bracket(known)
-    assert low <= a_star < high and note.startswith("resolved")
+    assert low <= a_star < high and note in ("resolved", "resolved (on the width grid)")
     assert high - low <= max(study.resolution, study.rel_resolution * low) + 1e-9
     assert all(a == round(a) for a in known)
     # bisection from a first guess within a factor 3: a handful of rounds, not a grid
@@ -52,14 +52,14 @@ def test_beyond_the_searched_widths_the_note_says_where_a_star_lies():
     assert min(known) == STUDY.min_width and note == "no 1D width down to 3 d: a* < 3 d"
 
 
-def test_an_undecided_width_inside_the_bracket_ends_its_line_there():
-    """a* = 20.5 with the width 21 undecided (at its cap): the line stops with [20, 24) and says so."""
+def test_an_undecided_width_inside_the_bracket_is_listed_and_its_gaps_are_narrowed():
+    """a* = 20.5 with the widths 21 and 22 undecided (at their cap): the line narrows the gaps on both
+    sides of them to the resolution, brackets [20, 23) and lists them inside."""
     def state_of(a):
-        return UNDECIDED if a == 21.0 else ("1D" if a <= 20.5 else "2D")
+        return UNDECIDED if a in (21.0, 22.0) else ("1D" if a <= 20.5 else "2D")
     known, note = search(replace_study(first_width=0.8), 30.0, state_of)    # first guess 24 d
-    assert note == "undecided at 21 d inside the bracket"
-    low, high = bracket(known)
-    assert low <= 20.5 < high and 21.0 in known
+    assert note == "resolved; undecided at 21, 22 d inside the bracket"
+    assert bracket(known) == (20.0, 23.0)
 
 
 def replace_study(**changes):
@@ -134,7 +134,7 @@ def test_a_tiny_study_runs_in_waves_records_its_cost_and_a_rerun_runs_nothing(tm
     assert len(table) == 1 and table["gravity"].iloc[0] == line.gravity
     timing = json.loads((directory / "timing.json").read_text())
     assert timing["waves"] and timing["waves"][0]["calibration_tasks"] == 1
-    assert sum(w["atom_steps"] for w in timing["waves"]) == boundary.spent_atom_steps(directory) == timing["atom_steps"]
+    assert sum(w["atom_steps"] for w in timing["waves"]) == boundary.spent_atom_steps(directory / "runs") == timing["atom_steps"]
     result = json.loads((directory / "boundary.json").read_text())["lines"][0]
     assert result["a_star"][0] == line.a_star[0] and len(result["widths"]) == len(line.widths)
     assert len(pd.read_csv(directory / "points.csv")) == len(line.widths)
@@ -142,4 +142,4 @@ def test_a_tiny_study_runs_in_waves_records_its_cost_and_a_rerun_runs_nothing(tm
     again = boundary.run_study(TINY, tmp_path, workers=2, say=lambda text: None)
     assert again[0].a_star == line.a_star and len(json.loads((directory / "timing.json").read_text())["waves"]) \
         == len(timing["waves"])
-    assert np.isclose(boundary.spent_atom_steps(directory), timing["atom_steps"])
+    assert np.isclose(boundary.spent_atom_steps(directory / "runs"), timing["atom_steps"])
