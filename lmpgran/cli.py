@@ -515,14 +515,14 @@ def _boundary(args) -> int:
         print(f"~{record['estimated_atom_steps'] / rate / args.workers / 3600:.2f} h on {args.workers} cores at "
               f"{rate:.3g} atom-steps/s each")
         return 0
-    execute = None
+    run_wave = None
     if args.slurm:
         slurm.check_settings(partition=args.partition, time_limit=args.time_limit)
 
-        def execute(tasks, wave_dir, wave):
+        def run_wave(tasks, wave_dir, wave):
             slurm.run_wave(tasks, wave_dir, wave, partition=args.partition, time_limit=args.time_limit)
 
-    lines = boundary.run_study(study, args.root, args.workers, execute,
+    lines = boundary.run_study(study, args.root, args.workers, run_wave,
                                say=lambda text: print(f"[{time.strftime('%H:%M:%S')}] {text}", flush=True))
     directory = boundary.study_dir(study, args.root)
     from lmpgran.paper.figures import boundary_phase_diagram     # matplotlib: the analysis extra, required above

@@ -19,10 +19,10 @@ widths, each **line** (b, eta) of a study is searched:
    ``min_time`` on and judged after each (:mod:`lmpgran.campaign.stopping`) until its state
    is decided or its cap ``cap_time`` is reached (undecided: reported, never guessed).
 
-The search is a pure function of the runs on disk: every **wave** replays it from the cached
-runs, collects what each line needs next (a probe, a segment of a run), runs those tasks
-(locally, ``workers`` at a time, or as one Slurm job array waited for with ``sbatch --wait``)
-and replays again.  Interrupted at any moment, the same command resumes; a line's starting g
+The search is a pure function of the runs on disk: a replay reads the cached runs and
+collects what each line needs next (a probe, a segment of a run).  Locally ``workers``
+processes run those tasks and the search is replayed whenever one ends; on Slurm each **wave**
+is one job array of all pending tasks, waited for with ``sbatch --wait``, then a replay.  Interrupted at any moment, the same command resumes; a line's starting g
 is fixed in plan.json the first time it is computed, so a resumed search asks for the same runs.
 
 Layout of ``<root>/<study name>/``::
@@ -32,22 +32,23 @@ Layout of ``<root>/<study name>/``::
     calibrations.csv    the calibrations (lmpgran calibrate's table)
     runs/               every run (calibration probes under runs/calibration/)
     waves/<n>/          a Slurm wave's tasks.txt, submit.sbatch and logs
-    boundary.json       per line: g, the a* bracket, the state of every width with its verdict
+    boundary.json       per line: g, e'b', the a* bracket, the state of every width with its verdict
     points.csv          one row per measured width
-    timing.json         wall time and atom-steps per wave and per stage
+    timing.json         per invocation: wall time, atom-steps per stage, tasks (and waves)
 
 Units: lengths [d], eta [1/tau], g [d/tau^2], times [tau].
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import multiprocessing
 import time
 import tomllib
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
@@ -411,13 +412,6 @@ def _advance(task: Task) -> float:           # a worker process: one task; retur
     return time.perf_counter() - started
 
 
-def run_local(tasks: list[Task], workers: int) -> None:
-    """Run a wave's tasks here, ``workers`` processes at a time (one core each)."""
-    context = multiprocessing.get_context("spawn")          # no fork of a process that may hold LAMMPS
-    with ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=context, max_tasks_per_child=1) as pool:
-        list(pool.map(_advance, tasks))
-
-
 def spent_atom_steps(runs_root: Path) -> float:
     """Atom-steps integrated by every run under ``runs_root`` so far (all segments) [-]."""
     total = 0.0
@@ -427,16 +421,18 @@ def spent_atom_steps(runs_root: Path) -> float:
     return total
 
 
-def progress_text(lines: list[LineResult], spent: float, planned: float, wave: int) -> str:
-    """One view of the whole study: per line its g, bracket, widths decided and running."""
-    rows = [f"wave {wave}: {sum(l.done for l in lines)}/{len(lines)} lines done, atom-steps {spent:.3g} spent "
-            f"of ~{planned:.3g} planned"]
+def progress_text(lines: list[LineResult], running: set[str]) -> str:
+    """One view of the whole study: per line its g, bracket, widths decided, running and pending."""
+    rows = []
     for line in lines:
         g = "calibrating" if line.gravity is None else f"g = {line.gravity:.4g}"
         states = " ".join(f"{w.width:g}:{w.state}" for w in line.widths) or "-"
+        waiting = " ".join(f"{t.params.width:g}{'' if t.params.run_id in running else ' (queued)'}"
+                           for t in line.pending if t.kind == "width")
         low, high = line.a_star
-        rows.append(f"  b = {line.bed_height:g}, eta = {line.eta:g}: {g}; a* in [{low:g}, {high:g}); "
-                    f"widths {states}; {'done: ' if line.done else ''}{line.note}")
+        rows.append(f"  b = {line.bed_height:g}, eta = {line.eta:g}: {g}; a* in [{low:g}, {high:g}); widths "
+                    f"{states}" + (f"; running {waiting}" if waiting else "") + f"; {'done: ' if line.done else ''}"
+                    f"{line.note}")
     return "\n".join(rows)
 
 
@@ -478,12 +474,16 @@ def _record_calibrations(lines: list[LineResult], directory: Path) -> None:
 
 
 def run_study(study: Study, root: str | Path = "studies", workers: int = 2,
-              execute: Callable[[list[Task], Path, int], None] | None = None,
+              run_wave: Callable[[list[Task], Path, int], object] | None = None,
               say: Callable[[str], None] = print) -> list[LineResult]:
-    """Run the study in waves until every line is done; returns the lines (also boundary.json).
+    """Run the study until every line is done; returns the lines (also boundary.json).
 
-    ``execute(tasks, wave_dir, wave)`` runs one wave's tasks (default: :func:`run_local` with
-    ``workers``); :func:`lmpgran.campaign.slurm.run_wave` runs them as a Slurm job array.
+    Locally (``run_wave`` None) ``workers`` processes run the tasks, and after every task that
+    ends the search is replayed and what became pending is submitted, so no core waits for a
+    slow run of another line.  With ``run_wave(tasks, wave_dir, wave)`` (e.g.
+    :func:`lmpgran.campaign.slurm.run_wave`) the study goes in waves: all pending tasks at
+    once, then a replay.  The progress view is printed whenever a line changes; timing.json
+    gets one record per invocation (wall time, atom-steps per stage, tasks, waves).
     """
     directory = study_dir(study, root)
     directory.mkdir(parents=True, exist_ok=True)
@@ -496,32 +496,85 @@ def run_study(study: Study, root: str | Path = "studies", workers: int = 2,
     for key, line in record["lines"].items():
         say(f"  {key}: first g {line['g_start']:.4g}, first width {line['first_width']:g} d, "
             f"~{line['estimated_widths']} widths")
-    timing_path = directory / TIMING_FILE
-    timing = json.loads(timing_path.read_text()) if timing_path.exists() else {"waves": []}
-    wave = len(timing["waves"])
-    while True:
+    timing = _Timing(directory, "slurm" if run_wave else "local", workers)
+    shown = None
+
+    def look(running: set[str]) -> list[Task]:
+        nonlocal shown
         lines = replay(study, root)
         _record_calibrations(lines, directory)
         write_results(study, directory, lines)
-        spent = spent_atom_steps(directory / "runs")
-        say(progress_text(lines, spent, max(record["estimated_atom_steps"], spent), wave))
-        tasks = [task for line in lines for task in line.pending]
-        if not tasks:
-            break
-        started = time.perf_counter()
-        if execute is None:
-            run_local(tasks, workers)
-        else:
-            execute(tasks, directory / "waves" / str(wave), wave)
-        timing["waves"].append({"wave": wave, "tasks": len(tasks),
-                                "calibration_tasks": sum(t.kind == "calibration" for t in tasks),
-                                "wall_time_s": round(time.perf_counter() - started, 2),
-                                "atom_steps": spent_atom_steps(directory / "runs") - spent})
-        timing["total_wall_time_s"] = round(sum(w["wall_time_s"] for w in timing["waves"]), 2)
-        timing["atom_steps"] = spent_atom_steps(directory / "runs")
-        timing_path.write_text(json.dumps(timing, indent=2) + "\n")
-        wave += 1
-    return lines
+        view = progress_text(lines, running)
+        if view != shown:
+            spent = spent_atom_steps(directory / "runs")
+            say(f"{sum(line.done for line in lines)}/{len(lines)} lines done, {len(running)} runs running, "
+                f"atom-steps {spent:.3g} spent of ~{max(record['estimated_atom_steps'], spent):.3g} planned\n{view}")
+            shown = view
+        look.lines = lines
+        return [task for line in lines for task in line.pending if task.params.run_id not in running]
+
+    if run_wave is None:
+        _run_continuously(look, workers, timing)
+    else:
+        for wave in itertools.count(timing.waves_before):
+            tasks = look(set())
+            if not tasks:
+                break
+            run_wave(tasks, directory / "waves" / str(wave), wave)
+            timing.add(tasks, wave=wave)
+    timing.add([])
+    return look.lines
+
+
+def _run_continuously(look: Callable[[set[str]], list[Task]], workers: int, timing: _Timing) -> None:
+    """Keep ``workers`` processes busy with the tasks ``look`` finds, replaying after each one ends."""
+    context = multiprocessing.get_context("spawn")          # no fork of a process that may hold LAMMPS
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context, max_tasks_per_child=1) as pool:
+        running: dict[str, tuple[Task, Future]] = {}
+        while True:
+            for task in look(set(running)):
+                running[task.params.run_id] = (task, pool.submit(_advance, task))
+            if not running:
+                return
+            done, _ = wait([future for _, future in running.values()], return_when=FIRST_COMPLETED)
+            for run_id, (task, future) in list(running.items()):
+                if future in done:
+                    del running[run_id]
+                    try:
+                        future.result()
+                    except Exception as exc:
+                        raise LmpgranError(f"run {run_id} ({task.kind}, a = {task.params.width:g} d, eta = "
+                                           f"{task.params.eta:g}) failed: {exc}; fix it and run the study again "
+                                           "to resume") from exc
+                    timing.add([task])
+
+
+class _Timing:
+    """timing.json: per invocation its wall time, atom-steps by stage (calibration, widths), tasks and waves."""
+
+    def __init__(self, directory: Path, mode: str, workers: int):
+        self.directory, self.path = directory, directory / TIMING_FILE
+        self.history = json.loads(self.path.read_text()) if self.path.exists() else {"invocations": []}
+        self.waves_before = sum(i.get("waves", 0) for i in self.history["invocations"])
+        self.started, self.before = time.perf_counter(), self._spent()
+        self.record = {"started": time.strftime("%Y-%m-%d %H:%M:%S"), "mode": mode, "workers": workers,
+                       "tasks": {"calibration": 0, "width": 0}, "waves": 0}
+        self.history["invocations"].append(self.record)
+
+    def _spent(self) -> dict[str, float]:
+        calibration = spent_atom_steps(self.directory / "runs" / "calibration")
+        return {"calibration": calibration, "width": spent_atom_steps(self.directory / "runs") - calibration}
+
+    def add(self, tasks: list[Task], wave: int | None = None) -> None:
+        for task in tasks:
+            self.record["tasks"][task.kind] += 1
+        self.record["waves"] += wave is not None
+        spent = self._spent()
+        self.record["wall_time_s"] = round(time.perf_counter() - self.started, 1)
+        self.record["atom_steps"] = {kind: spent[kind] - self.before[kind] for kind in spent}
+        self.history["total_wall_time_s"] = round(sum(i.get("wall_time_s", 0.0) for i in self.history["invocations"]), 1)
+        self.history["atom_steps"] = spent
+        self.path.write_text(json.dumps(self.history, indent=2) + "\n")
 
 
 def study_toml(study: Study) -> str:

@@ -3,7 +3,6 @@
 import json
 import math
 
-import numpy as np
 import pandas as pd
 import pytest
 from hypothesis import given, settings
@@ -133,13 +132,16 @@ def test_a_tiny_study_runs_in_waves_records_its_cost_and_a_rerun_runs_nothing(tm
     table = calibrate.read_table(directory / "calibrations.csv")
     assert len(table) == 1 and table["gravity"].iloc[0] == line.gravity
     timing = json.loads((directory / "timing.json").read_text())
-    assert timing["waves"] and timing["waves"][0]["calibration_tasks"] == 1
-    assert sum(w["atom_steps"] for w in timing["waves"]) == boundary.spent_atom_steps(directory / "runs") == timing["atom_steps"]
+    (first,) = timing["invocations"]
+    assert first["mode"] == "local" and first["tasks"]["calibration"] >= 1 and first["tasks"]["width"] >= len(line.widths)
+    assert sum(first["atom_steps"].values()) == boundary.spent_atom_steps(directory / "runs") \
+        == sum(timing["atom_steps"].values())
+    assert first["atom_steps"]["calibration"] == boundary.spent_atom_steps(directory / "runs" / "calibration") > 0
     result = json.loads((directory / "boundary.json").read_text())["lines"][0]
     assert result["a_star"][0] == line.a_star[0] and len(result["widths"]) == len(line.widths)
     assert len(pd.read_csv(directory / "points.csv")) == len(line.widths)
     assert any(text.startswith("study tiny: 1 lines") for text in said)
     again = boundary.run_study(TINY, tmp_path, workers=2, say=lambda text: None)
-    assert again[0].a_star == line.a_star and len(json.loads((directory / "timing.json").read_text())["waves"]) \
-        == len(timing["waves"])
-    assert np.isclose(boundary.spent_atom_steps(directory / "runs"), timing["atom_steps"])
+    assert again[0].a_star == line.a_star
+    second = json.loads((directory / "timing.json").read_text())["invocations"][1]
+    assert second["tasks"] == {"calibration": 0, "width": 0} and sum(second["atom_steps"].values()) == 0

@@ -213,15 +213,16 @@ def test_an_adaptive_study_runs_its_waves_as_job_arrays(tmp_path, slurm_cluster)
 
     from lmpgran.campaign import boundary
 
-    def execute(tasks, wave_dir, wave):
+    def run_wave(tasks, wave_dir, wave):
         codes = slurm.run_wave(tasks, wave_dir, wave)
         assert codes == {i: 0 for i in range(len(tasks))}, codes
         assert (wave_dir / slurm.WAVE_TASKS).read_text().count("\n") == len(tasks)
 
-    on_slurm = boundary.run_study(TINY, tmp_path / "slurm", execute=execute, say=lambda text: None)
+    on_slurm = boundary.run_study(TINY, tmp_path / "slurm", run_wave=run_wave, say=lambda text: None)
     local = boundary.run_study(TINY, tmp_path / "local", workers=2, say=lambda text: None)
     assert [(w.width, w.run_id, w.state, w.run_time) for w in on_slurm[0].widths] == \
         [(w.width, w.run_id, w.state, w.run_time) for w in local[0].widths]
     assert on_slurm[0].a_star == local[0].a_star and on_slurm[0].done
     waves = sorted((tmp_path / "slurm" / "tiny" / "waves").iterdir(), key=lambda p: int(p.name))
-    assert len(waves) == len(json.loads((tmp_path / "slurm" / "tiny" / "timing.json").read_text())["waves"])
+    (invocation,) = json.loads((tmp_path / "slurm" / "tiny" / "timing.json").read_text())["invocations"]
+    assert invocation["mode"] == "slurm" and len(waves) == invocation["waves"] > 0
