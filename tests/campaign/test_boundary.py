@@ -2,6 +2,10 @@
 
 import json
 import math
+import signal
+import subprocess
+import sys
+import time
 
 import pandas as pd
 import pytest
@@ -12,6 +16,7 @@ from lmpgran.campaign import boundary, calibrate
 from lmpgran.campaign.boundary import Study, bracket, next_widths
 from lmpgran.campaign.stopping import UNDECIDED, StoppingRule
 from lmpgran.errors import ParameterError
+from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
 
 STUDY = Study(name="logic", lines=((30.0, 1.0),))
@@ -145,3 +150,35 @@ def test_a_tiny_study_runs_in_waves_records_its_cost_and_a_rerun_runs_nothing(tm
     assert again[0].a_star == line.a_star
     second = json.loads((directory / "timing.json").read_text())["invocations"][1]
     assert second["tasks"] == {"calibration": 0, "width": 0} and sum(second["atom_steps"].values()) == 0
+
+
+@pytest.mark.lammps
+def test_a_study_killed_mid_run_resumes_with_the_same_command(tmp_path):
+    """SIGTERM to `lmpgran boundary` while a width's run is running: its worker dies with it (the run is
+    marked interrupted, its lock freed), and the same command finishes the study, that run included."""
+    from dataclasses import replace
+
+    study = replace(TINY, name="killed", cap_time=400.0, rule=replace(TINY.rule, min_time=300.0))
+    path = tmp_path / "killed.toml"
+    path.write_text(boundary.study_toml(study))
+    command = [sys.executable, "-m", "lmpgran.cli", "boundary", str(path), "--root", str(tmp_path), "--workers", "1"]
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    runs = tmp_path / "killed" / "runs"
+    deadline, running = time.time() + 300, None
+    while running is None and time.time() < deadline and proc.poll() is None:
+        for status in runs.glob("*/status.json"):
+            if json.loads(status.read_text()).get("state") == "running":
+                running = RunDirectory(status.parent)
+        time.sleep(0.02)
+    assert running is not None, "no width run was caught running"
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=60)
+    deadline = time.time() + 30
+    while running.is_locked() and time.time() < deadline:
+        time.sleep(0.1)
+    assert not running.is_locked() and running.status()["state"] == "interrupted"
+    again = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert again.returncode in (0, 1), again.stderr
+    result = json.loads((tmp_path / "killed" / "boundary.json").read_text())["lines"][0]
+    assert result["done"] and running.path.name in {w["run_id"] for w in result["widths"]}
+    assert running.status()["state"] in ("stopped", "complete")     # resumed from its checkpoint, or afresh

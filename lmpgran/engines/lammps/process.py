@@ -20,7 +20,11 @@ from typing import IO, Sequence
 _PR_SET_PDEATHSIG = 1
 
 
-def _die_with_parent() -> None:       # runs in the child between fork and exec
+def die_with_parent() -> None:
+    """Have the kernel send this process SIGTERM when its parent thread dies (Linux ``prctl``).
+
+    Runs in a child between fork and exec, or first thing in a worker process.
+    """
     libc = ctypes.CDLL(None, use_errno=True)
     libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
 
@@ -46,7 +50,7 @@ class ProcessGroup:
     def __enter__(self) -> "ProcessGroup":
         self.proc = subprocess.Popen(self.command, cwd=self.cwd, env=self.env, stdout=self.output,
                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True,
-                                     pass_fds=self.hold_fds, preexec_fn=_die_with_parent)
+                                     pass_fds=self.hold_fds, preexec_fn=die_with_parent)
         return self
 
     def poll(self) -> int | None:
