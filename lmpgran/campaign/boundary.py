@@ -508,8 +508,8 @@ def run_study(study: Study, root: str | Path = "studies", workers: int = 2,
         view = progress_text(lines, running)
         if view != shown:
             spent = spent_atom_steps(directory / "runs")
-            say(f"{sum(line.done for line in lines)}/{len(lines)} lines done, {len(running)} runs running, "
-                f"atom-steps {spent:.3g} spent of ~{max(record['estimated_atom_steps'], spent):.3g} planned\n{view}")
+            say(f"{sum(line.done for line in lines)}/{len(lines)} lines done, {len(running)} runs given to the "
+                f"workers, atom-steps {spent:.3g} spent of ~{max(record['estimated_atom_steps'], spent):.3g} planned\n{view}")
             shown = view
         look.lines = lines
         return [task for line in lines for task in line.pending if task.params.run_id not in running]

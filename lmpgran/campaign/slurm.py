@@ -26,7 +26,6 @@ import shlex
 import shutil
 import subprocess
 import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
@@ -123,40 +122,40 @@ def export_slurm(sweep: Sweep, directory: str | Path, lmp_command: str = "lmp", 
     return directory
 
 
-def submit(directory: str | Path, wait: bool = True, poll_interval: float = 0.2,
-           timeout: float | None = None) -> SlurmJob:
+def submit(directory: str | Path, wait: bool = True, timeout: float | None = None) -> SlurmJob:
     """Submit ``submit.sbatch`` from ``directory``; with ``wait``, return when every task has ended.
+
+    Waiting is ``sbatch --wait`` (Slurm's own wait for the job's end), then the tasks' exit codes
+    from ``scontrol show job``, which knows a finished job for MinJobAge (300 s by default);
+    tasks it no longer knows are left out, and a job without array is task 0.  ``sbatch --wait``
+    exits non-zero when a task failed; the exit codes say which.
 
     Parameters
     ----------
-    poll_interval : seconds between ``squeue`` polls [s] (``sbatch --wait`` polls every 2-8 s).
     timeout : give up waiting after this long [s] (default: never); the job keeps running.
     """
     directory = Path(directory)
     if not (directory / SBATCH_FILE).exists():
         raise SlurmError(f"{directory} has no {SBATCH_FILE}: write it with export_slurm first")
-    job_id = _slurm(["sbatch", "--parsable", SBATCH_FILE], cwd=directory).strip().split(";")[0]
     if not wait:
-        return SlurmJob(job_id, None)
-    return SlurmJob(job_id, wait_for(job_id, poll_interval, timeout))
+        return SlurmJob(_slurm(["sbatch", "--parsable", SBATCH_FILE], cwd=directory).strip().split(";")[0], None)
+    try:
+        proc = subprocess.run(["sbatch", "--wait", "--parsable", SBATCH_FILE], cwd=directory, capture_output=True,
+                              text=True, timeout=timeout)
+    except FileNotFoundError:
+        raise SlurmError("'sbatch' not found: is this a Slurm login node?") from None
+    except subprocess.TimeoutExpired as exc:
+        out = exc.stdout.decode() if isinstance(exc.stdout, bytes) else exc.stdout or ""
+        raise SlurmError(f"job {out.strip().split(';')[0] or '(no id)'} still queued or running after {timeout} s") \
+            from None
+    job_id = proc.stdout.strip().split(";")[0]
+    if not job_id:
+        raise SlurmError(f"sbatch --wait {SBATCH_FILE} in {directory} failed ({proc.returncode}): {proc.stderr.strip()}")
+    return SlurmJob(job_id, exit_codes(job_id))
 
 
-def wait_for(job_id: str, poll_interval: float = 0.2, timeout: float | None = None) -> dict[int, int]:
-    """Poll squeue until job ``job_id`` has no task left queued or running; return task -> exit code.
-
-    The exit codes come from ``scontrol show job``, which knows a finished job for MinJobAge
-    (300 s by default); tasks it no longer knows are left out.  A job without array is task 0.
-    """
-    deadline = None if timeout is None else time.monotonic() + timeout
-    while True:
-        proc = subprocess.run(["squeue", "-h", "-j", job_id, "-o", "%i"], capture_output=True, text=True)
-        if proc.returncode == 0 and not proc.stdout.strip():       # no task left
-            break
-        if proc.returncode != 0 and "Invalid job id" in proc.stderr:   # finished and already purged
-            break
-        if deadline is not None and time.monotonic() > deadline:
-            raise SlurmError(f"job {job_id} still queued or running after {timeout} s")
-        time.sleep(poll_interval)
+def exit_codes(job_id: str) -> dict[int, int]:
+    """Array task -> exit code (128 + signal if killed) of an ended job, from ``scontrol show job``."""
     proc = subprocess.run(["scontrol", "-o", "show", "job", job_id], capture_output=True, text=True)
     if proc.returncode != 0 and "Invalid job id" not in proc.stderr:
         raise SlurmError(f"scontrol show job {job_id} failed ({proc.returncode}): {proc.stderr.strip()}")
@@ -177,8 +176,8 @@ def run_wave(tasks: Sequence, wave_dir: str | Path, wave: int, lmpgran_command: 
 
     Each task (a :class:`lmpgran.campaign.boundary.Task`) becomes one array task, ``lmpgran run
     <run directory> --until <t>`` (the in-process engine, one core), through the same run
-    lifecycle as a local run.  The array is submitted with ``sbatch --wait``, which returns when
-    every task has ended; returns task -> exit code (from ``scontrol``, as :func:`wait_for`).
+    lifecycle as a local run.  The array is submitted and waited for by :func:`submit`; returns
+    task -> exit code.
     A task that failed leaves its run marked failed; the next replay of the study asks for it again.
     """
     command = lmpgran_command or f"{shlex.quote(sys.executable)} -m lmpgran.cli"
@@ -202,15 +201,7 @@ read -r run until < <(sed -n "$((SLURM_ARRAY_TASK_ID + 1))p" "$SLURM_SUBMIT_DIR/
 if [ "$until" = end ]; then exec {command} run "$run" --no-progress; fi
 exec {command} run "$run" --until "$until" --no-progress
 """)
-    try:           # with --wait, sbatch exits non-zero when a task failed, after printing the job id
-        proc = subprocess.run(["sbatch", "--wait", "--parsable", SBATCH_FILE], cwd=wave_dir, capture_output=True,
-                              text=True)
-    except FileNotFoundError:
-        raise SlurmError("'sbatch' not found: is this a Slurm login node?") from None
-    job_id = proc.stdout.strip().split(";")[0]
-    if not job_id:
-        raise SlurmError(f"sbatch --wait {wave_dir / SBATCH_FILE} failed ({proc.returncode}): {proc.stderr.strip()}")
-    return wait_for(job_id, timeout=60.0)
+    return submit(wave_dir).exit_codes
 
 
 def collect(directory: str | Path, summaries: Sequence[RunSummary] = SUMMARIES) -> pd.DataFrame:
