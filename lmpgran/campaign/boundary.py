@@ -205,7 +205,7 @@ class _Pending(Exception):
 def _finished(params: SimulationParams, runs_root: Path, until: float | None, kind: str) -> RunDirectory:
     """The run directory of ``params`` if it has reached ``until``, else raise _Pending with its task."""
     run_dir = RunDirectory(runs_root / params.run_id)
-    reached = runner.reached_step(run_dir) if (run_dir / "status.json").exists() else None
+    reached = runner.reached_step(run_dir)
     if reached is None or reached < runner.stop_step(params, until):
         raise _Pending(Task(params, str(runs_root), until, kind))
     return run_dir
