@@ -1,5 +1,7 @@
 """The lmpgran command end to end: crosscheck, and a rerun that writes nothing."""
 
+from pathlib import Path
+
 import pytest
 
 pytestmark = pytest.mark.lammps        # starts LAMMPS or builds its plugin
@@ -53,3 +55,31 @@ def test_transition_command_measures_calibrated_points_and_writes_its_bracket(tm
         assert 0.0 <= p["solid_fraction"] <= 1.0 and p["h"] < 1.0 and not p["flat"]
         # e'b' with e' measured in LAMMPS: within 1 % of the closed form (docs/model.md §2)
         assert p["eb"] == pytest.approx((1 - contact.restitution(8000.0, p["eta"])) * 10, rel=0.01)
+
+
+def test_run_until_stops_the_run_and_a_plain_rerun_continues_it(tmp_path, capsys):
+    from lmpgran import cli
+    from lmpgran.lifecycle.rundir import RunDirectory
+    flags = ["--width", "6", "--bed-height", "6", "--gravity", "0.05", "--run-time", "4", "--restart-interval", "1",
+             "--no-progress", "--runs-root", str(tmp_path)]
+    assert cli.main(["run", *flags, "--until", "2"]) == 0
+    (path,) = tmp_path.iterdir()
+    run_dir = RunDirectory(path)
+    assert "stopped at step" in capsys.readouterr().out and run_dir.status()["state"] == "stopped"
+    assert cli.main(["run", *flags]) == 0
+    assert run_dir.is_complete and len(run_dir.manifest()["segments"]) == 2
+    assert cli.main(["run", *flags, "--until", "-1"]) == 2
+    assert "until" in capsys.readouterr().err
+
+
+def test_boundary_plan_prints_the_cost_and_a_bad_study_file_is_refused(tmp_path, capsys):
+    from lmpgran import cli
+    study = Path(__file__).resolve().parents[1] / "examples" / "boundary-paper.toml"
+    assert cli.main(["boundary", str(study), "--plan", "--root", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert '"estimated_atom_steps"' in out and "h on 2 cores" in out
+    assert (tmp_path / "paper" / "plan.json").exists() and not (tmp_path / "paper" / "runs").exists()
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "bad"\nlines = [[30.0, 1.0]]\nper_round = 0\n')
+    assert cli.main(["boundary", str(bad), "--root", str(tmp_path)]) == 2
+    assert "per_round" in capsys.readouterr().err and not (tmp_path / "bad").exists()
