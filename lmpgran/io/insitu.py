@@ -17,14 +17,20 @@ of :mod:`lmpgran.analysis.structure`, measured by the plugin's ``compute solid/a
 ``step n_rows total_count``, then per row ``chunk orig_id y_centre count solid_mean``, the mean
 solid flag of the row's disks (its solid centres: count x solid_mean).  The reference engine
 refuses structure_interval > 0.
+
+Each file is read into NumPy columns (``*_columns``: what the Parquet export of a run writes);
+the ``read_*`` functions give the same as a pandas DataFrame, importing pandas only then.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 SERIES_COLUMNS = ("step", "L", "L_net", "cm_y", "ke", "resets")
 SERIES_HEADER = "# TimeStep v_L v_L_net v_cm_y c_ke f_bottom\n"
@@ -33,44 +39,101 @@ PROFILE_COLUMNS = ("step", "y", "count", "vy")
 STRUCTURE_COLUMNS = ("step", "n_solid", "largest_cluster", "mean_psi6")
 SOLID_PROFILE_COLUMNS = ("step", "y", "count", "solid")
 
+#: the columns of a table read from an in-situ file: name -> values, one per sample (or row of a sample)
+Columns = dict[str, np.ndarray]
 
-def _sample_lines(path: str | Path):
-    """(line number, line) of every whole non-comment line; a torn last line (no newline) is left out."""
+
+def _sample_lines(path: str | Path) -> tuple[list[str], list[int]]:
+    """The whole non-comment, non-blank lines and their line numbers; a torn last line (no newline) is left out."""
     with open(path, errors="replace") as fh:
-        for number, line in enumerate(fh, start=1):
-            if line.endswith("\n") and not line.startswith("#") and line.strip():
-                yield number, line
+        lines = fh.read().split("\n")[:-1]             # the last piece is torn or empty
+    numbers = [number for number, line in enumerate(lines, start=1) if line.strip() and not line.startswith("#")]
+    return [lines[number - 1] for number in numbers], numbers
 
 
-def _read_rows(path: str | Path, columns: tuple[str, ...], parse) -> pd.DataFrame:
-    """The whole lines of a one-line-per-sample file, each ``parse``d from its fields (ValueError if it
-    is not a sample), as a DataFrame of ``columns``, the last line of a repeated step kept.
+def _parse_numbers(lines: list[str], numbers: list[int], n_fields: int, complaint) -> np.ndarray:
+    """``lines`` as an (n_lines, n_fields) float array, or ValueError(complaint(number, line)) naming
+    the first line that is not ``n_fields`` numbers."""
+    try:
+        table = np.loadtxt(lines, comments=None, ndmin=2) if lines else np.empty((0, n_fields))
+    except ValueError:
+        table = None
+    if table is None or table.shape[1] != n_fields:
+        number, line = next((number, line) for number, line in zip(numbers, lines)
+                            if not _holds_numbers(line, n_fields))
+        raise ValueError(complaint(number, line))
+    return table
+
+
+def _holds_numbers(line: str, n_fields: int) -> bool:
+    """Whether ``line`` is ``n_fields`` numbers (as :func:`numpy.loadtxt` reads them)."""
+    try:
+        return np.loadtxt([line], comments=None, ndmin=2).shape == (1, n_fields)
+    except ValueError:
+        return False
+
+
+def _refuse_unless(ok: np.ndarray, lines: list[str], numbers: list[int], complaint) -> None:
+    """ValueError(complaint(number, line)) for the first line whose ``ok`` is False."""
+    if not ok.all():
+        first = int(np.argmin(ok))
+        raise ValueError(complaint(numbers[first], lines[first]))
+
+
+def _whole(values: np.ndarray) -> np.ndarray:
+    """Whether each value is a finite whole number."""
+    return np.isfinite(values) & (values == np.floor(values))
+
+
+def _keep_last(columns: Columns, *keys: str) -> Columns:
+    """The rows of ``columns`` that are the last of their value of ``keys``, in file order (a resumed
+    run's file may repeat the steps at which it resumed)."""
+    n_rows = len(columns[keys[0]])
+    order = np.lexsort((np.arange(n_rows), *(columns[key] for key in reversed(keys))))
+    last = np.ones(n_rows, dtype=bool)
+    last[:-1] = np.any([columns[key][order][1:] != columns[key][order][:-1] for key in keys], axis=0)
+    kept = np.sort(order[last])
+    return {name: values[kept] for name, values in columns.items()}
+
+
+def _read_rows(path: str | Path, columns: tuple[str, ...], valid=None) -> Columns:
+    """A one-line-per-sample file as columns named ``columns`` (step int64, the rest float64), the
+    last line of a repeated step kept.
+
+    Raises ValueError naming the line when a whole line is not a sample: not len(columns)
+    numbers, a step that is not a whole number, or ``valid(table)`` (a bool per line) False.
+    """
+    lines, numbers = _sample_lines(path)
+
+    def complaint(number: int, line: str) -> str:
+        return f"line {number} of {path} is not a sample ({' '.join(columns)}): {line.strip()[:60]!r}"
+
+    table = _parse_numbers(lines, numbers, len(columns), complaint)
+    ok = _whole(table[:, 0])
+    if valid is not None:
+        ok &= valid(table)
+    _refuse_unless(ok, lines, numbers, complaint)
+    read = {name: table[:, i] for i, name in enumerate(columns)}
+    read["step"] = read["step"].astype(np.int64)
+    return _keep_last(read, "step")
+
+
+def series_columns(path: str | Path, time_step: float) -> Columns:
+    """Series as columns step, time [tau], L, L_net [d^2/tau], cm_y [d], ke [m d^2/tau^2], resets [-];
+    a partly written last line is dropped.
 
     Raises ValueError naming the line when a whole line is not a sample.
     """
-    rows = []
-    for number, line in _sample_lines(path):
-        fields = line.split()
-        try:
-            if len(fields) != len(columns):
-                raise ValueError
-            rows.append(parse(fields))
-        except ValueError:
-            raise ValueError(f"line {number} of {path} is not a sample ({' '.join(columns)}): "
-                             f"{line.strip()[:60]!r}") from None
-    frame = pd.DataFrame(rows, columns=list(columns))
-    return frame.drop_duplicates("step", keep="last").reset_index(drop=True)
+    read = _read_rows(path, SERIES_COLUMNS)
+    read["resets"] = read["resets"].astype(np.int64)
+    return {"step": read["step"], "time": read["step"] * time_step,
+            **{name: read[name] for name in SERIES_COLUMNS[1:]}}
 
 
 def read_series(path: str | Path, time_step: float) -> pd.DataFrame:
-    """Series as a DataFrame (step, time [tau], L, L_net, cm_y, ke, resets); a partly written last line is dropped.
-
-    Raises ValueError naming the line when a whole line is not a sample.
-    """
-    frame = _read_rows(path, SERIES_COLUMNS, lambda fields: [int(fields[0])] + [float(v) for v in fields[1:]])
-    frame["resets"] = frame["resets"].astype("int64")
-    frame.insert(1, "time", frame["step"] * time_step)
-    return frame
+    """:func:`series_columns` as a DataFrame."""
+    import pandas as pd
+    return pd.DataFrame(series_columns(path, time_step))
 
 
 def last_sample_step(path: str | Path, default: int = 0) -> int:
@@ -96,65 +159,99 @@ def format_series_row(step: int, L: float, L_net: float, cm_y: float, ke: float,
     return f"{step} {L:.12g} {L_net:.12g} {cm_y:.12g} {ke:.12g} {resets}\n"
 
 
-def _read_chunk_samples(path: str | Path, value_name: str) -> list[tuple[int, float, int, float]]:
-    """(step, y, count, value) of every row of every complete sample of a fix ave/chunk file."""
-    records, block, expected, step = [], [], 0, None
-    for number, line in _sample_lines(path):
-        fields = line.split()
+def _read_chunk_samples(path: str | Path, value_name: str) -> Columns:
+    """Columns step, y, count, value (step and count int64) of every row of every complete sample of a
+    fix ave/chunk file, the last of a repeated (step, y) kept.
+
+    A sample is a header line ``step n_rows total`` and the ``n_rows`` lines ``chunk id y count
+    value`` after it; a sample cut short (a torn file) is left out.  Raises ValueError naming the
+    line when a line is neither.
+    """
+    lines, numbers = _sample_lines(path)
+
+    def complaint(number: int, line: str) -> str:
+        return (f"line {number} of {path} is neither a sample header (step n_rows total) nor a row "
+                f"(chunk id y count {value_name}): {line.strip()[:60]!r}")
+
+    is_header = np.array([not line[0].isspace() for line in lines], dtype=bool)
+    header_at = np.flatnonzero(is_header)
+    steps, expected = [], []
+    for i in header_at:
+        fields = lines[i].split()
         try:
-            if not line[0].isspace():                    # a sample header: step n_rows total
-                step, expected, block = int(fields[0]), int(fields[1]), []
-            elif len(fields) == 5 and step is not None:
-                block.append((step, float(fields[2]), int(float(fields[3])), float(fields[4])))
-                if len(block) == expected:
-                    records.extend(block)
-            else:
-                raise ValueError
+            steps.append(int(fields[0]))
+            expected.append(int(fields[1]))
         except (ValueError, IndexError):
-            raise ValueError(f"line {number} of {path} is neither a sample header (step n_rows total) nor a "
-                             f"row (chunk id y count {value_name}): {line.strip()[:60]!r}") from None
-    return records
+            raise ValueError(complaint(numbers[i], lines[i])) from None
+    row_at = np.flatnonzero(~is_header)
+    sample = np.searchsorted(header_at, row_at) - 1         # the header each row follows (-1: none)
+    if len(row_at) and sample[0] < 0:
+        raise ValueError(complaint(numbers[row_at[0]], lines[row_at[0]]))
+    rows = _parse_numbers([lines[i] for i in row_at], [numbers[i] for i in row_at], 5, complaint)
+    steps, expected = np.array(steps, dtype=np.int64), np.array(expected, dtype=np.int64)
+    rank = np.arange(len(row_at)) - np.searchsorted(sample, sample)    # position of each row in its sample
+    found = np.bincount(sample, minlength=len(header_at))
+    whole = (found >= expected)[sample] & (rank < expected[sample])
+    return _keep_last({"step": steps[sample][whole], "y": rows[whole, 2], "count": rows[whole, 3].astype(np.int64),
+                       "value": rows[whole, 4]}, "step", "y")
+
+
+def profile_columns(path: str | Path) -> Columns:
+    """Rows of every complete profile sample: step, y (row centre [d]), count, vy (row mean [d/tau])."""
+    read = _read_chunk_samples(path, "vy")
+    return {"step": read["step"], "y": read["y"], "count": read["count"], "vy": read["value"]}
 
 
 def read_profile(path: str | Path) -> pd.DataFrame:
-    """Rows of every complete profile sample: step, y (row centre [d]), count, vy (row mean [d/tau])."""
-    frame = pd.DataFrame(_read_chunk_samples(path, "vy"), columns=list(PROFILE_COLUMNS))
-    return frame.drop_duplicates(["step", "y"], keep="last").reset_index(drop=True)
+    """:func:`profile_columns` as a DataFrame."""
+    import pandas as pd
+    return pd.DataFrame(profile_columns(path))
 
 
-def read_structure(path: str | Path) -> pd.DataFrame:
-    """structure.dat as a DataFrame (step, n_solid, largest_cluster, mean_psi6 [-]); a torn last line is dropped.
+def structure_columns(path: str | Path) -> Columns:
+    """structure.dat as columns step, n_solid, largest_cluster (int64), mean_psi6 [-]; a torn last line is dropped.
 
     Raises ValueError naming the line when a whole line is not a sample (four numbers, the counts
     whole numbers in [0, inf), |psi6| in [0, 1]).
     """
-    def parse(fields: list[str]) -> list:
-        step, n_solid, largest, psi6 = int(fields[0]), float(fields[1]), float(fields[2]), float(fields[3])
-        if not (n_solid.is_integer() and largest.is_integer() and 0 <= largest <= n_solid and 0 <= psi6 <= 1):
-            raise ValueError
-        return [step, int(n_solid), int(largest), psi6]
+    def valid(table: np.ndarray) -> np.ndarray:
+        n_solid, largest, psi6 = table[:, 1], table[:, 2], table[:, 3]
+        return _whole(n_solid) & _whole(largest) & (largest >= 0) & (largest <= n_solid) & (psi6 >= 0) & (psi6 <= 1)
 
-    frame = _read_rows(path, STRUCTURE_COLUMNS, parse)
-    return frame.astype({"step": "int64", "n_solid": "int64", "largest_cluster": "int64", "mean_psi6": "float64"})
+    read = _read_rows(path, STRUCTURE_COLUMNS, valid)
+    return {**read, "n_solid": read["n_solid"].astype(np.int64),
+            "largest_cluster": read["largest_cluster"].astype(np.int64)}
 
 
-def read_solid_profile(path: str | Path) -> pd.DataFrame:
+def read_structure(path: str | Path) -> pd.DataFrame:
+    """:func:`structure_columns` as a DataFrame."""
+    import pandas as pd
+    return pd.DataFrame(structure_columns(path))
+
+
+def solid_profile_columns(path: str | Path) -> Columns:
     """Rows of every complete solid-profile sample: step, y (row centre [d]), count, solid (solid centres).
 
     The file holds each row's mean solid flag; solid = count x mean, a whole number.  Raises
     ValueError naming the line when a line is neither a header nor a row, or a row's mean is
     not a fraction of its count.
     """
-    records = []
-    for step, y, count, mean in _read_chunk_samples(path, "solid_mean"):
-        solid = round(count * mean)
-        if not (0 <= mean <= 1 and abs(count * mean - solid) < 1e-6):
-            raise ValueError(f"{path}: at step {step}, row y = {y:g}: a mean solid flag {mean!r} that is not a "
-                             f"fraction k/{count} of the row's {count} centres")
-        records.append((step, y, count, solid))
-    frame = pd.DataFrame(records, columns=list(SOLID_PROFILE_COLUMNS))
-    frame = frame.drop_duplicates(["step", "y"], keep="last").reset_index(drop=True)
-    return frame.astype({"step": "int64", "count": "int64", "solid": "int64"})
+    read = _read_chunk_samples(path, "solid_mean")
+    count, mean = read["count"], read["value"]
+    solid = np.round(count * mean)
+    bad = np.flatnonzero(~((mean >= 0) & (mean <= 1) & (np.abs(count * mean - solid) < 1e-6)))
+    if len(bad):
+        step, y, count_there, mean_there = (read["step"][bad[0]], read["y"][bad[0]], count[bad[0]],
+                                            float(mean[bad[0]]))
+        raise ValueError(f"{path}: at step {step}, row y = {y:g}: a mean solid flag {mean_there!r} that is not a "
+                         f"fraction k/{count_there} of the row's {count_there} centres")
+    return {"step": read["step"], "y": read["y"], "count": count, "solid": solid.astype(np.int64)}
+
+
+def read_solid_profile(path: str | Path) -> pd.DataFrame:
+    """:func:`solid_profile_columns` as a DataFrame."""
+    import pandas as pd
+    return pd.DataFrame(solid_profile_columns(path))
 
 
 def format_profile_sample(step: int, positions: np.ndarray, velocities: np.ndarray, diameter: float) -> str:
