@@ -1,7 +1,8 @@
 """LAMMPS text dumps of the pipe (``id x y z vx vy vz``, sorted by id): writer and readers.
 
-:func:`iter_frames` is the fast streaming reader (pandas); :func:`iter_frames_mdanalysis` gives
-the same frames through MDAnalysis, to float32 precision, for cross-checks.
+:func:`iter_frames` is the fast streaming reader (pandas, imported when the first frame is
+parsed); :func:`iter_frames_mdanalysis` gives the same frames through MDAnalysis, to float32
+precision, for cross-checks.
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from lmpgran.errors import DumpFormatError, ParameterError
 from lmpgran.model.params import SimulationParams
@@ -92,8 +92,6 @@ READ_CHUNK_BYTES = 1 << 20
 BATCH_BYTES = 1 << 18
 #: columns the readers need in ``ITEM: ATOMS`` (any order; others are ignored)
 NEEDED_COLUMNS = ("id", "x", "y", "vx", "vy")
-#: pandas >= 3 parses floats exactly (round trip) by default; older pandas must be asked to
-_EXACT_FLOATS = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
 
 
 class TruncatedDumpWarning(UserWarning):
@@ -268,13 +266,17 @@ def _atoms_error(batch: list[_RawFrame], path: Path) -> DumpFormatError:
 
 def _parse(batch: list[_RawFrame], path: Path) -> Iterator[Frame]:
     """The frames of ``batch`` (same columns), their atom lines parsed by one pandas call, sorted by id."""
+    import pandas as pd
+
+    # pandas >= 3 parses floats exactly (round trip) by default; older pandas must be asked to
+    exact_floats = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
     column = {name: i for i, name in enumerate(batch[0].columns)}
     counts = [raw.n_atoms for raw in batch]
     table = np.empty((0, len(column)))
     if sum(counts):
         try:
             table = pd.read_csv(io.BytesIO(b"".join(raw.atoms for raw in batch)), sep=r"\s+", header=None,
-                                engine="c", na_filter=False, dtype=np.float64, **_EXACT_FLOATS).to_numpy()
+                                engine="c", na_filter=False, dtype=np.float64, **exact_floats).to_numpy()
         except ValueError as exc:           # pandas' ParserError and EmptyDataError included
             raise _atoms_error(batch, path) from exc
         if table.shape != (sum(counts), len(column)):

@@ -30,12 +30,16 @@ import os
 import re
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import pandas as pd
+import numpy as np
 
 from lmpgran.errors import ParameterError, RunDirectoryError
 from lmpgran.io import dumps, insitu
 from lmpgran.model.params import SimulationParams
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: LAMMPS restart files (.bin) and reference-engine checkpoints (.npz)
 _RESTART = re.compile(r"restart\.(\d+)\.(bin|npz)")
@@ -54,6 +58,56 @@ def _write_json(path: Path, data) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
     os.replace(tmp, path)
+
+
+def _frame(columns: insitu.Columns) -> pd.DataFrame:
+    """``columns`` as a DataFrame (pandas is imported here: a run itself never needs it)."""
+    import pandas as pd
+    return pd.DataFrame(columns)
+
+
+#: the column types of a run's tables: Arrow type name -> NumPy dtype
+_DTYPES = {"int64": np.dtype(np.int64), "double": np.dtype(np.float64)}
+
+
+def _write_parquet_columns(columns: insitu.Columns, path: Path) -> None:
+    """Write int64 and float64 NumPy ``columns`` as a Parquet table.
+
+    The Arrow arrays are made from the columns' buffers: ``pyarrow.table`` and ``pyarrow.array``
+    import pandas (~0.25 s), which a run does not otherwise need.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    arrays = []
+    for name, values in columns.items():
+        if values.dtype not in _DTYPES.values():
+            raise TypeError(f"column {name!r} is {values.dtype}, not int64 or float64")
+        values = np.ascontiguousarray(values)
+        arrays.append(pa.Array.from_buffers(pa.from_numpy_dtype(values.dtype), len(values),
+                                            [None, pa.py_buffer(values)]))
+    pq.write_table(pa.Table.from_arrays(arrays, names=list(columns)), path)
+
+
+def _read_parquet_columns(path: Path) -> insitu.Columns:
+    """A Parquet table of int64 and double columns without nulls as NumPy columns.
+
+    Read from the Arrow buffers, as :func:`_write_parquet_columns` writes: pyarrow's ``read_table``
+    and ``to_numpy`` import pandas.  Raises ValueError for any other column.
+    """
+    import pyarrow.parquet as pq
+
+    table = pq.ParquetFile(path).read()
+    columns = {}
+    for name, column in zip(table.column_names, table.columns):
+        dtype = _DTYPES.get(str(column.type))
+        if dtype is None or column.null_count:
+            raise ValueError(f"column {name!r} is {column.type} with {column.null_count} nulls, not int64 or "
+                             "double without nulls")
+        columns[name] = np.concatenate(                # a copy; the empty array: a column of no chunks
+            [np.empty(0, dtype)] + [np.frombuffer(chunk.buffers()[1], dtype)[chunk.offset:chunk.offset + len(chunk)]
+                                    for chunk in column.chunks])
+    return columns
 
 
 def _read_json_object(path: Path, what_to_do: str) -> dict:
@@ -202,40 +256,51 @@ class RunDirectory:
     # ----- results ---------------------------------------------------------
     def series(self) -> pd.DataFrame:
         """The in-situ series (step, time, L, cm_y, ke, resets): Parquet if written, else the raw file."""
-        return self._table("series.parquet", lambda: insitu.read_series(self / "series.dat", self.params().time_step))
+        return _frame(self.series_columns())
+
+    def series_columns(self) -> insitu.Columns:
+        """:meth:`series` as NumPy columns, read without pandas (``lmpgran run``'s report)."""
+        return self._columns("series.parquet",
+                             lambda: insitu.series_columns(self / "series.dat", self.params().time_step))
 
     def profile(self) -> pd.DataFrame:
         """The in-situ row profile (step, y, count, vy): Parquet if written, else the raw file."""
-        return self._table("profile.parquet", lambda: insitu.read_profile(self / "profile.dat"))
+        return _frame(self._columns("profile.parquet", lambda: insitu.profile_columns(self / "profile.dat")))
 
     def structure(self) -> pd.DataFrame:
         """The in-situ solid structure (step, n_solid, largest_cluster, mean_psi6): Parquet if written, else the raw file."""
-        return self._table("structure.parquet", lambda: insitu.read_structure(self / "structure.dat"))
+        return _frame(self._columns("structure.parquet", lambda: insitu.structure_columns(self / "structure.dat")))
 
     def solid_profile(self) -> pd.DataFrame:
         """The in-situ solid row profile (step, y, count, solid): Parquet if written, else the raw file."""
-        return self._table("solid_profile.parquet", lambda: insitu.read_solid_profile(self / "solid_profile.dat"))
+        return _frame(self._columns("solid_profile.parquet",
+                                    lambda: insitu.solid_profile_columns(self / "solid_profile.dat")))
 
-    def _table(self, parquet_name: str, read_text) -> pd.DataFrame:
+    def _columns(self, parquet_name: str, read_text) -> insitu.Columns:
         """The Parquet table if written, else the raw in-situ file, each read through a checked path."""
         parquet = self / parquet_name
         try:
-            table = pd.read_parquet(parquet) if parquet.exists() else read_text()
+            columns = _read_parquet_columns(parquet) if parquet.exists() else read_text()
         except FileNotFoundError as exc:
             raise RunDirectoryError(f"{self.path}: no {Path(exc.filename).name} (the run has not written any "
                                     "samples yet)") from None
         except (OSError, ValueError) as exc:        # pyarrow's ArrowInvalid is a ValueError
             raise RunDirectoryError(f"{parquet if parquet.exists() else self.path}: unreadable ({exc}); delete "
                                     "the Parquet file to fall back on the raw in-situ file") from None
-        if table.empty:
+        if not columns or len(next(iter(columns.values()))) == 0:
             raise RunDirectoryError(f"{self.path}: {parquet_name.split('.')[0]} holds no samples yet")
-        return table
+        return columns
 
     def export_outputs(self) -> None:
-        """Write series.parquet (and profile, structure, solid_profile.parquet) from the raw in-situ files."""
-        insitu.read_series(self / "series.dat", self.params().time_step).to_parquet(
-            self / "series.parquet", index=False)
-        for name, read in (("profile", insitu.read_profile), ("structure", insitu.read_structure),
-                           ("solid_profile", insitu.read_solid_profile)):
+        """Write series.parquet (and profile, structure, solid_profile.parquet) from the raw in-situ files.
+
+        The tables are written by pyarrow from the readers' NumPy columns, without pandas: the same
+        columns and dtypes as ``DataFrame.to_parquet(index=False)`` wrote, without its ``pandas``
+        schema metadata (``pandas.read_parquet`` gives the same DataFrame).
+        """
+        _write_parquet_columns(insitu.series_columns(self / "series.dat", self.params().time_step),
+                               self / "series.parquet")
+        for name, read in (("profile", insitu.profile_columns), ("structure", insitu.structure_columns),
+                           ("solid_profile", insitu.solid_profile_columns)):
             if (self / f"{name}.dat").exists():
-                read(self / f"{name}.dat").to_parquet(self / f"{name}.parquet", index=False)
+                _write_parquet_columns(read(self / f"{name}.dat"), self / f"{name}.parquet")

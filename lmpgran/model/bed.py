@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from lmpgran.model.params import SimulationParams
 
@@ -64,6 +63,8 @@ def build_bed(params: SimulationParams) -> Bed:
 
 def elastic_energy(positions: np.ndarray, diameter: float, k: float) -> float:
     """Sum over overlapping pairs of k/2 (d - r)^2 [m d^2/tau^2] (brute-force free, via a k-d tree)."""
+    from scipy.spatial import cKDTree
+
     pairs = cKDTree(positions).query_pairs(diameter * (1.0 - 1e-12), output_type="ndarray")
     if len(pairs) == 0:
         return 0.0
