@@ -1,7 +1,8 @@
 """The ``lmpgran`` command: render, run, demo, plugin build.
 
 Each command imports what it needs in its handler, so that ``lmpgran --version`` and
-``lmpgran run`` load neither the analyses nor matplotlib (bench/bench_startup.py times it).
+``lmpgran run`` load none of the analyses, matplotlib, pandas and scipy (tests/test_optional.py
+checks it, bench/bench_run_overhead.py times it).
 """
 
 from __future__ import annotations
@@ -184,6 +185,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("params_file", nargs="?", type=Path, metavar="PARAMS_OR_RUN_DIR",
                      help="TOML file of parameters (name = value), or a run directory")
     _add_run_options(run)
+    run.add_argument("--plot", action="store_true",
+                     help="also draw series.png, L(t), CM_y(t) and KE(t) (needs matplotlib; ~0.8 s more per run; "
+                          "again on a complete run draws it if missing)")
     lmp = run.add_argument_group("the lmp engine elsewhere (e.g. a Slurm task)")
     lmp.add_argument("--lmp", dest="lmp_command", metavar="COMMAND",
                      help="the LAMMPS executable (default: the wheel's)")
@@ -364,33 +368,34 @@ def _render(args) -> int:
     return 0
 
 
-def _report(result) -> None:
-    """What a finished ``runner.run`` did, and a plot of its series (when matplotlib is installed)."""
+def _report(result, plot: bool) -> None:
+    """What a finished ``runner.run`` did; with ``plot``, series.png of its series (when matplotlib is installed)."""
     from lmpgran.engines.lammps import deck
 
     run_dir = result.run_dir
     if result.already_complete:
         print(f"run {run_dir.path} is already complete: nothing to do")
-    series = run_dir.series()
-    late = series[series["time"] >= series["time"].iloc[-1] / 2]
+    series = run_dir.series_columns()
+    late = series["time"] >= series["time"][-1] / 2
     manifest = run_dir.manifest()
-    params = run_dir.params()
     figure = run_dir / "series.png"
-    if not (result.already_complete and figure.exists()):    # a no-op rerun writes nothing
+    if plot and not (result.already_complete and figure.exists()):    # a no-op rerun writes nothing
         try:
             from lmpgran.analysis import plots
         except MissingDependencyError as exc:
             figure = f"not drawn: {exc}"
         else:
-            plots.plot_series(series, figure,
+            params = run_dir.params()
+            plots.plot_series(run_dir.series(), figure,
                               f"a = {params.width:g} d, b = {params.bed_height:g} d, eta = {params.eta:g}, "
                               f"g = {params.gravity:g}, e'b' = {params.inelasticity_times_height:.3g}")
     print(f"run directory: {run_dir.path}")
     print(f"  {manifest['n_atoms']} particles, {manifest['n_steps']} steps, {manifest['wall_time_s']:.1f} s, "
           f"{manifest['atom_steps_per_s']:.3g} atom-steps/s")
-    print(f"  second half: <CM_y> = {late['cm_y'].mean():.2f} d, <L> = {late['L'].mean():.3f} d^2/tau, "
-          f"bottom resets = {int(series['resets'].iloc[-1])}")
-    print(f"  series: {run_dir / 'series.parquet'} (plot: {figure})")
+    print(f"  second half: <CM_y> = {series['cm_y'][late].mean():.2f} d, <L> = {series['L'][late].mean():.3f} "
+          f"d^2/tau, bottom resets = {int(series['resets'][-1])}")
+    plotted = f" (plot: {figure})" if plot else ""
+    print(f"  series: {run_dir / 'series.parquet'}{plotted}")
     print(f"  deck: {run_dir / deck.DECK_NAME}; log: {run_dir / 'log.lammps'}")
 
 
@@ -410,9 +415,9 @@ def _run(args, base: dict | None = None) -> int:
         if overrides:
             raise LmpgranError(f"{source} is a run directory: its params.json decides; parameter flags "
                                f"(--{overrides[0].replace('_', '-')}) are refused")
-        _report(runner.run_directory(source, engine=engine, progress=progress))
+        _report(runner.run_directory(source, engine=engine, progress=progress), args.plot)
     else:
-        _report(runner.run(_params_from_args(args, base), args.runs_root, engine=engine, progress=progress))
+        _report(runner.run(_params_from_args(args, base), args.runs_root, engine=engine, progress=progress), args.plot)
     return 0
 
 
@@ -616,7 +621,7 @@ def main(argv: list[str] | None = None) -> int:
             from lmpgran.engines.lammps import restitution
             from lmpgran.lifecycle.rundir import RunDirectory
 
-            args.params_file = None
+            args.params_file, args.plot = None, True        # the demo draws series.png
             for name, *_ in field_docs():
                 setattr(args, name, None)
             _run(args, DEMO_PARAMS)

@@ -1,4 +1,4 @@
-"""The lmpgran command end to end: crosscheck, and a rerun that writes nothing."""
+"""The lmpgran command end to end: crosscheck, series.png on request, and a rerun that writes nothing."""
 
 import pytest
 
@@ -16,18 +16,23 @@ def test_crosscheck_command_writes_its_report(tmp_path, capsys):
     assert '"passed": true' in report.read_text()
 
 
-def test_a_no_op_rerun_writes_nothing(tmp_path, capsys):
-    """Running a complete run again changes no file of its directory (series.png included)."""
+def test_series_png_is_drawn_on_request_and_a_no_op_rerun_writes_nothing(tmp_path, capsys):
+    """A run draws series.png only with --plot (on a complete run too, once), and running a complete run
+    again changes no file of its directory (series.png included)."""
     from lmpgran import cli
     flags = ["--width", "6", "--bed-height", "6", "--gravity", "0.05", "--run-time", "2", "--no-progress",
              "--runs-root", str(tmp_path)]
     assert cli.main(["run", *flags]) == 0
     (run_dir,) = tmp_path.iterdir()
+    assert not (run_dir / "series.png").exists() and "(plot:" not in capsys.readouterr().out
+    assert cli.main(["run", "--plot", *flags]) == 0
+    assert (run_dir / "series.png").read_bytes()[:4] == b"\x89PNG"
+    assert f"(plot: {run_dir / 'series.png'})" in capsys.readouterr().out
     before = {p: p.stat().st_mtime_ns for p in run_dir.rglob("*")}
-    assert (run_dir / "series.png").exists()
-    assert cli.main(["run", *flags]) == 0
-    assert "already complete" in capsys.readouterr().out
-    assert {p: p.stat().st_mtime_ns for p in run_dir.rglob("*")} == before
+    for plot in ([], ["--plot"]):
+        assert cli.main(["run", *plot, *flags]) == 0
+        assert "already complete" in capsys.readouterr().out
+        assert {p: p.stat().st_mtime_ns for p in run_dir.rglob("*")} == before
 
 
 def test_transition_command_measures_calibrated_points_and_writes_its_bracket(tmp_path, capsys):

@@ -1,4 +1,4 @@
-"""Optional dependencies: what a run and the command import, and what a missing extra says.
+"""Optional and heavy dependencies: what a run and the command import, and what a missing extra says.
 
 Each check runs in a fresh interpreter (``sys.modules`` of this test process holds whatever the
 other tests imported).  A missing package is simulated by ``sys.modules[name] = None``, which
@@ -20,7 +20,12 @@ from lmpgran.errors import LmpgranError, MissingDependencyError
 from lmpgran.optional import DISTRIBUTIONS, EXTRAS, require
 
 #: what a run must not import (pyproject.toml's extras plot, analysis, mdanalysis)
-OPTIONAL = ("matplotlib", "MDAnalysis", "diptest")
+OPTIONAL = ("matplotlib", "MDAnalysis", "diptest", "freud")
+#: what neither ``lmpgran --version`` nor ``lmpgran run`` imports: the extras, and the core
+#: dependencies that only the analyses and the readers of results need (~0.3 s each to import)
+HEAVY = (*OPTIONAL, "scipy", "pandas", "pyarrow")
+#: the run path's pyarrow: imported for the Parquet export at the end of a run, never pandas with it
+HEAVY_BUT_PYARROW = tuple(package for package in HEAVY if package != "pyarrow")
 
 
 def run_python(code: str, cwd, blocked: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
@@ -30,24 +35,40 @@ def run_python(code: str, cwd, blocked: tuple[str, ...] = ()) -> subprocess.Comp
                           capture_output=True, text=True, timeout=120)
 
 
-def optional_modules_after(code: str, cwd) -> list[str]:
-    """The modules of OPTIONAL packages, and scipy.signal, that ``code`` leaves imported."""
-    result = run_python(code + f"\nprint('imported:', *sorted(m for m in sys.modules if m.partition('.')[0] in "
-                                  f"{OPTIONAL!r} or m.startswith('scipy.signal')))", cwd)
+def modules_after(code: str, cwd, packages: tuple[str, ...]) -> list[str]:
+    """The modules of ``packages`` (a package or a sub-package: 'scipy.signal') that ``code`` leaves imported."""
+    result = run_python(textwrap.dedent(code) + f"\nprint('imported:', *sorted(m for m in sys.modules if any(m == p or "
+                                  f"m.startswith(p + '.') for p in {packages!r})))", cwd)
     assert result.returncode == 0, result.stderr
     last_line = result.stdout.splitlines()[-1].split()
     assert last_line[0] == "imported:"
     return last_line[1:]
 
 
-@pytest.mark.parametrize("code", [
-    "import lmpgran.lifecycle.runner",                  # every run
-    "import lmpgran; lmpgran.run, lmpgran.SimulationParams, lmpgran.RunDirectory",   # the same from the API
-    "import lmpgran.campaign.sweep",                    # what each spawned sweep worker imports
-    "from lmpgran.cli import main\ntry:\n    main(['--version'])\nexcept SystemExit:\n    pass",   # lmpgran --version
+@pytest.mark.parametrize("code, absent", [
+    ("import lmpgran.lifecycle.runner", HEAVY),                    # every run
+    ("import lmpgran; lmpgran.run, lmpgran.SimulationParams, lmpgran.RunDirectory", HEAVY),   # the same, API
+    ("import lmpgran.cli", HEAVY),
+    ("from lmpgran.cli import main\ntry:\n    main(['--version'])\nexcept SystemExit:\n    pass", HEAVY),
+    ("import lmpgran.campaign.sweep", (*OPTIONAL, "scipy.signal")),   # each spawned sweep worker (its table: pandas)
 ])
-def test_runs_and_the_command_import_no_optional_dependency(code, tmp_path):
-    assert optional_modules_after(code, tmp_path) == []
+def test_runs_and_the_command_import_no_heavy_dependency(code, absent, tmp_path):
+    assert modules_after(code, tmp_path, absent) == []
+
+
+@pytest.mark.lammps
+def test_a_run_of_the_command_imports_neither_pandas_nor_scipy_nor_matplotlib(tmp_path):
+    # the whole of `lmpgran run` (in-process LAMMPS, all four Parquet exports, the report), 9 disks for 1 tau
+    code = f"""
+        from lmpgran.cli import main
+        assert main(["run", "--width", "3", "--bed-height", "3", "--run-time", "1", "--structure-interval", "0.5",
+                     "--runs-root", {str(tmp_path / "runs")!r}, "--no-progress"]) == 0
+        """
+    assert modules_after(code, tmp_path, HEAVY_BUT_PYARROW) == []
+    (run_dir,) = (tmp_path / "runs").iterdir()
+    assert {p.name for p in run_dir.glob("*.parquet")} == {"series.parquet", "profile.parquet", "structure.parquet",
+                                                           "solid_profile.parquet"}
+    assert not (run_dir / "series.png").exists()
 
 
 def test_require_names_the_extra(monkeypatch):
@@ -111,13 +132,21 @@ def test_demo_without_the_analysis_extra_stops_before_running(tmp_path):
 
 
 def test_run_without_the_plot_extra_completes_and_says_why_there_is_no_plot(tmp_path):
-    # a tiny reference-engine run (9 disks, 0.5 tau): the run needs no matplotlib, only its plot does
-    result = run_python(f"""
-        from lmpgran.cli import main
-        sys.exit(main(["run", "--engine", "reference", "--width", "3", "--bed-height", "3", "--run-time", "0.5",
-                       "--restart-interval", "0.5", "--runs-root", {str(tmp_path / "runs")!r}, "--no-progress"]))
-        """, tmp_path, blocked=("matplotlib",))
-    assert result.returncode == 0, result.stderr
-    assert "plot: not drawn: matplotlib is not installed; it comes with the optional extra 'plot'" in result.stdout
+    # a tiny reference-engine run (9 disks, 0.5 tau): the run needs no matplotlib, only its plot (--plot) does
+    def run(*extra: str) -> subprocess.CompletedProcess:
+        return run_python(f"""
+            from lmpgran.cli import main
+            sys.exit(main(["run", "--engine", "reference", "--width", "3", "--bed-height", "3", "--run-time", "0.5",
+                           "--restart-interval", "0.5", "--runs-root", {str(tmp_path / "runs")!r}, "--no-progress",
+                           *{extra!r}]))
+            """, tmp_path, blocked=("matplotlib",))
+
+    plain = run()
+    assert plain.returncode == 0, plain.stderr
+    assert "(plot:" not in plain.stdout
+    plotted = run("--plot")                             # the complete run again: only its plot is asked for
+    assert plotted.returncode == 0, plotted.stderr
+    assert "already complete" in plotted.stdout
+    assert "plot: not drawn: matplotlib is not installed; it comes with the optional extra 'plot'" in plotted.stdout
     (run_dir,) = (tmp_path / "runs").iterdir()
     assert (run_dir / "series.parquet").exists() and not (run_dir / "series.png").exists()
