@@ -64,7 +64,7 @@ def test_a_run_of_the_command_imports_neither_pandas_nor_scipy_nor_matplotlib(tm
         assert main(["run", "--width", "3", "--bed-height", "3", "--run-time", "1", "--structure-interval", "0.5",
                      "--runs-root", {str(tmp_path / "runs")!r}, "--no-progress"]) == 0
         """
-    assert modules_after(code, tmp_path, HEAVY_BUT_PYARROW) == []
+    assert modules_after(code, tmp_path, (*HEAVY_BUT_PYARROW, "tqdm")) == []      # no bar drawn: no tqdm either
     (run_dir,) = (tmp_path / "runs").iterdir()
     assert {p.name for p in run_dir.glob("*.parquet")} == {"series.parquet", "profile.parquet", "structure.parquet",
                                                            "solid_profile.parquet"}

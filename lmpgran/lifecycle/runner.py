@@ -24,12 +24,11 @@ import contextlib
 import os
 import signal
 import socket
+import sys
 import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-
-from tqdm import tqdm
 
 from lmpgran.errors import RunInterrupted
 from lmpgran.io import insitu
@@ -141,15 +140,22 @@ def _resume_point(run_dir: RunDirectory, params: SimulationParams, engine: Engin
 
 
 class _Progress:
-    """The engine's ``progress(step)``: bar, throttled status.json, restart pruning."""
+    """The engine's ``progress(step)``: bar, throttled status.json, restart pruning.
+
+    The bar is drawn when ``enabled``, or if None when stderr is a terminal; only then is tqdm
+    imported (~0.04 s, a run in a script or a sweep does without).
+    """
 
     def __init__(self, run_dir: RunDirectory, params: SimulationParams, n_atoms: int, start_step: int,
                  status: dict, enabled: bool | None):
         self.run_dir, self.params, self.n_atoms, self.status = run_dir, params, n_atoms, status
         self.start_step, self.started = start_step, time.perf_counter()
         self.last_status = self.started
-        self.bar = tqdm(total=params.n_steps, initial=start_step, unit="step", dynamic_ncols=True,
-                        disable=None if enabled is None else not enabled, desc=f"run {params.run_id}")
+        self.bar = None
+        if sys.stderr.isatty() if enabled is None else enabled:
+            from tqdm import tqdm
+            self.bar = tqdm(total=params.n_steps, initial=start_step, unit="step", dynamic_ncols=True,
+                            desc=f"run {params.run_id}")
 
     def __enter__(self) -> "_Progress":
         return self
@@ -160,14 +166,15 @@ class _Progress:
             self.run_dir.set_status("running", step=step, **self.status)
             self.run_dir.prune_restarts(keep=KEPT_RESTARTS)
             self.last_status = now
-        if not self.bar.disable and step > self.bar.n:
+        if self.bar is not None and step > self.bar.n:
             rate = (step - self.start_step) / max(now - self.started, 1e-9)
             self.bar.update(step - self.bar.n)
             self.bar.set_postfix_str(f"t={step * self.params.time_step:.1f} tau, "
                                      f"{rate * self.n_atoms:.3g} atom-steps/s")
 
     def __exit__(self, *exc) -> None:
-        self.bar.close()
+        if self.bar is not None:
+            self.bar.close()
 
 
 @contextlib.contextmanager
