@@ -187,13 +187,15 @@ def _read_chunk_samples(path: str | Path, value_name: str) -> Columns:
     sample = np.searchsorted(header_at, row_at) - 1         # the header each row follows (-1: none)
     if len(row_at) and sample[0] < 0:
         raise ValueError(complaint(numbers[row_at[0]], lines[row_at[0]]))
-    rows = _parse_numbers([lines[i] for i in row_at], [numbers[i] for i in row_at], 5, complaint)
+    row_lines, row_numbers = [lines[i] for i in row_at], [numbers[i] for i in row_at]
+    rows = _parse_numbers(row_lines, row_numbers, 5, complaint)
+    _refuse_unless(np.isfinite(rows[:, 3]), row_lines, row_numbers, complaint)     # a count
     steps, expected = np.array(steps, dtype=np.int64), np.array(expected, dtype=np.int64)
     rank = np.arange(len(row_at)) - np.searchsorted(sample, sample)    # position of each row in its sample
     found = np.bincount(sample, minlength=len(header_at))
-    whole = (found >= expected)[sample] & (rank < expected[sample])
-    return _keep_last({"step": steps[sample][whole], "y": rows[whole, 2], "count": rows[whole, 3].astype(np.int64),
-                       "value": rows[whole, 4]}, "step", "y")
+    complete = (found >= expected)[sample] & (rank < expected[sample])
+    return _keep_last({"step": steps[sample][complete], "y": rows[complete, 2],
+                       "count": rows[complete, 3].astype(np.int64), "value": rows[complete, 4]}, "step", "y")
 
 
 def profile_columns(path: str | Path) -> Columns:
