@@ -17,6 +17,9 @@ Printed: per line both brackets and whether the adaptive one lies inside the gri
 <= 0.5 with every line agreeing.
 
 Run: .venv/bin/python bench/bench_boundary.py [--root DIR] [--workers 2] [--widths 5 9 12 17 20 24 30]
+
+Measured (2 shared cores): atom-steps ratio 0.472, both lines agree (search [16, 17) and
+[12, 13) d, grid [12, 17) d for both); bench/README.md has the output.
 """
 
 from __future__ import annotations
