@@ -167,10 +167,11 @@ class Preset:
                                      source=name)
 
     def calibration_base(self, bed_height: float, eta: float) -> SimulationParams:
-        """The narrow pipe whose g is calibrated for (b, eta), at the first guess of g."""
-        return SimulationParams(width=self.narrow_width, bed_height=bed_height, eta=eta, k=self.k,
-                                gravity=first_guess_gravity(eta, bed_height), sample_interval=self.sample_interval,
-                                restart_interval=self.restart_interval)
+        """The narrow pipe whose g is calibrated for (b, eta), at the first guess of g
+        (:func:`lmpgran.campaign.calibrate.gravity_guess`, the fit through this project's calibrations)."""
+        base = SimulationParams(width=self.narrow_width, bed_height=bed_height, eta=eta, k=self.k,
+                                sample_interval=self.sample_interval, restart_interval=self.restart_interval)
+        return base.replace(gravity=calibrate.gravity_guess(None, base, self.target_cm_for(bed_height)))
 
     def planned_atom_steps(self) -> float:
         """Atom-steps of all sweep points (calibrations not included) [-]."""
@@ -184,15 +185,6 @@ class Preset:
     def n_points(self) -> int:
         """Sweep points of the preset (calibration probes not included)."""
         return sum(len(self.widths_for(b)) * len(self.etas_for(b)) for b in self.bed_heights)
-
-
-def first_guess_gravity(eta: float, bed_height: float) -> float:
-    """First calibration probe's g [d/tau^2]: g = 0.0075/eta (15 d/b)^1.3.
-
-    Measured here for CM_y = 2b (k = 8000, V = 2): at b = 15 d, g eta is 0.007-0.0084 for
-    eta = 0.5-2.0; at b = 30 d, eta = 1, CM_y = 60 d needs g ~ 0.003 (docs/model.md §6).
-    """
-    return 0.0075 / eta * (15.0 / bed_height) ** 1.3
 
 
 #: eta* search of the smoke preset: a pipeline check on 50 disks (a = 5 d, b = 10 d), runs of 400 tau.

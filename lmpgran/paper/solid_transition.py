@@ -26,7 +26,7 @@ from pathlib import Path
 import pandas as pd
 
 from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
-from lmpgran.campaign import transition
+from lmpgran.campaign import calibrate, transition
 from lmpgran.errors import LmpgranError, ParameterError
 from lmpgran.model.params import SimulationParams
 
@@ -100,12 +100,11 @@ def search_dir(directory: str | Path, bed_height: float) -> Path:
 
 
 def search_base(preset, bed_height: float, eta: float) -> SimulationParams:
-    """The narrow pipe of the preset at ``bed_height`` [d], first guess of g for ``eta`` [1/tau]."""
-    from lmpgran.paper.reproduce import first_guess_gravity
-
-    return SimulationParams(width=preset.narrow_width, bed_height=bed_height, k=preset.k,
-                            gravity=first_guess_gravity(eta, bed_height), sample_interval=preset.sample_interval,
-                            restart_interval=preset.restart_interval)
+    """The narrow pipe of the preset at ``bed_height`` [d], first guess of g for ``eta`` [1/tau]
+    (:func:`lmpgran.campaign.calibrate.gravity_guess`)."""
+    base = SimulationParams(width=preset.narrow_width, bed_height=bed_height, eta=eta, k=preset.k,
+                            sample_interval=preset.sample_interval, restart_interval=preset.restart_interval)
+    return base.replace(gravity=calibrate.gravity_guess(None, base, preset.cm_ratio * bed_height))
 
 
 def _stored_settings(preset) -> dict:
