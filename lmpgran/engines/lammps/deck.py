@@ -31,6 +31,12 @@ RUN_COMMAND = "run             ${n_steps} upto"
 _SAFE_PATH = re.compile(r"[A-Za-z0-9_./+-]+")           # the whole path (fullmatch)
 #: log lines per run
 _THERMO_LINES = 100
+#: the deck's Verlet-list skin (``neighbor 0.3 bin``) [d]
+NEIGHBOR_SKIN = 0.3
+#: most steps between two checks of the neighbour list, and the distance [d] a disk at twice the
+#: bottom velocity may cover in them (1/30 of the skin; the list is rebuilt at skin/2)
+NEIGHBOR_MAX_EVERY = 5
+NEIGHBOR_CHECK_DRIFT = 0.01
 
 
 def _environment() -> jinja2.Environment:
@@ -52,6 +58,17 @@ def safe_path(name: str, value: str | Path) -> str:
     return text
 
 
+def neighbor_check_every(params: SimulationParams) -> int:
+    """Steps between LAMMPS's neighbour-list checks (``neigh_modify every``) [-].
+
+    The most steps, at most NEIGHBOR_MAX_EVERY, in which a disk at 2 V moves no more than
+    NEIGHBOR_CHECK_DRIFT; 1 when dt or V is large (k = 62 at dt = t_c/50, say).  Checking every
+    step cost 2-7 % of a step (bench/bench_lammps_settings.py).
+    """
+    steps = int(NEIGHBOR_CHECK_DRIFT / (2.0 * params.bottom_velocity * params.time_step))
+    return max(1, min(NEIGHBOR_MAX_EVERY, steps))
+
+
 def deck_values(params: SimulationParams, plugin_file: str | Path) -> dict[str, str]:
     """Every value a deck prints, as text, computed from ``params``."""
     n_steps = params.n_steps
@@ -60,6 +77,8 @@ def deck_values(params: SimulationParams, plugin_file: str | Path) -> dict[str, 
         "bottom_velocity": params.bottom_velocity, "gravity": params.gravity, "seed": params.seed,
         "gran_gamma": params.gran_gamma, "wall_centre_x": params.wall_centre_x,
         "time_step": params.time_step, "n_steps": n_steps,
+        "neighbor_skin": NEIGHBOR_SKIN, "neighbor_every": neighbor_check_every(params),
+        "neighbor_drift": NEIGHBOR_CHECK_DRIFT,
         "sample_every": params.sample_every,
         "thermo_every": max(1, n_steps // _THERMO_LINES),
         "restart_every": params.restart_every, "dump_every": params.dump_every,

@@ -46,6 +46,18 @@ def test_deck_prints_the_derived_values():
     assert "fix integrate   all nve " in text and "nve/sphere" not in text.replace("no nve/sphere", "")
 
 
+
+@pytest.mark.parametrize("overrides, every", [({}, 5), ({"k": 16000.0}, 5), ({"bottom_velocity": 4.0}, 2),
+                                              ({"k": 62.0}, 1), ({"dt": 1e-5}, 5)])
+def test_neighbour_list_is_checked_while_disks_move_little(overrides, every):
+    """neigh_every: the most steps (<= 5) in which a disk at 2 V moves <= 0.01 d; 1 at k = 62 (dt ~ 5.7e-3)."""
+    params = SimulationParams(**overrides)
+    assert deck.neighbor_check_every(params) == every
+    assert every == 1 or every * 2.0 * params.bottom_velocity * params.time_step <= deck.NEIGHBOR_CHECK_DRIFT
+    text = deck.render_deck(params, PLUGIN)
+    assert f"variable neigh_every   index {every} " in text
+    assert "neigh_modify    delay 0 every ${neigh_every} check yes" in text
+
 @pytest.mark.parametrize("path", ["/tmp/a b.so", "/tmp/x.so\nshell rm -rf /", "$(evil).so", "a;b"])
 def test_unsafe_paths_never_reach_a_deck(path):
     with pytest.raises(ParameterError, match="plugin_file"):
