@@ -46,7 +46,6 @@ def test_deck_prints_the_derived_values():
     assert "fix integrate   all nve " in text and "nve/sphere" not in text.replace("no nve/sphere", "")
 
 
-
 @pytest.mark.parametrize("overrides, every", [({}, 5), ({"k": 16000.0}, 5), ({"bottom_velocity": 4.0}, 2),
                                               ({"k": 62.0}, 1), ({"dt": 1e-5}, 5)])
 def test_neighbour_list_is_checked_while_disks_move_little(overrides, every):
@@ -57,6 +56,7 @@ def test_neighbour_list_is_checked_while_disks_move_little(overrides, every):
     text = deck.render_deck(params, PLUGIN)
     assert f"variable neigh_every   index {every} " in text
     assert "neigh_modify    delay 0 every ${neigh_every} check yes" in text
+
 
 @pytest.mark.parametrize("path", ["/tmp/a b.so", "/tmp/x.so\nshell rm -rf /", "$(evil).so", "a;b"])
 def test_unsafe_paths_never_reach_a_deck(path):
