@@ -47,7 +47,7 @@ from lmpgran.lifecycle.manifest import build_manifest
 from lmpgran.lifecycle.rundir import INSITU_TEXT_FILES, RunDirectory
 from lmpgran.model.params import SimulationParams
 
-__all__ = ["ENGINES", "RunResult", "run", "run_directory", "stop_step"]
+__all__ = ["ENGINES", "RunResult", "reached_step", "run", "run_directory", "stop_step"]
 
 #: checkpoints kept while a run goes on (the latest may be cut short by a crash)
 KEPT_RESTARTS = 2
