@@ -158,11 +158,14 @@ def test_a_study_killed_mid_run_resumes_with_the_same_command(tmp_path):
     marked interrupted, its lock freed), and the same command finishes the study, that run included."""
     from dataclasses import replace
 
-    study = replace(TINY, name="killed", cap_time=400.0, rule=replace(TINY.rule, min_time=300.0))
+    # 90 disks, first look at 1010 tau: each width's run lasts seconds, long enough to be caught running
+    study = replace(TINY, name="killed", lines=((10.0, 2.0),), cap_time=1200.0, max_width=14.0,
+                    rule=replace(TINY.rule, min_time=1000.0))
     path = tmp_path / "killed.toml"
     path.write_text(boundary.study_toml(study))
     command = [sys.executable, "-m", "lmpgran.cli", "boundary", str(path), "--root", str(tmp_path), "--workers", "1"]
-    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    output = open(tmp_path / "first.out", "w")
+    proc = subprocess.Popen(command, stdout=output, stderr=subprocess.STDOUT, start_new_session=True)
     runs = tmp_path / "killed" / "runs"
     deadline, running = time.time() + 300, None
     while running is None and time.time() < deadline and proc.poll() is None:
@@ -170,9 +173,10 @@ def test_a_study_killed_mid_run_resumes_with_the_same_command(tmp_path):
             if json.loads(status.read_text()).get("state") == "running":
                 running = RunDirectory(status.parent)
         time.sleep(0.02)
-    assert running is not None, "no width run was caught running"
+    assert running is not None, "no width run was caught running: " + (tmp_path / "first.out").read_text()[-2000:]
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=60)
+    output.close()
     deadline = time.time() + 30
     while running.is_locked() and time.time() < deadline:
         time.sleep(0.1)
