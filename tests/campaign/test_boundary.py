@@ -165,7 +165,8 @@ def test_a_study_killed_mid_run_resumes_with_the_same_command(tmp_path):
     path.write_text(boundary.study_toml(study))
     command = [sys.executable, "-m", "lmpgran.cli", "boundary", str(path), "--root", str(tmp_path), "--workers", "1"]
     output = open(tmp_path / "first.out", "w")
-    proc = subprocess.Popen(command, stdout=output, stderr=subprocess.STDOUT, start_new_session=True)
+    proc = subprocess.Popen(command, stdout=output, stderr=subprocess.STDOUT, start_new_session=True,
+                            cwd=tmp_path)         # not the checkout: import the installed package
     runs = tmp_path / "killed" / "runs"
     deadline, running = time.time() + 300, None
     while running is None and time.time() < deadline and proc.poll() is None:
@@ -181,7 +182,7 @@ def test_a_study_killed_mid_run_resumes_with_the_same_command(tmp_path):
     while running.is_locked() and time.time() < deadline:
         time.sleep(0.1)
     assert not running.is_locked() and running.status()["state"] == "interrupted"
-    again = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    again = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert again.returncode in (0, 1), again.stderr
     result = json.loads((tmp_path / "killed" / "boundary.json").read_text())["lines"][0]
     assert result["done"] and running.path.name in {w["run_id"] for w in result["widths"]}
