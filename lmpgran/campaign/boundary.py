@@ -44,20 +44,19 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import multiprocessing
 import time
 import tomllib
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 from lmpgran.campaign import calibrate
 from lmpgran.campaign.stopping import UNDECIDED, StoppingRule, Verdict, judge
-from lmpgran.engines.lammps.process import die_with_parent
 from lmpgran.errors import LmpgranError, ParameterError
 from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.rundir import RunDirectory
+from lmpgran.lifecycle.workers import worker_pool
 from lmpgran.model.params import SimulationParams
 
 STUDY_FILE, PLAN_FILE, RESULT_FILE, POINTS_FILE = "study.toml", "plan.json", "boundary.json", "points.csv"
@@ -529,11 +528,7 @@ def run_study(study: Study, root: str | Path = "studies", workers: int = 2,
 
 def _run_continuously(look: Callable[[set[str]], list[Task]], workers: int, timing: _Timing) -> None:
     """Keep ``workers`` processes busy with the tasks ``look`` finds, replaying after each one ends."""
-    context = multiprocessing.get_context("spawn")          # no fork of a process that may hold LAMMPS
-    # a worker whose study process is gone (killed, or ended by SIGTERM) gets SIGTERM: its run is
-    # marked interrupted and its lock freed, so the same command resumes it
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context, max_tasks_per_child=1,
-                             initializer=die_with_parent) as pool:
+    with worker_pool(workers) as pool:
         running: dict[str, tuple[Task, Future]] = {}
         while True:
             for task in look(set(running)):

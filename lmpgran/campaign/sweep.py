@@ -35,12 +35,11 @@ import hashlib
 import itertools
 import json
 import math
-import multiprocessing
 import numbers
 import os
 import re
 import tomllib
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
@@ -55,6 +54,7 @@ from lmpgran.engines.lammps import plugin, restitution
 from lmpgran.errors import MAX_VALUE_TEXT, CalibrationError, LmpgranError, ParameterError, SweepError, one_line
 from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.rundir import RunDirectory
+from lmpgran.lifecycle.workers import worker_pool
 from lmpgran.model.params import SimulationParams, limit_from_environment, read_input_text
 
 SWEEP_FILE = "sweep.toml"
@@ -349,8 +349,7 @@ def _run_pool(sweep: Sweep, indices: list[int], runs_root: Path, engine: str, wo
                     / "status.json" for i in indices}
     before = {i: _mtime(path) for i, path in status_files.items()}      # runner.run rewrites it on starting
     unstarted = []
-    context = multiprocessing.get_context("spawn")      # no fork of a process that may hold LAMMPS/MPI
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context, max_tasks_per_child=1) as pool:
+    with worker_pool(workers) as pool:
         futures = {pool.submit(_run_point, sweep.points[i].to_dict(), str(runs_root), engine): i for i in indices}
         for future in as_completed(futures):
             index = futures[future]

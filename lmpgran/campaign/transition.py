@@ -37,9 +37,7 @@ from __future__ import annotations
 
 import json
 import math
-import multiprocessing
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -49,6 +47,7 @@ from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, check_min_flat_length
 from lmpgran.campaign import calibrate
 from lmpgran.errors import CalibrationError, ParameterError
 from lmpgran.lifecycle import runner
+from lmpgran.lifecycle.workers import worker_pool
 from lmpgran.model.params import SimulationParams
 
 #: transient and averaged time of every calibration probe [tau] (calibrate's defaults)
@@ -337,8 +336,7 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, t
         if not ok:
             raise ParameterError(name, value, accepted)
     check_measurement(base, **settings)
-    context = multiprocessing.get_context("spawn")        # no fork of a process that may hold LAMMPS/MPI
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context, max_tasks_per_child=1) as pool:
+    with worker_pool(workers) as pool:
         def measure(etas: list[float], known: list[TransitionPoint]) -> list[TransitionPoint]:
             jobs = [(base.to_dict(), e, target_cm, first_gravity(known, e, base.gravity), str(runs_root), settings)
                     for e in etas]

@@ -26,9 +26,7 @@ from __future__ import annotations
 
 import json
 import math
-import multiprocessing
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -39,6 +37,7 @@ from lmpgran.analysis.summary import table_row
 from lmpgran.campaign import calibrate, slurm, sweep
 from lmpgran.engines.lammps import restitution
 from lmpgran.errors import LmpgranError
+from lmpgran.lifecycle.workers import worker_pool
 from lmpgran.model.params import SimulationParams
 from lmpgran.paper import report, solid_transition
 from lmpgran.paper.constants import PAPER_WIDTHS
@@ -310,8 +309,7 @@ def run_calibrations(preset: Preset, root: str | Path, workers: int) -> dict[tup
     """
     directory = preset_dir(preset, root)
     keys = preset.sweep_keys()
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(workers, len(keys)), mp_context=context) as pool:
+    with worker_pool(min(workers, len(keys)), max_tasks_per_child=None) as pool:
         futures = {key: pool.submit(_calibrate_one, preset, *key, str(directory / "calibration")) for key in keys}
         results = {key: future.result() for key, future in futures.items()}
     for (b, eta), result in results.items():

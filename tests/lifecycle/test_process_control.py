@@ -104,3 +104,43 @@ def test_a_second_process_is_refused_while_lammps_lives(tmp_path):
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=30)
+
+
+_POOL = """
+import os, time
+from lmpgran.lifecycle.workers import worker_pool
+
+def sleep_and_tell(path):
+    with open(path, "w") as f:
+        f.write(str(os.getpid()))
+    time.sleep(120)
+
+if __name__ == "__main__":
+    with worker_pool(1) as pool:
+        pool.submit(sleep_and_tell, {path!r}).result()
+"""
+
+
+def test_a_worker_of_a_pool_dies_with_its_parent_even_when_that_is_killed_outright(tmp_path):
+    """kill -9 of the process that made a worker_pool: its worker gets SIGTERM from the kernel and ends."""
+    script, pid_file = tmp_path / "pool.py", tmp_path / "worker.pid"
+    script.write_text(_POOL.format(path=str(pid_file)))
+    parent = subprocess.Popen([sys.executable, str(script)], cwd=tmp_path)
+    deadline = time.time() + 60
+    while not (pid_file.exists() and pid_file.read_text()) and time.time() < deadline:
+        time.sleep(0.05)
+    worker = int(pid_file.read_text())
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.time() + 20
+    while _alive(worker) and time.time() < deadline:
+        time.sleep(0.1)
+    assert not _alive(worker), "the worker outlived its killed parent"
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` is a live (not zombie) process."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except FileNotFoundError:
+        return False
