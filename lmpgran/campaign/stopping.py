@@ -121,9 +121,7 @@ def judge(time, L_net, rule: StoppingRule = StoppingRule()) -> Verdict:
     Decided or not by the rule of the module notes; the caller reports a run whose verdict is
     still undecided at its cap as undecided.
     """
-    from lmpgran.analysis.dimension_state import (
-        classify_state,  # diptest: only where states are judged
-    )
+    from lmpgran.analysis.dimension_state import classify_state   # diptest: only where states are judged
     from lmpgran.analysis.timeseries import integrated_autocorrelation_time
 
     time = np.asarray(time, dtype=float).reshape(-1)
@@ -137,7 +135,9 @@ def judge(time, L_net, rule: StoppingRule = StoppingRule()) -> Verdict:
                  dip_pvalue=math.nan, dwells=(0, 0), mean_dwells=(math.nan, math.nan), fraction_high=math.nan)
     if window < rule.min_time or len(L) < 4 * MIN_BLOCKS:
         return Verdict(UNDECIDED, False, f"window {window:g} tau < min_time {rule.min_time:g} tau", window, **empty)
+
     def state_of(t, x) -> tuple[str, object]:
+        """(classify_state's state, or bistable when the series switches; classify_state's results)."""
         found = classify_state(t, x, significance=rule.significance)
         segmentation = found.segmentation
         if found.state != "bistable" and segmentation is not None and \
