@@ -35,3 +35,21 @@ def test_figure_4a_draws_the_fit_and_the_bracket_of_made_up_search_points():
     assert any(label.startswith("fit: β = 0.50 [") and "(e'b')* = 1.300" in label for label in labels), labels
     assert "b' = 15: (e'b')* in (1.25, 1.35]" in labels
     assert any(label.startswith("paper: h0 |e'b' − 0.282|^0.3") for label in labels)
+
+
+def test_the_phase_diagram_of_a_study_draws_closed_and_open_brackets(tmp_path):
+    """A made-up boundary.json: a resolved bracket, one open above (1D up to the widest width), one open
+    below: all three kinds are drawn and both files written."""
+    import math
+
+    from lmpgran.paper import figures
+
+    def line(b, eb, a_star, note):
+        return {"bed_height": b, "eta": 1.0, "eb": eb, "a_star": a_star, "done": True, "note": note}
+
+    record = {"study": "made-up", "lines": [line(20.0, 0.8, [17.0, 18.0], "resolved"),
+                                            line(30.0, 1.5, [40.0, math.inf], "no 2D or bistable width up to 40 d"),
+                                            line(40.0, 2.5, [0.0, 3.0], "no 1D width down to 3 d")]}
+    paths = figures.boundary_phase_diagram(record, tmp_path / "phase_diagram")
+    assert [p.name for p in paths] == ["phase_diagram.png", "phase_diagram.svg"]
+    assert all(p.stat().st_size > 1000 for p in paths)
