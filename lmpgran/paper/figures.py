@@ -438,6 +438,9 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
     eb = [line["eb"] for line in record["lines"]]
     grid = np.linspace(0.08, 1.2 * max(eb), 200)
     ax.plot(grid, paper_cluster_length(grid), "k--", lw=1, label="a = σ, σ from the paper's Eq. (4)")
+    ends = [v / line["bed_height"] for line in record["lines"] for v in line["a_star"] if 0 < v < math.inf]
+    if ends:              # the brackets, not Eq. (4)'s rise towards e'b' = 0, set the height
+        ax.set_ylim(0.8 * min(ends), 1.25 * max(ends))
     ax.axvline(PAPER_PLATEAU_CRITICAL, color="grey", lw=0.6, ls=":")
     ax.set_xlim(0, 1.2 * max(eb))
     ax.set_xlabel(r"$e'b'$")
