@@ -51,8 +51,10 @@ from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
+from lmpgran.analysis.base import check_setting, is_number
 from lmpgran.campaign import calibrate
 from lmpgran.campaign.stopping import UNDECIDED, StoppingRule, Verdict, judge
+from lmpgran.campaign.sweep import NAME
 from lmpgran.errors import LmpgranError, ParameterError
 from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.rundir import RunDirectory
@@ -124,31 +126,53 @@ class Study:
     rule: StoppingRule = field(default_factory=StoppingRule)
 
     def __post_init__(self):
-        lines = tuple((float(b), float(eta)) for b, eta in self.lines)
-        object.__setattr__(self, "lines", lines)
+        def pair(v, first_ok, second_ok) -> bool:
+            return len(v) == 2 and is_number(v[0]) and is_number(v[1]) and first_ok(v[0]) and second_ok(v[1])
+
+        def whole(low: int):
+            return lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= low
+
+        check_setting("name", self.name, "at most 100 letters, digits and _ . + - (a directory name), starting "
+                      "with a letter or digit", lambda v: isinstance(v, str) and NAME.fullmatch(v))
+        check_setting("lines", self.lines, "a non-empty list of distinct [b, eta] pairs, both > 0",
+                      lambda v: len(v) > 0 and all(pair(x, lambda b: b > 0, lambda eta: eta > 0) for x in v)
+                      and len({tuple(x) for x in v}) == len(v))
+        check_setting("calibration_times", self.calibration_times, "[transient >= 0, averaged > 0] [tau]",
+                      lambda v: pair(v, lambda t: t >= 0, lambda t: t > 0))
+        check_setting("base", self.base, "a table of SimulationParams fields", lambda v: isinstance(v, dict))
+        object.__setattr__(self, "lines", tuple((float(b), float(eta)) for b, eta in self.lines))
         object.__setattr__(self, "calibration_times", tuple(float(t) for t in self.calibration_times))
-        checks = (
-            ("lines", bool(lines) and all(b > 0 and eta > 0 for b, eta in lines) and len(set(lines)) == len(lines),
-             "a non-empty list of distinct [b, eta] pairs, both > 0"),
-            ("first_width", 0 < self.first_width, "a number > 0 [b]"),
-            ("expand", self.expand > 1, "a factor > 1"),
-            ("min_width", 0 < self.min_width < self.max_width, f"0 < min_width < max_width = {self.max_width} [d]"),
-            ("width_step", 0 < self.width_step <= self.min_width, f"in (0, min_width = {self.min_width}] [d]"),
-            ("resolution", self.resolution >= self.width_step, f">= width_step = {self.width_step} [d]"),
-            ("rel_resolution", 0 <= self.rel_resolution < 1, "a fraction in [0, 1)"),
-            ("per_round", isinstance(self.per_round, int) and self.per_round >= 1, "a whole number >= 1"),
-            ("segment_time", self.segment_time > 0, "a number > 0 [tau]"),
-            ("cap_time", self.cap_time >= self.rule.transient_time + self.rule.min_time,
-             f">= the rule's transient_time + min_time = {self.rule.transient_time + self.rule.min_time} [tau]"),
-            ("max_probes", isinstance(self.max_probes, int) and self.max_probes >= 2, "a whole number >= 2"))
-        for name, ok, accepted in checks:
-            if not ok:
-                raise ParameterError(name, getattr(self, name), accepted)
-        for b, eta in lines:                      # every run of the study must be a valid run
+        for name, accepted, ok in (
+                ("narrow_width", "a number > 0 [d]", lambda v: is_number(v) and v > 0),
+                ("cm_ratio", "a number > 0.5 (above the CM of the bed at rest, b/2) [b]",
+                 lambda v: is_number(v) and v > 0.5),
+                ("calibration_tolerance", "a fraction in (0, 1)", lambda v: is_number(v) and 0 < v < 1),
+                ("max_probes", "a whole number >= 2", whole(2)),
+                ("first_width", "a number > 0 [b]", lambda v: is_number(v) and v > 0),
+                ("expand", "a factor > 1", lambda v: is_number(v) and v > 1),
+                ("max_width", "a number > 0 [d]", lambda v: is_number(v) and v > 0),
+                ("min_width", f"0 < min_width < max_width = {self.max_width} [d]",
+                 lambda v: is_number(v) and 0 < v < self.max_width),
+                ("width_step", f"in (0, min_width = {self.min_width}] [d]",
+                 lambda v: is_number(v) and 0 < v <= self.min_width),
+                ("resolution", f">= width_step = {self.width_step} [d]",
+                 lambda v: is_number(v) and v >= self.width_step),
+                ("rel_resolution", "a fraction in [0, 1)", lambda v: is_number(v) and 0 <= v < 1),
+                ("per_round", "a whole number >= 1", whole(1)),
+                ("segment_time", "a number > 0 [tau]", lambda v: is_number(v) and v > 0),
+                ("cap_time", f">= the rule's transient_time + min_time = {self.rule.transient_time + self.rule.min_time}"
+                             " [tau]", lambda v: is_number(v) and v >= self.rule.transient_time + self.rule.min_time)):
+            check_setting(name, getattr(self, name), accepted, ok)
+        for b, eta in self.lines:                 # every run of the study must be a valid run
             if self.narrow_width >= b:
                 raise ParameterError("narrow_width", self.narrow_width, f"a width < b = {b:g} d (the calibration "
                                      "pipe is narrow: a << b)")
             self.point_params(b, eta, 1e-3, self.min_width)
+            probe = self.calibration_base(b, eta, 1e-3)
+            least = calibrate.MIN_SAMPLES * probe.sample_interval
+            if self.calibration_times[1] < least:
+                raise ParameterError("calibration_times", list(self.calibration_times),
+                                     f"an averaged time >= {calibrate.MIN_SAMPLES} sample intervals = {least:g} tau")
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Study:
@@ -157,15 +181,16 @@ class Study:
             data = tomllib.loads(Path(path).read_text())
         except (OSError, tomllib.TOMLDecodeError) as exc:
             raise LmpgranError(f"study file {path}: {exc}") from None
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ParameterError(unknown[0], data[unknown[0]], "one of " + ", ".join(sorted(known)))
         rule = data.pop("rule", {})
-        try:
-            return cls(**data, rule=StoppingRule(**rule))
-        except TypeError as exc:
-            raise LmpgranError(f"study file {path}: {exc}") from None
+        for table, kind in ((data, cls), (rule if isinstance(rule, dict) else {}, StoppingRule)):
+            known = {f.name for f in fields(kind)} - {"rule"}
+            unknown = sorted(set(table) - known)
+            if unknown:
+                raise ParameterError(unknown[0], table[unknown[0]], "one of " + ", ".join(sorted(known)))
+        check_setting("rule", rule, "a [rule] table of StoppingRule settings", lambda v: isinstance(v, dict))
+        if "name" not in data or "lines" not in data:
+            raise LmpgranError(f"study file {path}: 'name' and 'lines' are required")
+        return cls(**data, rule=StoppingRule(**rule))
 
     def point_params(self, b: float, eta: float, gravity: float, width: float) -> SimulationParams:
         """The run of one width of a line, capped at ``cap_time``."""

@@ -41,6 +41,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from lmpgran.analysis.base import check_setting, is_number
 from lmpgran.analysis.timeseries import MIN_BLOCKS, batch_means_error
 from lmpgran.errors import ParameterError
 
@@ -75,19 +76,13 @@ class StoppingRule:
     significance: float = 0.05
 
     def __post_init__(self):
-        for name, ok, accepted in (
-                ("transient_time", _number(self.transient_time) and self.transient_time >= 0, "a number >= 0 [tau]"),
-                ("min_time", _number(self.min_time) and self.min_time > 0, "a number > 0 [tau]"),
-                ("min_dwells", isinstance(self.min_dwells, int) and not isinstance(self.min_dwells, bool)
-                 and self.min_dwells >= 1, "a whole number >= 1"),
-                ("rel_error", _number(self.rel_error) and 0 < self.rel_error < 1, "a fraction in (0, 1)"),
-                ("significance", _number(self.significance) and 0 < self.significance < 1, "a number in (0, 1)")):
-            if not ok:
-                raise ParameterError(name, getattr(self, name), accepted)
-
-
-def _number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        for name, accepted, ok in (
+                ("transient_time", "a number >= 0 [tau]", lambda v: is_number(v) and v >= 0),
+                ("min_time", "a number > 0 [tau]", lambda v: is_number(v) and v > 0),
+                ("min_dwells", "a whole number >= 1", lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 1),
+                ("rel_error", "a fraction in (0, 1)", lambda v: is_number(v) and 0 < v < 1),
+                ("significance", "a number in (0, 1)", lambda v: is_number(v) and 0 < v < 1)):
+            check_setting(name, getattr(self, name), accepted, ok)
 
 
 @dataclass(frozen=True)

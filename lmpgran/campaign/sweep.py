@@ -61,7 +61,8 @@ SWEEP_FILE = "sweep.toml"
 POINTS_FILE = "points.csv"
 SUMMARY_FILE = "sweep_summary.parquet"
 SUMMARY_CSV = "sweep_summary.csv"
-_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}")     # the whole name (fullmatch); a directory name
+#: a sweep's or study's name, matched whole (fullmatch): a directory name
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}")
 #: default most points of one sweep (the paper's full study has ~300, in 18 sweeps)
 DEFAULT_MAX_POINTS = 10_000
 #: environment variable overriding DEFAULT_MAX_POINTS
@@ -152,7 +153,7 @@ class Sweep:
         table.  Its ``text`` is the equivalent sweep file (see :func:`sweep_file_text`).  The
         number of points is checked against :func:`max_points` before any is built.
         """
-        if name is not None and not (isinstance(name, str) and _NAME.fullmatch(name)):
+        if name is not None and not (isinstance(name, str) and NAME.fullmatch(name)):
             raise SweepError(f"{source}: name = {name!r}: expected at most 100 letters, digits and _ . + - "
                              "(no spaces, slashes or line breaks), starting with a letter or digit")
         settings = _calibration_settings(calibration if calibration is not None else {}, source)

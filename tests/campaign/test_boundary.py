@@ -95,9 +95,12 @@ def test_gravity_guess_fits_the_table_and_falls_back_on_the_measured_fit(tmp_pat
     assert calibrate.gravity_guess(None, base, 50.0) == pytest.approx(math.exp(c0) * 1.5 ** c1 * 25.0 ** c2)
 
 
-@pytest.mark.parametrize("field, value", [("lines", []), ("lines", [[30.0, -1.0]]), ("expand", 1.0),
-                                          ("per_round", 0), ("resolution", 0.5), ("narrow_width", 40.0),
-                                          ("cap_time", 100.0)])
+@pytest.mark.parametrize("field, value", [("lines", []), ("lines", [[30.0, -1.0]]), ("lines", [[30.0]]),
+                                          ("lines", "x"), ("expand", 1.0), ("expand", "1.5"), ("per_round", 0),
+                                          ("per_round", 1.5), ("resolution", 0.5), ("narrow_width", 40.0),
+                                          ("cap_time", 100.0), ("cm_ratio", 0.4), ("calibration_tolerance", 2.0),
+                                          ("calibration_times", [1000.0]), ("calibration_times", [1000.0, 1.0]),
+                                          ("base", 3), ("name", "../up"), ("segment_time", float("nan"))])
 def test_bad_study_settings_are_refused(field, value):
     with pytest.raises(ParameterError, match=field):
         Study(**{"name": "bad", "lines": ((30.0, 1.0),), field: value})
@@ -109,9 +112,10 @@ def test_a_study_file_round_trips_and_unknown_names_are_refused(tmp_path):
     path = tmp_path / "study.toml"
     path.write_text(boundary.study_toml(study))
     assert Study.from_toml(path) == study
-    path.write_text(boundary.study_toml(study) .replace("per_round", "per_rounds"))
-    with pytest.raises(ParameterError, match="per_rounds"):
-        Study.from_toml(path)
+    for wrong, name in (("per_round", "per_rounds"), ("min_dwells", "min_dwell")):
+        path.write_text(boundary.study_toml(study).replace(wrong, name))
+        with pytest.raises(ParameterError, match=name):
+            Study.from_toml(path)
 
 
 TINY = Study(name="tiny", lines=((6.0, 2.0),), base={"sample_interval": 0.1, "restart_interval": 10.0},
