@@ -440,11 +440,11 @@ def _run(args, base: dict | None = None) -> int:
         if overrides:
             raise LmpgranError(f"{source} is a run directory: its params.json decides; parameter flags "
                                f"(--{overrides[0].replace('_', '-')}) are refused")
-        _report(runner.run_directory(source, engine=engine, progress=progress, until=getattr(args, "until", None)),
+        _report(runner.run_directory(source, engine=engine, progress=progress, until=args.until),
                 args.plot)
     else:
         _report(runner.run(_params_from_args(args, base), args.runs_root, engine=engine, progress=progress,
-                           until=getattr(args, "until", None)), args.plot)
+                           until=args.until), args.plot)
     return 0
 
 
@@ -684,7 +684,7 @@ def main(argv: list[str] | None = None) -> int:
             from lmpgran.engines.lammps import restitution
             from lmpgran.lifecycle.rundir import RunDirectory
 
-            args.params_file, args.plot = None, True        # the demo draws series.png
+            args.params_file, args.plot, args.until = None, True, None    # the demo draws series.png, runs whole
             for name, *_ in field_docs():
                 setattr(args, name, None)
             _run(args, DEMO_PARAMS)
