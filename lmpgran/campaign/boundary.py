@@ -17,7 +17,14 @@ widths, each **line** (b, eta) of a study is searched:
    the result lists it inside the bracket;
 3. **each width's run** is advanced in segments (``segment_time``) from ``transient_time`` +
    ``min_time`` on and judged after each (:mod:`lmpgran.campaign.stopping`) until its state
-   is decided or its cap ``cap_time`` is reached (undecided: reported, never guessed).
+   is decided or its cap ``cap_time`` is reached (undecided: reported, never guessed);
+4. with ``narrow_runs``, **the narrow pipe** of each line (a = ``narrow_width`` at its g) is run
+   to ``cap_time`` as well: the run whose packing profile gives h and sigma (Figs. 3-4).  It is
+   never stopped early (the stopping rule judges L_net, not h or sigma) and takes no part in
+   the bracket (a search that reaches ``narrow_width`` runs that width apart, as any other).
+
+A line's g is calibrated by the study unless ``given_gravity`` gives it (e.g. calibrated by
+``lmpgran reproduce`` before its search).
 
 The search is a pure function of the runs on disk: a replay reads the cached runs and
 collects what each line needs next (a probe, a segment of a run).  Locally ``workers``
@@ -30,7 +37,7 @@ Layout of ``<root>/<study name>/``::
     study.toml          the study file, copied
     plan.json           the lines, their first g and the cost estimate
     calibrations.csv    the calibrations (lmpgran calibrate's table)
-    runs/               every run (calibration probes under runs/calibration/)
+    runs/               every run (calibration probes under runs/calibration/, narrow pipes under runs/narrow/)
     waves/<n>/          a Slurm wave's tasks.txt, submit.sbatch and logs
     boundary.json       per line: g, e'b', the a* bracket, the state of every width with its verdict
     points.csv          one row per measured width
@@ -103,6 +110,10 @@ class Study:
         Run time added between two judgements; a run's cap (its run_time) [tau].
     rule : StoppingRule
         When a run's state is decided.
+    given_gravity : tuple of (b [d], eta [1/tau], g [d/tau^2])
+        Lines whose g is given: they are not calibrated.
+    narrow_runs : bool
+        Also run each line's narrow pipe to ``cap_time`` (its h and sigma).
     """
 
     name: str
@@ -124,6 +135,8 @@ class Study:
     segment_time: float = 1000.0
     cap_time: float = 11000.0
     rule: StoppingRule = field(default_factory=StoppingRule)
+    given_gravity: tuple[tuple[float, float, float], ...] = ()
+    narrow_runs: bool = False
 
     def __post_init__(self):
         def pair(v, first_ok, second_ok) -> bool:
@@ -141,6 +154,12 @@ class Study:
                       lambda v: pair(v, lambda t: t >= 0, lambda t: t > 0))
         check_setting("base", self.base, "a table of SimulationParams fields", lambda v: isinstance(v, dict))
         object.__setattr__(self, "lines", tuple((float(b), float(eta)) for b, eta in self.lines))
+        check_setting("given_gravity", self.given_gravity, "a list of [b, eta, g > 0] of lines of the study",
+                      lambda v: all(len(x) == 3 and all(is_number(y) for y in x) and x[2] > 0
+                                    and (float(x[0]), float(x[1])) in self.lines for x in v))
+        object.__setattr__(self, "given_gravity", tuple((float(b), float(eta), float(g))
+                                                        for b, eta, g in self.given_gravity))
+        check_setting("narrow_runs", self.narrow_runs, "true or false", lambda v: isinstance(v, bool))
         object.__setattr__(self, "calibration_times", tuple(float(t) for t in self.calibration_times))
         for name, accepted, ok in (
                 ("narrow_width", "a number > 0 [d]", lambda v: is_number(v) and v > 0),
@@ -161,7 +180,7 @@ class Study:
                 ("per_round", "a whole number >= 1", whole(1)),
                 ("segment_time", "a number > 0 [tau]", lambda v: is_number(v) and v > 0),
                 ("cap_time", f">= the rule's transient_time + min_time = {self.rule.transient_time + self.rule.min_time}"
-                             " [tau]", lambda v: is_number(v) and v >= self.rule.transient_time + self.rule.min_time)):
+                             + " [tau]", lambda v: is_number(v) and v >= self.rule.transient_time + self.rule.min_time)):
             check_setting(name, getattr(self, name), accepted, ok)
         for b, eta in self.lines:                 # every run of the study must be a valid run
             if self.narrow_width >= b:
@@ -202,6 +221,10 @@ class Study:
         return SimulationParams.from_mapping({**self.base, "bed_height": b, "eta": eta, "gravity": gravity,
                                               "width": self.narrow_width, "dump_interval": 0.0})
 
+    def gravity_of(self, b: float, eta: float) -> float | None:
+        """The given g of a line [d/tau^2], None if the study calibrates it."""
+        return next((g for b_, eta_, g in self.given_gravity if (b_, eta_) == (b, eta)), None)
+
     def snap(self, width: float) -> float:
         """``width`` [d] on the grid of width_step, inside [min_width, max_width]."""
         return min(self.max_width, max(self.min_width, round(width / self.width_step) * self.width_step))
@@ -216,7 +239,7 @@ class Task:
     params: SimulationParams
     runs_root: str
     until: float | None
-    kind: str                  # "calibration" or "width"
+    kind: str                  # "calibration", "width" or "narrow"
 
 
 class _Pending(Exception):
@@ -255,17 +278,19 @@ class LineResult:
     eta: float
     gravity: float | None
     calibrated: bool
-    widths: tuple[WidthResult, ...]      # by width
+    widths: tuple[WidthResult, ...]      # by width (not the narrow pipe)
     a_star: tuple[float, float]          # widest 1D width, narrowest width not 1D [d] (0 / inf: none)
     done: bool
     note: str                            # how the line ended or why it waits
     pending: tuple[Task, ...] = ()       # what it needs next (empty when done)
-    calibration: calibrate.Calibration | None = None
+    calibration: calibrate.Calibration | None = None     # None: g given, or not yet calibrated
+    narrow: WidthResult | None = None    # the narrow pipe run to its cap (with narrow_runs)
 
     def to_json(self) -> dict:
         record = {name: getattr(self, name) for name in ("bed_height", "eta", "gravity", "calibrated", "a_star",
                                                          "done", "note")}
         return {**record, "widths": [asdict(w) for w in self.widths],
+                "narrow": None if self.narrow is None else asdict(self.narrow),
                 "pending": [{"run_id": t.params.run_id, "kind": t.kind, "until": t.until} for t in self.pending]}
 
 
@@ -284,6 +309,17 @@ def judge_width(study: Study, params: SimulationParams, runs_root: Path) -> Widt
         return WidthResult(params.width, params.run_id, verdict.state, reached * params.time_step,
                            verdict.to_dict(), float(run_dir.manifest()["n_atoms"]) * reached)
     raise _Pending(Task(params, str(runs_root), reached * params.time_step + study.segment_time, "width"))
+
+
+def narrow_result(study: Study, params: SimulationParams, runs_root: Path) -> WidthResult:
+    """The narrow pipe's run once it has reached its cap, with the rule's verdict on its whole
+    series; raise _Pending before."""
+    run_dir = _finished(params, runs_root / "narrow", None, "narrow")
+    series = run_dir.series()
+    verdict = judge(series["time"].to_numpy(), series["L_net"].to_numpy(), study.rule)
+    reached = runner.reached_step(run_dir)
+    return WidthResult(params.width, params.run_id, verdict.state, reached * params.time_step, verdict.to_dict(),
+                       float(run_dir.manifest()["n_atoms"]) * reached)
 
 
 def line_gravity(study: Study, b: float, eta: float, g_start: float, runs_root: Path) -> calibrate.Calibration:
@@ -345,24 +381,38 @@ def next_widths(study: Study, b: float, known: dict[float, str]) -> tuple[list[f
 
 def search_line(study: Study, b: float, eta: float, g_start: float, runs_root: Path) -> LineResult:
     """Replay one line's search over the runs on disk: its result so far and the tasks it needs next."""
-    try:
-        found = line_gravity(study, b, eta, g_start, runs_root)
-    except _Pending as pending:
-        return LineResult(b, eta, None, False, (), (0.0, math.inf), False, "calibrating", (pending.task,))
-    widths: dict[float, WidthResult] = {}
+    found, gravity = None, study.gravity_of(b, eta)
+    if gravity is None:
+        try:
+            found = line_gravity(study, b, eta, g_start, runs_root)
+        except _Pending as pending:
+            return LineResult(b, eta, None, False, (), (0.0, math.inf), False, "calibrating", (pending.task,))
+        gravity = found.gravity
     pending: list[Task] = []
-    while not pending:
+    narrow = None
+    if study.narrow_runs:
+        try:
+            narrow = narrow_result(study, study.point_params(b, eta, gravity, study.narrow_width), runs_root)
+        except _Pending as waiting:
+            pending.append(waiting.task)
+    widths: dict[float, WidthResult] = {}
+    measuring: list[Task] = []
+    while not measuring:
         todo, note = next_widths(study, b, {a: w.state for a, w in widths.items()})
         if not todo:
             break
         for a in todo:
             try:
-                widths[a] = judge_width(study, study.point_params(b, eta, found.gravity, a), runs_root)
+                widths[a] = judge_width(study, study.point_params(b, eta, gravity, a), runs_root)
             except _Pending as waiting:
-                pending.append(waiting.task)
-        note = "measuring " + ", ".join(f"{t.params.width:g}" for t in pending) + " d" if pending else note
-    return LineResult(b, eta, found.gravity, found.converged, tuple(widths[a] for a in sorted(widths)),
-                      bracket({a: w.state for a, w in widths.items()}), not pending, note, tuple(pending), found)
+                measuring.append(waiting.task)
+        note = "measuring " + ", ".join(f"{t.params.width:g}" for t in measuring) + " d" if measuring else note
+    if pending and not measuring:
+        note += f"; the narrow pipe ({study.narrow_width:g} d) runs to its cap"
+    pending += measuring
+    return LineResult(b, eta, gravity, found is None or found.converged, tuple(widths[a] for a in sorted(widths)),
+                      bracket({a: w.state for a, w in widths.items()}), not pending, note, tuple(pending), found,
+                      narrow)
 
 
 def monotonic(line: LineResult) -> bool:
@@ -386,10 +436,11 @@ def line_key(b: float, eta: float) -> str:
 def plan(study: Study, root: str | Path) -> dict:
     """plan.json: each line's first g (fixed once computed) and the estimated cost of the search.
 
-    The estimate: per line, the probes a good first g needs (2) of the narrow pipe, and the
-    widths of a bisection from the first guess to the resolution, each run on average to the
-    middle of [transient_time + min_time, cap_time]; at the throughput measured by the
-    study's runs so far (else ASSUMED_THROUGHPUT) on ``workers`` cores.
+    The estimate: per line, the probes a good first g needs (2) of the narrow pipe (none if g
+    is given), the narrow pipe run to its cap (with ``narrow_runs``), and the widths of a
+    bisection from the first guess to the resolution, each run on average to the middle of
+    [transient_time + min_time, cap_time]; at the throughput measured by the study's runs so
+    far (else ASSUMED_THROUGHPUT) on ``workers`` cores.
     """
     directory = study_dir(study, root)
     path = directory / PLAN_FILE
@@ -398,7 +449,7 @@ def plan(study: Study, root: str | Path) -> dict:
     lines, atom_steps = {}, 0.0
     for b, eta in study.lines:
         key = line_key(b, eta)
-        g_start = stored["lines"].get(key, {}).get("g_start")
+        g_start = study.gravity_of(b, eta) or stored["lines"].get(key, {}).get("g_start")
         if g_start is None:
             g_start = calibrate.gravity_guess(table, study.calibration_base(b, eta, 1e-3), study.cm_ratio * b)
         probe = study.calibration_base(b, eta, g_start)
@@ -406,7 +457,9 @@ def plan(study: Study, root: str | Path) -> dict:
         rounds = 2 + math.ceil(math.log2(max(2.0, a0 * (study.expand - 1) / max(study.resolution,
                                                                                  study.rel_resolution * a0))))
         mean_time = 0.5 * (study.rule.transient_time + study.rule.min_time + study.cap_time)
-        cost = (2 * probe.n_disks * probe.steps(sum(study.calibration_times))
+        probes = 0 if study.gravity_of(b, eta) else 2
+        cost = (probes * probe.n_disks * probe.steps(sum(study.calibration_times))
+                + study.narrow_runs * probe.n_disks * probe.steps(study.cap_time)
                 + rounds * study.point_params(b, eta, g_start, a0).n_disks * probe.steps(mean_time))
         lines[key] = {"bed_height": b, "eta": eta, "g_start": g_start, "first_width": a0,
                       "estimated_widths": rounds, "estimated_atom_steps": cost}
@@ -452,8 +505,9 @@ def progress_text(lines: list[LineResult], running: set[str]) -> str:
     for line in lines:
         g = "calibrating" if line.gravity is None else f"g = {line.gravity:.4g}"
         states = " ".join(f"{w.width:g}:{w.state}" for w in line.widths) or "-"
-        waiting = " ".join(f"{t.params.width:g}{'' if t.params.run_id in running else ' (queued)'}"
-                           for t in line.pending if t.kind == "width")
+        waiting = " ".join(f"{t.params.width:g}{' (narrow pipe)' if t.kind == 'narrow' else ''}"
+                           f"{'' if t.params.run_id in running else ' (queued)'}"
+                           for t in line.pending if t.kind != "calibration")
         low, high = line.a_star
         rows.append(f"  b = {line.bed_height:g}, eta = {line.eta:g}: {g}; a* in [{low:g}, {high:g}); widths "
                     f"{states}" + (f"; running {waiting}" if waiting else "") + f"; {'done: ' if line.done else ''}"
@@ -479,10 +533,10 @@ def write_results(study: Study, directory: Path, lines: list[LineResult]) -> Pat
                                 "eb": inelasticity * line.bed_height / study.base.get("diameter", 1.0)})
     path = directory / RESULT_FILE
     path.write_text(json.dumps(record, indent=2, default=float) + "\n")
-    rows = [{"bed_height": l.bed_height, "eta": l.eta, "gravity": l.gravity, "width": w.width, "state": w.state,
-             "run_time": w.run_time, "run_id": w.run_id, "atom_steps": w.atom_steps,
+    rows = [{"bed_height": l.bed_height, "eta": l.eta, "gravity": l.gravity, "kind": kind, "width": w.width,
+             "state": w.state, "run_time": w.run_time, "run_id": w.run_id, "atom_steps": w.atom_steps,
              **{f"verdict_{k}": (json.dumps(v) if isinstance(v, (list, tuple)) else v) for k, v in w.verdict.items()}}
-            for l in lines for w in l.widths]
+            for l in lines for kind, w in [*(("width", w) for w in l.widths), *([("narrow", l.narrow)] if l.narrow else [])]]
     pd.DataFrame(rows).to_csv(directory / POINTS_FILE, index=False)
     return path
 
@@ -574,7 +628,8 @@ def _run_continuously(look: Callable[[set[str]], list[Task]], workers: int, timi
 
 
 class _Timing:
-    """timing.json: per invocation its wall time, atom-steps by stage (calibration, widths), tasks and waves."""
+    """timing.json: per invocation its wall time, atom-steps by stage (calibration, narrow pipes, widths), tasks
+    and waves."""
 
     def __init__(self, directory: Path, mode: str, workers: int):
         self.directory, self.path = directory, directory / TIMING_FILE
@@ -582,12 +637,13 @@ class _Timing:
         self.waves_before = sum(i.get("waves", 0) for i in self.history["invocations"])
         self.started, self.before = time.perf_counter(), self._spent()
         self.record = {"started": time.strftime("%Y-%m-%d %H:%M:%S"), "mode": mode, "workers": workers,
-                       "tasks": {"calibration": 0, "width": 0}, "waves": 0}
+                       "tasks": {"calibration": 0, "narrow": 0, "width": 0}, "waves": 0}
         self.history["invocations"].append(self.record)
 
     def _spent(self) -> dict[str, float]:
-        calibration = spent_atom_steps(self.directory / "runs" / "calibration")
-        return {"calibration": calibration, "width": spent_atom_steps(self.directory / "runs") - calibration}
+        runs = self.directory / "runs"
+        spent = {kind: spent_atom_steps(runs / kind) for kind in ("calibration", "narrow")}
+        return {**spent, "width": spent_atom_steps(runs) - sum(spent.values())}
 
     def add(self, tasks: list[Task], wave: int | None = None) -> None:
         for task in tasks:

@@ -100,7 +100,9 @@ def test_gravity_guess_fits_the_table_and_falls_back_on_the_measured_fit(tmp_pat
                                           ("per_round", 1.5), ("resolution", 0.5), ("narrow_width", 40.0),
                                           ("cap_time", 100.0), ("cm_ratio", 0.4), ("calibration_tolerance", 2.0),
                                           ("calibration_times", [1000.0]), ("calibration_times", [1000.0, 1.0]),
-                                          ("base", 3), ("name", "../up"), ("segment_time", float("nan"))])
+                                          ("base", 3), ("name", "../up"), ("segment_time", float("nan")),
+                                          ("given_gravity", [[30.0, 2.0, 0.001]]), ("given_gravity", [[30.0, 1.0]]),
+                                          ("given_gravity", [[30.0, 1.0, -0.001]]), ("narrow_runs", "yes")])
 def test_bad_study_settings_are_refused(field, value):
     with pytest.raises(ParameterError, match=field):
         Study(**{"name": "bad", "lines": ((30.0, 1.0),), field: value})
@@ -108,7 +110,7 @@ def test_bad_study_settings_are_refused(field, value):
 
 def test_a_study_file_round_trips_and_unknown_names_are_refused(tmp_path):
     study = Study(name="file", lines=((20.0, 2.8), (30.0, 1.2)), base={"k": 8000.0, "sample_interval": 0.25},
-                  per_round=2, rule=StoppingRule(min_dwells=7))
+                  per_round=2, rule=StoppingRule(min_dwells=7), given_gravity=((30.0, 1.2, 0.0013),), narrow_runs=True)
     path = tmp_path / "study.toml"
     path.write_text(boundary.study_toml(study))
     assert Study.from_toml(path) == study
@@ -153,7 +155,7 @@ def test_a_tiny_study_runs_in_waves_records_its_cost_and_a_rerun_runs_nothing(tm
     again = boundary.run_study(TINY, tmp_path, workers=2, say=lambda text: None)
     assert again[0].a_star == line.a_star
     second = json.loads((directory / "timing.json").read_text())["invocations"][1]
-    assert second["tasks"] == {"calibration": 0, "width": 0} and sum(second["atom_steps"].values()) == 0
+    assert second["tasks"] == {"calibration": 0, "narrow": 0, "width": 0} and sum(second["atom_steps"].values()) == 0
 
 
 @pytest.mark.lammps
@@ -191,3 +193,27 @@ def test_a_study_killed_mid_run_resumes_with_the_same_command(tmp_path):
     result = json.loads((tmp_path / "killed" / "boundary.json").read_text())["lines"][0]
     assert result["done"] and running.path.name in {w["run_id"] for w in result["widths"]}
     assert running.status()["state"] in ("stopped", "complete")     # resumed from its checkpoint, or afresh
+
+
+@pytest.mark.lammps
+def test_a_line_at_a_given_g_is_not_calibrated_and_its_narrow_pipe_runs_to_its_cap(tmp_path):
+    """given_gravity: no probe is run and the line's g is the one given; narrow_runs: the narrow pipe
+    (3 d) runs to cap_time whatever its state, is listed apart from the widths (not in the bracket),
+    and its atom-steps are the timing's narrow stage."""
+    from dataclasses import replace
+
+    study = replace(TINY, name="given", given_gravity=((6.0, 2.0, 0.02),), narrow_runs=True, min_width=4.0)
+    (line,) = boundary.run_study(study, tmp_path, workers=2, say=lambda text: None)
+    directory = tmp_path / "given"
+    assert line.done and line.gravity == 0.02 and line.calibration is None
+    assert not (directory / "runs" / "calibration").exists() and not (directory / "calibrations.csv").exists()
+    assert line.narrow is not None and line.narrow.width == study.narrow_width
+    assert line.narrow.run_time == pytest.approx(study.cap_time)
+    assert study.narrow_width not in {w.width for w in line.widths}
+    points = pd.read_csv(directory / "points.csv")
+    assert list(points.loc[points["kind"] == "narrow", "run_id"]) == [line.narrow.run_id]
+    timing = json.loads((directory / "timing.json").read_text())["invocations"][0]
+    assert timing["tasks"]["calibration"] == 0 and timing["tasks"]["narrow"] == 1
+    assert timing["atom_steps"]["narrow"] == boundary.spent_atom_steps(directory / "runs" / "narrow") > 0
+    record = json.loads((directory / "boundary.json").read_text())["lines"][0]
+    assert record["narrow"]["run_id"] == line.narrow.run_id
