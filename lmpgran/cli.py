@@ -308,18 +308,20 @@ def build_parser() -> argparse.ArgumentParser:
         description="""Reproduce Awazu's paper at one of three scales, into ROOT/<preset>/ (report.md, figures/).
 
 Every preset first locates eta* (where the narrow pipe's solid structure appears) at a = 9 d
-(smoke: 5 d), g calibrated to CM = 2b, then sweeps the widths at 0.5, 0.8, 1.25 and 2 x the
-measured eta* (smoke: 0.5 and 2).
+(smoke: 5 d), g calibrated to CM = 2b, then measures the widths at 0.5, 0.8, 1.25 and 2 x the
+measured eta* (smoke: 0.5 and 2): a grid of widths (smoke, quick) or a search of a* (full).
 
   --smoke   pipeline check, under a minute: b' = 10, two eta, two widths, 120 tau runs
   --quick   about 25 minutes on 2 cores: b' = 15 (half the paper's bed): eta* searched with
             1000 + 8000 tau runs, then 8 widths 5-40 d, 5000 tau runs, g calibrated to CM = 30 d
-  --full    the paper's study (b' = 20, 30, 40; eta* at each; four eta; widths 1-200 d up to 5b';
-            1.1e4 tau runs; CM = 2b): tens of core-hours, for a cluster:
-              lmpgran reproduce --full --export DIR    locate eta* and calibrate g here (hours on
-                                                       2 cores, resumable), then write one Slurm
-                                                       job array per (b, eta) into DIR with
-                                                       DIR/submit_all.sh
+  --full    the paper's study (b' = 20, 30, 40; eta* at each; four eta; CM = 2b; runs capped at
+            1.1e4 tau).  Here (or with --slurm, in waves of job arrays) a* of each (b, eta) is
+            searched to 1 d, each run stopped once its state is decided (lmpgran boundary):
+            hours on 2 cores, see README "The paper's study on 2 cores".  Or the brute-force
+            grid of 22 widths up to 5b' (tens of core-hours), for a cluster:
+              lmpgran reproduce --full --export DIR    locate eta* and calibrate g here, then
+                                                       write one Slurm job array per (b, eta)
+                                                       into DIR with DIR/submit_all.sh
               (copy DIR to the cluster, build the plugin, run DIR/submit_all.sh, copy DIR back)
               lmpgran reproduce --full --collect DIR   read the outputs back, analyse, draw, report
 
@@ -335,6 +337,8 @@ and rewrites the report from the stored analyses without running anything.""")
                         help="figures and report from stored results; nothing is run or analysed")
     action.add_argument("--export", type=Path, metavar="DIR", help="--full: calibrate, then write the job arrays to DIR")
     action.add_argument("--collect", type=Path, metavar="DIR", help="--full: collect DIR's outputs, analyse, report")
+    action.add_argument("--slurm", action="store_true",
+                        help="--full: run the search's tasks as Slurm job arrays, one wave at a time")
     rep.add_argument("--root", type=Path, default=Path("reproduce"), metavar="DIR",
                      help="directory of the preset directories (default reproduce)")
     rep.add_argument("--workers", type=int, default=2, metavar="N",
@@ -342,10 +346,10 @@ and rewrites the report from the stored analyses without running anything.""")
     rep.add_argument("--lmp", default="lmp", metavar="COMMAND", help="--export: LAMMPS executable on the cluster")
     rep.add_argument("--mpi", dest="srun_mpi", default="pmi2", metavar="TYPE",
                      help="--export: srun --mpi type (default pmi2, for MPICH; pmix for Open MPI)")
-    rep.add_argument("--partition", default=None, help="--export: Slurm partition")
+    rep.add_argument("--partition", default=None, help="--export, --slurm: Slurm partition")
     rep.add_argument("--time", dest="time_limit", default="04:00:00", metavar="HH:MM:SS",
-                     help="--export: time limit of each array task (default 04:00:00: the longest run, "
-                          "a' = 200 at b' = 40, takes ~2.5 h at 2e7 atom-steps/s)")
+                     help="--export, --slurm: time limit of each array task (default 04:00:00: the longest "
+                          "grid run, a' = 200 at b' = 40, takes ~2.5 h at 2e7 atom-steps/s)")
     rep.add_argument("--no-progress", action="store_true", help="no progress bars")
 
     _add_sweep_parser(commands)
@@ -505,11 +509,24 @@ def _calibrate(args) -> int:
     return 0 if result.converged else 1
 
 
+def _slurm_waves(args):
+    """With --slurm: the run_wave of a search (its waves as job arrays, --partition and --time
+    checked first); else None."""
+    if not args.slurm:
+        return None
+    import functools
+
+    from lmpgran.campaign import slurm
+
+    slurm.check_settings(partition=args.partition, time_limit=args.time_limit)
+    return functools.partial(slurm.run_wave, partition=args.partition, time_limit=args.time_limit)
+
+
 def _boundary(args) -> int:
     import time
 
     require_extra("analysis")
-    from lmpgran.campaign import boundary, slurm
+    from lmpgran.campaign import boundary
 
     _check_directory_option("--root", args.root)
     _check_option("--workers", args.workers, "a whole number >= 1", lambda v: v >= 1)
@@ -521,13 +538,7 @@ def _boundary(args) -> int:
         print(f"~{record['estimated_atom_steps'] / rate / args.workers / 3600:.2f} h on {args.workers} cores at "
               f"{rate:.3g} atom-steps/s each")
         return 0
-    run_wave = None
-    if args.slurm:
-        slurm.check_settings(partition=args.partition, time_limit=args.time_limit)
-
-        def run_wave(tasks, wave_dir, wave):
-            slurm.run_wave(tasks, wave_dir, wave, partition=args.partition, time_limit=args.time_limit)
-
+    run_wave = _slurm_waves(args)
     lines = boundary.run_study(study, args.root, args.workers, run_wave,
                                say=lambda text: print(f"[{time.strftime('%H:%M:%S')}] {text}", flush=True))
     directory = boundary.study_dir(study, args.root)
@@ -650,14 +661,13 @@ def _reproduce(args) -> int:
     if args.export:                          # before the calibrations that precede the export
         slurm.check_settings(args.lmp, args.srun_mpi, 1, args.partition, args.time_limit)
 
-    if (args.export or args.collect) and args.preset != "full":
-        raise LmpgranError("--export and --collect go with --full (the smaller presets run here)")
-    if args.preset == "full" and not (args.export or args.collect or args.report_only):
-        raise LmpgranError("--full is for a cluster: give --export DIR (then --collect DIR), or --report-only")
+    if (args.export or args.collect or args.slurm) and args.preset != "full":
+        raise LmpgranError("--export, --collect and --slurm go with --full (the smaller presets run here)")
+    run_wave = _slurm_waves(args)
     mode = "report" if args.report_only else "export" if args.export else "collect" if args.collect else "run"
     reproduce.reproduce(reproduce.PRESETS[args.preset], args.root, args.workers, mode, args.export or args.collect,
                         args.lmp, args.srun_mpi, args.partition, args.time_limit,
-                        progress=False if args.no_progress else None)
+                        progress=False if args.no_progress else None, run_wave=run_wave)
     return 0
 
 

@@ -32,7 +32,6 @@ from lmpgran.paper.estimators import (
     eb_of,
     k_for_inelasticity,
     narrowest_point,
-    run_params,
 )
 from lmpgran.paper.formatting import number, plus_minus
 
@@ -70,19 +69,51 @@ CANNOT_SHOW = {
 
 def _timing_section(directory: Path, results: pd.DataFrame) -> str:
     timing = json.loads((directory / "timing.json").read_text()) if (directory / "timing.json").exists() else {}
-    runs = [i for i in timing.get("invocations", []) if i["mode"] in ("run", "collect") and "sweeps" in i["stages"]]
+    runs = [i for i in timing.get("invocations", []) if i["mode"] in ("run", "collect")
+            and {"sweeps", "search"} & set(i["stages"])]
     lines = []
     if runs:
-        last = max(runs, key=lambda i: i["stages"]["sweeps"])
-        stages = ", ".join(f"{k} {v:.0f} s" for k, v in last["stages"].items())
-        lines.append(f"Wall time of the invocation that ran the simulations ({last['started']}, {last['workers']} "
-                     f"workers): **{last.get('total_s', 0) / 60:.1f} min** ({stages}).")
+        total = sum(i.get("total_s", 0) for i in runs)
+        stages = {}
+        for invocation in runs:
+            for name, seconds in invocation["stages"].items():
+                stages[name] = stages.get(name, 0.0) + seconds
+        lines.append(f"Wall time of the {len(runs)} invocation(s) that ran simulations (the last started "
+                     f"{runs[-1]['started']}, {runs[-1]['workers']} workers): **{total / 3600:.2f} h** ("
+                     + ", ".join(f"{k} {v / 60:.1f} min" for k, v in stages.items()) + ").")
     wall = results["wall_time_s"].sum()
-    atom_steps = sum(r["n_atoms"] * run_params(r).n_steps for _, r in results.iterrows() if r["status"] == "complete")
+    atom_steps = float((results["n_atoms"] * results["steps"]).sum())
     if wall > 0:
-        lines.append(f"Sweep points: {atom_steps:.3g} atom-steps in {wall:.0f} core-s of LAMMPS, "
+        lines.append(f"The points' runs: {atom_steps:.3g} atom-steps in {wall:.0f} core-s of LAMMPS, "
                      f"{atom_steps / wall:.3g} atom-steps/s per core on average (run manifests).")
     return " ".join(lines) or "No timing recorded."
+
+
+def _search_section(directory: Path) -> str:
+    """The search of a* of a preset with search settings: per (b, eta) its bracket and its widths' states."""
+    path = directory / "search" / "boundary.json"
+    if not path.exists():
+        return ""
+    record = json.loads(path.read_text())
+    rows = []
+    for line in record["lines"]:
+        low, high = line["a_star"]
+        narrow = line["narrow"]
+        rows.append([f"{line['bed_height']:g}", f"{line['eta']:g}", number(line["eb"]),
+                     f"[{low:g}, {high:g})", f"[{low / line['bed_height']:.3g}, {high / line['bed_height']:.3g})",
+                     line["note"], " ".join(f"{w['width']:g}: {w['state']} ({w['run_time']:.0f} τ)"
+                                                 for w in line["widths"]),
+                     "running" if narrow is None else f"{narrow['state']} ({narrow['run_time']:.0f} τ)"])
+    timing = json.loads((directory / "search" / "timing.json").read_text())
+    spent = ", ".join(f"{k} {v:.3g}" for k, v in timing["atom_steps"].items())
+    return ("Each (b, eta) was searched for a*, the widest pipe whose state is 1D (bracket: widest 1D width, "
+            "narrowest 2D or bistable one), from a first width of 0.9 b' to 1 d or 5 %; each width's run "
+            "stopped once the stopping rule decided its state (at most the run time). The narrow pipe ran to "
+            "the run time for h and σ. Details: `search/boundary.json`, `search/points.csv`.\n\n"
+            + _table(["b [d]", "eta [1/τ]", "e'b'", "a* [d]", "a*/b'", "search", "widths: state (run time)",
+                      "narrow pipe"], rows)
+            + f"\n\nThe search's cost: {timing['total_wall_time_s'] / 3600:.2f} h of wall time over "
+              f"{len(timing['invocations'])} invocation(s); atom-steps {spent}.")
 
 
 def _parameters_section(preset, results: pd.DataFrame) -> str:
@@ -91,8 +122,9 @@ def _parameters_section(preset, results: pd.DataFrame) -> str:
             ["eta", "; ".join(f"b = {b:g}: " + ", ".join(f"{e:g}" for e in preset.etas_for(b)) for b in preset.bed_heights)
              + " 1/τ (" + ", ".join(f"{m:g}" for m in preset.eta_multiples)
              + " × the measured eta*, the geometric middle of its bracket, to 3 significant digits)"],
-            ["widths a", "; ".join(f"b = {b:g}: " + ", ".join(f"{a:g}" for a in sorted(preset.widths_for(b)))
-                                   for b in preset.bed_heights) + " d"],
+            ["widths a", "; ".join(f"b = {b:g}: " + ", ".join(f"{a:g}" for a in sorted(set(results.loc[
+                results["bed_height"] == b, "width"]))) for b in preset.bed_heights) + " d"
+             + (" (those of the search of a*)" if results["search_state"].notna().any() else "")],
             ["k, V, d", f"{preset.k:g} m/τ², 2 d/τ, 1 d; dt = t_c/50"],
             ["run time", f"{preset.run_time:g} τ (transient dropped by MSER-5, at least 10 %)"],
             ["sampling", f"series every {preset.sample_interval:g} τ, profile every {preset.profile_interval:g} τ, "
@@ -100,7 +132,8 @@ def _parameters_section(preset, results: pd.DataFrame) -> str:
             ["g", f"calibrated per (b, eta) at a = {preset.narrow_width:g} d to CM = {preset.cm_ratio:g} b "
                   f"(probes: {preset.calibration_transient:g} τ transient + {preset.calibration_average:g} τ average, "
                   f"tolerance {preset.calibration_tolerance:.0%} or 2 standard errors)"],
-            ["points", f"{preset.n_points()} ({len(results[results['status'] == 'complete'])} complete)"],
+            ["points", f"{len(results)} ({(results['status'] == 'complete').sum()} complete, "
+                       f"{(results['status'] == 'stopped').sum()} stopped by the search once decided)"],
             ["L", "L_net = |Σ x v_y|/N (README, 'Which L')"]]
     return _table(["parameter", "value"], rows)
 
@@ -258,6 +291,7 @@ def write_report(results: pd.DataFrame, preset, directory: str | Path,
         "### Disagreements and untested claims\n\n" + ("\n".join(_md(f"- {c['claim']}: {c['verdict']}. Ours: {c['ours']}.")
                                                                  for c in disagreements) or "None."),
         "## Solid transition\n\n" + _solid_transition_section(preset, measured, found),
+        ("## The search of a*\n\n" + search) if (search := _search_section(directory)) else "",
         "## Figures\n\n" + figure_text,
         "## Restitution: the printed formula and the one used\n\n" + _restitution_section(results, preset),
         "## Which L\n\n" + _which_L_section(results, preset),

@@ -1,17 +1,21 @@
-"""Reproduce the paper: transition -> calibrations -> sweeps -> analyses -> figures -> report, per preset.
+"""Reproduce the paper: transition -> calibrations -> widths -> analyses -> figures -> report, per preset.
 
 A preset fixes the bed heights b, the widths a, the run lengths and how eta* is located; its
 sweep etas are multiples of the eta* it measures first (:mod:`lmpgran.paper.solid_transition`).
+The widths of each (b, eta) are either a grid (``widths``, one sweep per (b, eta)) or, for a
+preset with ``search`` settings, the adaptive search of a* of :mod:`lmpgran.campaign.boundary`
+at the calibrated g, with each narrow pipe run to ``run_time`` for its h and sigma.
 Everything of one preset lives in ``<root>/<preset>/``::
 
     transition/             the eta* searches at the narrow width: runs/, b<b>/transition.json
     transition_results.parquet   one row per measured point of those searches, analysed
     calibration/            probe runs of the g calibrations (ordinary run directories)
     calibrations.csv        g per (eta, b): lmpgran.campaign.calibrate's table
-    sweeps/<name>/          one sweep per (b, eta): the widths at the calibrated g
-    runs/<run id>/          the sweep points, each analysed into analysis/
+    sweeps/<name>/          one sweep per (b, eta): the widths at the calibrated g (a grid)
+    runs/<run id>/          the sweep points, each analysed into analysis/ (a grid)
+    search/                 the search of a* (a preset with search settings): boundary.json, runs/
     preset.json             the preset's values
-    layout.json             where the sweeps are (here, or in an exported Slurm directory)
+    layout.json             where the points are (grid here, grid in an exported Slurm directory, or search)
     results.parquet, .csv   one row per point: parameters, status and its analysis summary
     timing.json             wall time of every stage of every invocation
     figures/                the paper's Figs. 1-7 (PNG and SVG)
@@ -34,7 +38,7 @@ import pandas as pd
 
 from lmpgran.analysis import run_analysis
 from lmpgran.analysis.summary import table_row
-from lmpgran.campaign import calibrate, slurm, sweep
+from lmpgran.campaign import boundary, calibrate, slurm, sweep
 from lmpgran.engines.lammps import restitution
 from lmpgran.errors import LmpgranError
 from lmpgran.lifecycle.workers import worker_pool
@@ -46,6 +50,8 @@ from lmpgran.paper.solid_transition import TransitionSettings
 #: throughput assumed by the cost estimate printed before running [atom-steps/s per core]
 ASSUMED_THROUGHPUT = 2e7
 RESULTS_FILE, TIMING_FILE, LAYOUT_FILE, TABLE_FILE = "results.parquet", "timing.json", "layout.json", "calibrations.csv"
+#: name of a preset's search of a* (its directory under the preset's)
+SEARCH_NAME = "search"
 
 
 @dataclass(frozen=True)
@@ -91,6 +97,10 @@ class Preset:
     sweep_etas : tuple of (b, etas)
         The sweep etas per b [1/tau], set from the measured eta* by :meth:`with_sweep_etas`;
         empty until then.
+    search : dict, optional
+        Settings of :class:`lmpgran.campaign.boundary.Study` (first_width, resolution,
+        segment_time, rule, ...) for the search of a* that replaces the grid of ``widths`` when
+        the preset runs (not when it is exported as job arrays); None: always the grid.
     """
 
     name: str
@@ -115,6 +125,7 @@ class Preset:
     cm_ratio: float = 2.0
     max_width_ratio: float = math.inf
     sweep_etas: tuple[tuple[float, tuple[float, ...]], ...] = ()
+    search: dict | None = None
 
     def target_cm_for(self, bed_height: float) -> float:
         """Calibrated CM_y at ``bed_height`` [d]: ``cm_ratio`` b."""
@@ -172,6 +183,15 @@ class Preset:
                                 sample_interval=self.sample_interval, restart_interval=self.restart_interval)
         return base.replace(gravity=calibrate.gravity_guess(None, base, self.target_cm_for(bed_height)))
 
+    def search_study(self, gravities: dict[tuple[float, float], float]) -> boundary.Study:
+        """The search of a* over every (b, eta) of ``gravities`` at its calibrated g [d/tau^2]: runs
+        capped at ``run_time``, with the sweep points' sampling, and every narrow pipe run to the cap."""
+        base = {"k": self.k, "sample_interval": self.sample_interval, "profile_interval": self.profile_interval,
+                "dump_interval": self.dump_interval, "restart_interval": self.restart_interval}
+        return boundary.Study(name=SEARCH_NAME, lines=tuple(gravities), base=base, narrow_width=self.narrow_width,
+                              cm_ratio=self.cm_ratio, cap_time=self.run_time, narrow_runs=True,
+                              given_gravity=tuple((b, eta, g) for (b, eta), g in gravities.items()), **self.search)
+
     def planned_atom_steps(self) -> float:
         """Atom-steps of all sweep points (calibrations not included) [-]."""
         total = 0.0
@@ -222,6 +242,11 @@ FULL_TRANSITION = TransitionSettings(
     average_time=8000.0, dump_interval=10.0, rel_tolerance=0.1, max_points=10, per_round=2,
     calibration_times=(1000.0, 2000.0), calibration_tolerance=0.05, max_probes=12)
 
+#: the search of a* of the full preset: examples/boundary-paper.toml's settings (first width 0.9 b',
+#: 1 d or 5 %, 1000 tau segments, the default stopping rule: 1000 tau transient, 2000 tau at least)
+FULL_SEARCH = {"first_width": 0.9, "resolution": 1.0, "rel_resolution": 0.05, "segment_time": 1000.0,
+               "min_width": 3.0, "max_width": 200.0}
+
 #: the sweep etas as multiples of the measured eta*: two below, two above the transition
 ETA_MULTIPLES = (0.5, 0.8, 1.25, 2.0)
 
@@ -242,12 +267,13 @@ PRESETS = {
         figure3_bed_height=15.0, figure5_bed_height=15.0),
     "full": Preset(
         name="full", description="the paper's study: b' = 20, 30, 40, eta* located at a = 9 d, four eta around "
-                                 "it, 22 widths up to 5b', 1.1e4 tau runs (tens of core-hours: a cluster)",
+                                 "it, a* of each searched to 1 d with runs stopped once their state is decided "
+                                 "(capped at 1.1e4 tau), or exported as 22 widths up to 5b' for a cluster",
         bed_heights=(20.0, 30.0, 40.0), eta_multiples=ETA_MULTIPLES, transition=FULL_TRANSITION,
         widths=PAPER_WIDTHS, narrow_width=9.0, calibration_transient=1000.0, calibration_average=2000.0,
         calibration_tolerance=0.02, max_probes=12, run_time=11000.0, sample_interval=0.25,
         profile_interval=5.0, restart_interval=500.0, dump_interval=50.0, figure3_bed_height=30.0, figure5_bed_height=20.0,
-        max_width_ratio=5.0),
+        max_width_ratio=5.0, search=FULL_SEARCH),
 }
 
 
@@ -355,12 +381,46 @@ def run_sweeps(preset: Preset, root: str | Path, gravities: dict, workers: int, 
         _say(f"sweep {swept.name}: {counts}")
 
 
-def _locations(preset: Preset, root: str | Path) -> dict[tuple[float, float], tuple[Path, Path]]:
-    """(sweep directory, runs root) per (b, eta), local or exported as layout.json says."""
+# ----- the search of a* --------------------------------------------------------------------
+
+def run_search(preset: Preset, root: str | Path, gravities: dict, workers: int,
+               run_wave=None) -> list[boundary.LineResult]:
+    """Search a* of every (b, eta) at its g [d/tau^2] (:func:`lmpgran.campaign.boundary.run_study`):
+    locally on ``workers`` cores, or in Slurm waves with ``run_wave``."""
+    directory = preset_dir(preset, root)
+    _write_json(directory / LAYOUT_FILE, {"mode": "search"})
+    return boundary.run_study(preset.search_study(gravities), directory, workers, run_wave, say=_say)
+
+
+def _layout(preset: Preset, root: str | Path) -> dict:
     directory = preset_dir(preset, root)
     layout = _read_json(directory / LAYOUT_FILE, None)
     if layout is None:
-        raise LmpgranError(f"{directory} holds no sweeps yet (no {LAYOUT_FILE}): run the preset first")
+        raise LmpgranError(f"{directory} holds no sweeps or search yet (no {LAYOUT_FILE}): run the preset first")
+    return layout
+
+
+def _search_points(preset: Preset, root: str | Path, gravities: dict) -> list[tuple[SimulationParams, Path, str, str]]:
+    """(params, run directory, status, the search's state) of every run of the search: per (b, eta)
+    its narrow pipe, then its widths."""
+    study = preset.search_study(gravities)
+    runs = boundary.study_dir(study, preset_dir(preset, root)) / "runs"
+    points = []
+    for line in boundary.replay(study, preset_dir(preset, root)):
+        for kind, result in [("narrow", line.narrow), *(("width", w) for w in line.widths)]:
+            if result is None:
+                continue
+            path = runs / "narrow" / result.run_id if kind == "narrow" else runs / result.run_id
+            status = json.loads((path / "status.json").read_text())["state"]
+            params = study.point_params(line.bed_height, line.eta, line.gravity, result.width)
+            points.append((params, path, status, result.state))
+    return points
+
+
+def _locations(preset: Preset, root: str | Path) -> dict[tuple[float, float], tuple[Path, Path]]:
+    """(sweep directory, runs root) per (b, eta) of a grid, local or exported as layout.json says."""
+    directory = preset_dir(preset, root)
+    layout = _layout(preset, root)
     keys = preset.sweep_keys()
     if layout["mode"] == "local":
         return {k: (directory / "sweeps" / preset.sweep_name(*k), directory / "runs") for k in keys}
@@ -401,39 +461,52 @@ def collect_full(preset: Preset, root: str | Path, collect_dir: str | Path) -> N
 
 # ----- results -----------------------------------------------------------------------------
 
-def collect_results(preset: Preset, root: str | Path, analyse: bool = True) -> pd.DataFrame:
-    """One row per point: b, eta, a, g, run_id, run_path, status, analysis fields (also results.parquet).
-
-    Each run's analysis is the default one with e' measured in LAMMPS (cached per k, eta, dt, d).
-    With ``analyse``, complete runs without an up-to-date analysis are analysed
-    (:func:`lmpgran.analysis.run_analysis.load_or_analyze`); otherwise only stored summaries are read.
-    The analysis columns are those of :func:`lmpgran.analysis.summary.table_row`.
-    """
-    directory = preset_dir(preset, root)
-    gravities = stored_gravities(preset, root)
-    rows = []
+def _grid_points(preset: Preset, root: str | Path, gravities: dict) -> list[tuple[SimulationParams, Path, str, None]]:
+    """(params, run directory, status, None) of every point of the grid's sweeps."""
+    points = []
     for (b, eta), (sweep_dir, runs_root) in _locations(preset, root).items():
         summary_file = sweep_dir / sweep.SUMMARY_FILE
         status = (pd.read_parquet(summary_file).set_index("run_id")["status"].to_dict()
                   if summary_file.exists() else {})
-        for params in preset.sweep_at(b, eta, gravities[(b, eta)]).points:
-            run_path = runs_root / params.run_id
-            row = {"bed_height": b, "eta": eta, "width": params.width, "gravity": params.gravity,
-                   "run_id": params.run_id, "run_path": str(run_path.absolute()),
-                   "status": status.get(params.run_id, "missing"), "n_atoms": params.n_columns * params.n_rows,
-                   "inelasticity_closed_form": params.inelasticity, "analysis_error": None}
-            summary = None
-            if row["status"] == "complete":
-                try:
-                    settings = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(params))
-                    summary = (run_analysis.load_or_analyze(run_path, settings) if analyse
-                               else run_analysis.stored_summary(run_path, settings))
-                except (LmpgranError, ValueError) as exc:
-                    row["analysis_error"] = str(exc)
-            row.update(table_row(summary))
-            manifest = run_path / "manifest.json"
-            row["wall_time_s"] = json.loads(manifest.read_text())["wall_time_s"] if manifest.exists() else math.nan
-            rows.append(row)
+        points += [(params, runs_root / params.run_id, status.get(params.run_id, "missing"), None)
+                   for params in preset.sweep_at(b, eta, gravities[(b, eta)]).points]
+    return points
+
+
+def collect_results(preset: Preset, root: str | Path, analyse: bool = True) -> pd.DataFrame:
+    """One row per point: b, eta, a, g, run_id, run_path, status, the search's state (``search_state``,
+    empty for a grid), analysis fields (also results.parquet).
+
+    The points are the grid's sweep points, or the search's runs (each narrow pipe and every
+    width measured).  Each run's analysis is the default one with e' measured in LAMMPS (cached
+    per k, eta, dt, d), over the run as far as it went (a search's width run stops once its
+    state is decided).  With ``analyse``, complete or stopped runs without an up-to-date
+    analysis are analysed (:func:`lmpgran.analysis.run_analysis.load_or_analyze`); otherwise
+    only stored summaries are read.  The analysis columns are those of
+    :func:`lmpgran.analysis.summary.table_row`.
+    """
+    directory = preset_dir(preset, root)
+    gravities = stored_gravities(preset, root)
+    searched = _layout(preset, root)["mode"] == "search"
+    rows = []
+    for params, run_path, status, search_state in (_search_points if searched else _grid_points)(preset, root, gravities):
+        row = {"bed_height": params.bed_height, "eta": params.eta, "width": params.width, "gravity": params.gravity,
+               "run_id": params.run_id, "run_path": str(run_path.absolute()),
+               "status": status, "search_state": search_state, "n_atoms": params.n_columns * params.n_rows,
+               "inelasticity_closed_form": params.inelasticity, "analysis_error": None}
+        summary = None
+        if row["status"] in ("complete", "stopped"):
+            try:
+                settings = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(params))
+                summary = (run_analysis.load_or_analyze(run_path, settings) if analyse
+                           else run_analysis.stored_summary(run_path, settings))
+            except (LmpgranError, ValueError) as exc:
+                row["analysis_error"] = str(exc)
+        row.update(table_row(summary))
+        manifest = _read_json(run_path / "manifest.json", None)
+        row["wall_time_s"] = manifest["wall_time_s"] if manifest else math.nan
+        row["steps"] = sum(s["steps"] for s in manifest["segments"]) if manifest else 0     # integrated so far
+        rows.append(row)
     frame = pd.DataFrame(rows)
     frame.to_parquet(directory / RESULTS_FILE, index=False)
     frame.to_csv(directory / RESULTS_FILE.replace(".parquet", ".csv"), index=False)
@@ -458,13 +531,14 @@ def run_transition_stage(preset: Preset, root: str | Path, workers: int) -> None
 def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, mode: str = "run",
               cluster_dir: str | Path | None = None, lmp_command: str = "lmp", srun_mpi: str | None = "pmi2",
               partition: str | None = None, time_limit: str | None = "04:00:00",
-              progress: bool | None = None) -> Path:
+              progress: bool | None = None, run_wave=None) -> Path:
     """Run one preset's stages and write its report; returns the report's path (or the export directory).
 
     Parameters
     ----------
     mode : str
-        "run": locate eta*, calibrate, run the sweeps here, analyse, draw, report.  "report":
+        "run": locate eta*, calibrate, run the sweeps (or the search of a*, for a preset with
+        search settings) here, analyse, draw, report.  "report":
         figures and report from stored results only (nothing is run or analysed).  "export":
         locate eta* and calibrate here, then write the Slurm job arrays to ``cluster_dir``.
         "collect": read ``cluster_dir``'s outputs back, analyse, draw, report.
@@ -474,6 +548,9 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
         For "export": as for ``lmpgran sweep export``.
     progress : bool, optional
         Progress bars of the sweeps (default: only on a terminal).
+    run_wave : callable, optional
+        For "run" with a search: run its tasks in waves through this
+        (:func:`lmpgran.campaign.slurm.run_wave`) instead of on ``workers`` local cores.
     """
     directory = preset_dir(preset, root)
     directory.mkdir(parents=True, exist_ok=True)
@@ -487,11 +564,13 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
     preset = preset.with_sweep_etas(solid_transition.stored_searches(preset, directory))
     _write_json(directory / "preset.json", asdict(preset))
     if mode in ("run", "export"):
-        _say(f"preset {preset.name}: sweep etas " + "; ".join(
-            f"b = {b:g}: " + ", ".join(f"{e:g}" for e in preset.etas_for(b)) for b in preset.bed_heights)
-             + f"; {preset.n_points()} points, {preset.planned_atom_steps():.3g} atom-steps "
-             f"(~{preset.planned_atom_steps() / ASSUMED_THROUGHPUT / workers / 60:.0f} min on {workers} cores at "
-             f"{ASSUMED_THROUGHPUT:.0e} atom-steps/s each), plus calibrations")
+        searched = preset.search is not None and mode == "run"
+        etas = "; ".join(f"b = {b:g}: " + ", ".join(f"{e:g}" for e in preset.etas_for(b)) for b in preset.bed_heights)
+        _say(f"preset {preset.name}: sweep etas {etas}; " + (
+            "a* of each searched (the search prints its plan after the calibrations)" if searched else
+            f"{preset.n_points()} points, {preset.planned_atom_steps():.3g} atom-steps "
+            f"(~{preset.planned_atom_steps() / ASSUMED_THROUGHPUT / workers / 60:.0f} min on {workers} cores at "
+            f"{ASSUMED_THROUGHPUT:.0e} atom-steps/s each), plus calibrations"))
         started = time.perf_counter()
         gravities = run_calibrations(preset, root, workers)
         timer.stage("calibrations", time.perf_counter() - started)
@@ -501,8 +580,12 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
                  f"lmpgran reproduce --{preset.name} --collect {path}")
             return path
         started = time.perf_counter()
-        run_sweeps(preset, root, gravities, workers, progress)
-        timer.stage("sweeps", time.perf_counter() - started)
+        if searched:
+            run_search(preset, root, gravities, workers, run_wave)
+            timer.stage("search", time.perf_counter() - started)
+        else:
+            run_sweeps(preset, root, gravities, workers, progress)
+            timer.stage("sweeps", time.perf_counter() - started)
     elif mode == "collect":
         started = time.perf_counter()
         collect_full(preset, root, cluster_dir)

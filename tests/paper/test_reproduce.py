@@ -11,6 +11,7 @@ import pytest
 
 from lmpgran import cli
 from lmpgran.campaign import calibrate, sweep
+from lmpgran.campaign.stopping import StoppingRule
 from lmpgran.errors import LmpgranError
 from lmpgran.paper import claims, figures, report, reproduce, solid_transition
 
@@ -164,8 +165,48 @@ def test_export_writes_one_job_array_per_sweep_and_collect_reads_them_back(tmp_p
 
 def test_commands_refuse_cluster_options_out_of_place(capsys):
     assert cli.main(["reproduce", "--quick", "--export", "x"]) == 2
-    assert cli.main(["reproduce", "--full"]) == 2
-    assert "--export DIR" in capsys.readouterr().err
+    assert cli.main(["reproduce", "--smoke", "--slurm"]) == 2
+    assert "go with --full" in capsys.readouterr().err
+
+
+#: the smoke preset with a search of a* instead of its grid: b' = 10, first width 9 d, widths 6-20 d,
+#: runs judged from 60 tau on (20 tau transient), 20 tau segments, capped at the 120 tau run time
+SMOKE_SEARCH = replace(SMOKE, name="smoke-search", search={
+    "first_width": 0.9, "min_width": 6.0, "max_width": 20.0, "segment_time": 20.0,
+    "rule": StoppingRule(transient_time=20.0, min_time=40.0, rel_error=0.5)})
+
+
+def test_a_preset_with_a_search_measures_its_widths_by_the_search(smoke, tmp_path):
+    """The smoke preset's eta* and calibrations (copied: same settings, same run ids), then the search
+    of a* per (b, eta) in place of the grid: the results are the search's runs (its narrow pipe, run
+    to the end, and the widths it measured, with the search's states), the report has the brackets of
+    boundary.json, every figure is drawn, and a rerun starts no run."""
+    import shutil
+
+    directory = tmp_path / SMOKE_SEARCH.name
+    for name in ("transition", "calibration", reproduce.TABLE_FILE):
+        copy = shutil.copytree if (smoke[0] / name).is_dir() else shutil.copy
+        copy(smoke[0] / name, directory / name)
+    reproduce.reproduce(SMOKE_SEARCH, tmp_path, workers=2, progress=False)
+    results = pd.read_parquet(directory / reproduce.RESULTS_FILE)
+    record = json.loads((directory / "search" / "boundary.json").read_text())
+    assert len(record["lines"]) == 2                    # 0.5 and 2 x eta*
+    for line in record["lines"]:
+        rows = results[(results["bed_height"] == line["bed_height"]) & (results["eta"] == line["eta"])]
+        narrow = rows[rows["width"] == SMOKE.narrow_width]
+        assert list(narrow["run_id"]) == [line["narrow"]["run_id"]] and list(narrow["status"]) == ["complete"]
+        widths = rows[rows["width"] != SMOKE.narrow_width].sort_values("width")
+        assert widths["width"].tolist() == [w["width"] for w in line["widths"]]
+        assert widths["search_state"].tolist() == [w["state"] for w in line["widths"]]
+        assert set(widths["status"]) <= {"stopped", "complete"} and rows["analysis_dir"].notna().all()
+        low, high = line["a_star"]
+        assert f"| {line['bed_height']:g} | {line['eta']:g} | " in (text := (directory / "report.md").read_text())
+        assert f"[{low:g}, {high:g})" in text.split("## The search of a*")[1]
+    for name in figures.FIGURES:
+        assert (directory / "figures" / f"{name}.png").stat().st_size > 0
+    before = _status_mtimes(directory)
+    reproduce.reproduce(SMOKE_SEARCH, tmp_path, workers=2, progress=False)
+    assert _status_mtimes(directory) == before
 
 
 def test_presets_match_the_documented_plans():
