@@ -9,6 +9,11 @@ B (lmp):     the in.lammps and bed.data that A just wrote, copied to a fresh dir
    the wheel's LAMMPS binary itself (``lammps_env.lmp_binary()``, not its Python wrapper ``lmp``):
    ``lmp -in in.lammps -log none -screen none -nocite``.
 
+A runs with Python's bytecode cache on, as after any ``pip install`` (pip byte-compiles the
+package): PYTHONDONTWRITEBYTECODE is removed from its environment, and the untimed first run
+writes the cache of an editable install.  With the variable set (this sandbox sets it) every
+run compiled lmpgran's ~28 modules from source, 0.05-0.1 s of each run.
+
 Both are timed by the wall clock around the subprocess, alternating (A B A B ...) after one
 untimed pair (plugin build, disk cache).  Printed: per pair the wall and CPU times (children's
 rusage) and whether A and B wrote byte-identical series.dat (they integrate the same
@@ -24,6 +29,7 @@ Run: .venv/bin/python bench/bench_run_overhead.py [--pairs 7] [--run-time 300] [
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import shutil
 import statistics
@@ -40,6 +46,8 @@ from lmpgran.engines.lammps import lammps_env
 TARGET_RATIO = 1.1
 TARGET_OVERHEAD = 0.3       # [s]
 TARGET_VERSION_RATIO = 10.0
+#: the environment of lmpgran's processes: Python's bytecode cache on, as in an ordinary install
+CACHED_BYTECODE = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 #: the demo's pipe and bed (lmpgran.cli.DEMO_PARAMS) with the default sampling
 CASE = ["--width", "9", "--bed-height", "30", "--eta", "1", "--gravity", "0.004"]
 
@@ -59,7 +67,7 @@ def run_lmpgran(run_time: float, scratch: Path) -> tuple[float, float, Path]:
     runs_root = Path(tempfile.mkdtemp(prefix="lmpgran-", dir=scratch))
     lmpgran = str(Path(sys.executable).with_name("lmpgran"))
     wall, cpu = timed([lmpgran, "run", *CASE, "--run-time", f"{run_time:g}", "--runs-root", str(runs_root),
-                       "--no-progress"])
+                       "--no-progress"], env=CACHED_BYTECODE)
     (run_dir,) = runs_root.iterdir()
     return wall, cpu, run_dir
 
@@ -79,11 +87,11 @@ def startup(rounds: int) -> None:
     commands = {"python -c pass": [sys.executable, "-c", "pass"],
                 "lmpgran --version": [str(Path(sys.executable).with_name("lmpgran")), "--version"]}
     for command in commands.values():
-        timed(command)                                  # untimed: disk cache
+        timed(command, env=CACHED_BYTECODE)             # untimed: disk cache, bytecode cache
     times = {label: [] for label in commands}
     for _ in range(rounds):
         for label, command in commands.items():
-            times[label].append(timed(command)[0])
+            times[label].append(timed(command, env=CACHED_BYTECODE)[0])
     for label, samples in times.items():
         print(f"{label:18s} median {statistics.median(samples):.3f} s (min {min(samples):.3f}, "
               f"max {max(samples):.3f}; {rounds} rounds)")

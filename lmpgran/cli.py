@@ -404,7 +404,7 @@ def _report(result, plot: bool) -> None:
     elif result.end_step < run_dir.params().n_steps:
         print(f"run {run_dir.path} stopped at step {result.end_step} of {run_dir.params().n_steps} as asked; "
               "running it again without --until continues it")
-    series = run_dir.series_columns()
+    series = run_dir.series_columns(cache=False)
     late = series["time"] >= series["time"][-1] / 2
     manifest = run_dir.manifest()
     figure = run_dir / "series.png"
@@ -424,11 +424,14 @@ def _report(result, plot: bool) -> None:
     print(f"  second half: <CM_y> = {series['cm_y'][late].mean():.2f} d, <L> = {series['L'][late].mean():.3f} "
           f"d^2/tau, bottom resets = {int(series['resets'][-1])}")
     plotted = f" (plot: {figure})" if plot else ""
-    print(f"  series: {run_dir / 'series.parquet'}{plotted}")
+    print(f"  series: {run_dir / 'series.dat'}{plotted}")
     print(f"  deck: {run_dir / deck.DECK_NAME}; log: {run_dir / 'log.lammps'}")
 
 
 def _run(args, base: dict | None = None) -> int:
+    from lmpgran.engines.lammps.process import one_core_environment
+
+    one_core_environment()                  # before numpy is imported
     from lmpgran.lifecycle import runner
 
     _check_directory_option("--runs-root", args.runs_root)

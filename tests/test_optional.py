@@ -25,8 +25,6 @@ OPTIONAL = ("matplotlib", "MDAnalysis", "diptest", "freud")
 #: dependencies that only the analyses and the readers of results need (~0.3 s each to import)
 HEAVY = (*OPTIONAL, "scipy", "pandas", "pyarrow")
 #: the run path's pyarrow: imported for the Parquet export at the end of a run, never pandas with it
-HEAVY_BUT_PYARROW = tuple(package for package in HEAVY if package != "pyarrow")
-
 
 def run_python(code: str, cwd, blocked: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
     """Run ``code`` in a fresh interpreter with the packages ``blocked`` made unimportable."""
@@ -58,17 +56,15 @@ def test_runs_and_the_command_import_no_heavy_dependency(code, absent, tmp_path)
 
 @pytest.mark.lammps
 def test_a_run_of_the_command_imports_neither_pandas_nor_scipy_nor_matplotlib(tmp_path):
-    # the whole of `lmpgran run` (in-process LAMMPS, all four Parquet exports, the report), 9 disks for 1 tau
+    # the whole of `lmpgran run` (in-process LAMMPS, the report; no Parquet cache), 9 disks for 1 tau
     code = f"""
         from lmpgran.cli import main
         assert main(["run", "--width", "3", "--bed-height", "3", "--run-time", "1", "--structure-interval", "0.5",
                      "--runs-root", {str(tmp_path / "runs")!r}, "--no-progress"]) == 0
         """
-    assert modules_after(code, tmp_path, (*HEAVY_BUT_PYARROW, "tqdm")) == []      # no bar drawn: no tqdm either
+    assert modules_after(code, tmp_path, (*HEAVY, "tqdm")) == []       # no bar drawn: no tqdm either
     (run_dir,) = (tmp_path / "runs").iterdir()
-    assert {p.name for p in run_dir.glob("*.parquet")} == {"series.parquet", "profile.parquet", "structure.parquet",
-                                                           "solid_profile.parquet"}
-    assert not (run_dir / "series.png").exists()
+    assert not list(run_dir.glob("*.parquet")) and not (run_dir / "series.png").exists()
 
 
 def test_require_names_the_extra(monkeypatch):
@@ -149,4 +145,4 @@ def test_run_without_the_plot_extra_completes_and_says_why_there_is_no_plot(tmp_
     assert "already complete" in plotted.stdout
     assert "plot: not drawn: matplotlib is not installed; it comes with the optional extra 'plot'" in plotted.stdout
     (run_dir,) = (tmp_path / "runs").iterdir()
-    assert (run_dir / "series.parquet").exists() and not (run_dir / "series.png").exists()
+    assert (run_dir / "series.dat").exists() and not (run_dir / "series.png").exists()

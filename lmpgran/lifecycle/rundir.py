@@ -7,10 +7,11 @@ Layout of ``runs/<run id>/``::
     in.lammps          the deck; in.resume.lammps when a run was resumed
     log.lammps         LAMMPS log (log.resume-<step>.lammps for lmp resumes)
     series.dat         in-situ series as LAMMPS writes it (step L L_net cm_y ke resets)
-    series.parquet     the same with a time column, written when the run ends
-    profile.dat        in-situ centre counts per row of d x d cells (profile.parquet at the end)
-    structure.dat      in-situ solid structure, if structure_interval > 0 (structure.parquet at the end)
-    solid_profile.dat  in-situ centres and solid centres per row (solid_profile.parquet at the end)
+    series.parquet     the same with a time column: a cache, written by the first reader of a
+                       finished run (see below)
+    profile.dat        in-situ centre counts per row of d x d cells (profile.parquet: its cache)
+    structure.dat      in-situ solid structure, if structure_interval > 0 (structure.parquet: its cache)
+    solid_profile.dat  in-situ centres and solid centres per row (solid_profile.parquet: its cache)
     dump.lammpstrj     trajectory, if dumps were asked for
     restart.<step>.bin restart files (restart.<step>.npz: reference engine); a complete run keeps
                        the latest, at the last multiple of restart_interval
@@ -20,6 +21,12 @@ Layout of ``runs/<run id>/``::
 The id is a hash of the canonical parameters, so the same parameters always
 map to the same directory; runs of the NumPy reference engine go to
 ``<run id>-reference`` with the same layout (no deck or log).
+
+The in-situ text files are the record.  The Parquet tables are caches of them, written by the
+first reader of a stopped or complete run (:meth:`RunDirectory.series` and the like) and read
+instead of the text while they are newer than it: a run itself does not write them, so it
+neither imports pyarrow nor spends its end on tables no one may read (a study reads each of its
+runs in the parent process, which writes them).
 """
 
 from __future__ import annotations
@@ -48,8 +55,8 @@ _RESTART = re.compile(r"restart\.(\d+)\.(bin|npz)")
 #: the in-situ text files a resume cuts back and appends to
 INSITU_TEXT_FILES = ("series.dat", "profile.dat", "structure.dat", "solid_profile.dat")
 
-#: the in-situ tables written as <name>.parquet when a run ends or stops
-EXPORTED_TABLES = ("series", "profile", "structure", "solid_profile")
+#: the in-situ tables cached as <name>.parquet by their first reader
+CACHED_TABLES = ("series", "profile", "structure", "solid_profile")
 #: the states status.json may hold
 STATES = ("running", "interrupted", "failed", "stopped", "complete")
 #: a directory named like a run: run id, then an engine suffix
@@ -257,32 +264,36 @@ class RunDirectory:
 
     # ----- results ---------------------------------------------------------
     def series(self) -> pd.DataFrame:
-        """The in-situ series (step, time, L, cm_y, ke, resets): Parquet if written, else the raw file."""
+        """The in-situ series (step, time, L, cm_y, ke, resets), from its Parquet cache or the raw file."""
         return _frame(self.series_columns())
 
-    def series_columns(self) -> insitu.Columns:
-        """:meth:`series` as NumPy columns, read without pandas (``lmpgran run``'s report)."""
+    def series_columns(self, cache: bool = True) -> insitu.Columns:
+        """:meth:`series` as NumPy columns, read without pandas; with ``cache`` False the Parquet
+        cache is not written (``lmpgran run``'s report: a run does not import pyarrow)."""
         return self._columns("series.parquet",
-                             lambda: insitu.series_columns(self / "series.dat", self.params().time_step))
+                             lambda: insitu.series_columns(self / "series.dat", self.params().time_step), cache)
 
     def profile(self) -> pd.DataFrame:
-        """The in-situ row profile (step, y, count, vy): Parquet if written, else the raw file."""
+        """The in-situ row profile (step, y, count, vy), from its Parquet cache or the raw file."""
         return _frame(self._columns("profile.parquet", lambda: insitu.profile_columns(self / "profile.dat")))
 
     def structure(self) -> pd.DataFrame:
-        """The in-situ solid structure (step, n_solid, largest_cluster, mean_psi6): Parquet if written, else the raw file."""
+        """The in-situ solid structure (step, n_solid, largest_cluster, mean_psi6), from its Parquet cache or the raw file."""
         return _frame(self._columns("structure.parquet", lambda: insitu.structure_columns(self / "structure.dat")))
 
     def solid_profile(self) -> pd.DataFrame:
-        """The in-situ solid row profile (step, y, count, solid): Parquet if written, else the raw file."""
+        """The in-situ solid row profile (step, y, count, solid), from its Parquet cache or the raw file."""
         return _frame(self._columns("solid_profile.parquet",
                                     lambda: insitu.solid_profile_columns(self / "solid_profile.dat")))
 
-    def _columns(self, parquet_name: str, read_text) -> insitu.Columns:
-        """The Parquet table if written, else the raw in-situ file, each read through a checked path."""
+    def _columns(self, parquet_name: str, read_text, cache: bool = True) -> insitu.Columns:
+        """The Parquet cache if it is newer than the raw in-situ file, else the raw file (then, with
+        ``cache``, cached when the run is finished: :meth:`_cache`), each read through a checked path."""
         parquet = self / parquet_name
+        text = parquet.with_suffix(".dat")
+        fresh = parquet.exists() and (not text.exists() or parquet.stat().st_mtime_ns >= text.stat().st_mtime_ns)
         try:
-            columns = _read_parquet_columns(parquet) if parquet.exists() else read_text()
+            columns = _read_parquet_columns(parquet) if fresh else read_text()
         except FileNotFoundError as exc:
             raise RunDirectoryError(f"{self.path}: no {Path(exc.filename).name} (the run has not written any "
                                     "samples yet)") from None
@@ -291,23 +302,29 @@ class RunDirectory:
                                     "the Parquet file to fall back on the raw in-situ file") from None
         if not columns or len(next(iter(columns.values()))) == 0:
             raise RunDirectoryError(f"{self.path}: {parquet_name.split('.')[0]} holds no samples yet")
+        if cache and not fresh:
+            self._cache(columns, parquet)
         return columns
 
-    def remove_exports(self) -> None:
-        """Delete the Parquet exports (a stopped run that goes on rewrites them at its new end)."""
-        for name in EXPORTED_TABLES:
+    def _cache(self, columns: insitu.Columns, parquet: Path) -> None:
+        """Write ``columns`` as the Parquet cache ``parquet`` if the run is stopped or complete and no
+        process holds its lock; written beside it and renamed, and skipped where the directory is
+        not writable.  The table has the columns and dtypes of ``DataFrame.to_parquet(index=False)``,
+        without its pandas schema metadata (``pandas.read_parquet`` gives the same DataFrame)."""
+        try:
+            finished = self.status().get("state") in ("stopped", "complete") and not self.is_locked()
+        except RunDirectoryError:
+            return
+        if not finished:
+            return
+        partial = parquet.with_name(f".{parquet.name}.{os.getpid()}.tmp")
+        try:
+            _write_parquet_columns(columns, partial)
+            os.replace(partial, parquet)
+        except OSError:
+            partial.unlink(missing_ok=True)
+
+    def remove_caches(self) -> None:
+        """Delete the Parquet caches (a run that goes on makes them stale)."""
+        for name in CACHED_TABLES:
             (self / f"{name}.parquet").unlink(missing_ok=True)
-
-    def export_outputs(self) -> None:
-        """Write series.parquet (and profile, structure, solid_profile.parquet) from the raw in-situ files.
-
-        The tables are written by pyarrow from the readers' NumPy columns, without pandas: the same
-        columns and dtypes as ``DataFrame.to_parquet(index=False)`` wrote, without its ``pandas``
-        schema metadata (``pandas.read_parquet`` gives the same DataFrame).
-        """
-        _write_parquet_columns(insitu.series_columns(self / "series.dat", self.params().time_step),
-                               self / "series.parquet")
-        for name, read in zip(EXPORTED_TABLES[1:], (insitu.profile_columns, insitu.structure_columns,
-                                                    insitu.solid_profile_columns)):
-            if (self / f"{name}.dat").exists():
-                _write_parquet_columns(read(self / f"{name}.dat"), self / f"{name}.parquet")

@@ -15,11 +15,11 @@ does with an exported point).  Both then:
    at or after it: :func:`stop_step`), with a progress bar, status.json updated as steps
    complete and only the latest KEPT_RESTARTS checkpoints kept;
 6. on Ctrl-C, SIGTERM or SIGHUP mark the run interrupted, on an error failed (with the message);
-7. at the end write series.parquet (profile.parquet), keep the latest checkpoint, write the
-   manifest (:mod:`lmpgran.lifecycle.manifest`) and mark the run complete, or **stopped** at its
-   step when it was asked to stop before ``n_steps``.
+7. at the end keep the latest checkpoint, write the manifest (:mod:`lmpgran.lifecycle.manifest`)
+   and mark the run complete, or **stopped** at its step when it was asked to stop before
+   ``n_steps``.  The Parquet tables are left to the first reader (:mod:`lmpgran.lifecycle.rundir`).
 
-A stopped run is whole up to its step (Parquet files, manifest) and continues from its
+A stopped run is whole up to its step (in-situ files, manifest) and continues from its
 checkpoint when it is run again with a later ``until`` or none.  A run continued from a
 checkpoint is the same run to round-off, not bit for bit (LAMMPS rebuilds its neighbour
 lists there), so a run stopped at 2000 tau and continued differs in its last digits after
@@ -133,7 +133,7 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
             return RunResult(run_dir, 0.0, 0, already_done=True, end_step=reached)
         run_dir.write_params(params)
         start_step, checkpoint = _resume_point(run_dir, params, engine)
-        run_dir.remove_exports()
+        run_dir.remove_caches()
         label = engine.stage(run_dir.path, params, checkpoint)
         status = {"engine": engine.name, "deck": label, "pid": os.getpid(), "host": socket.gethostname()}
         run_dir.set_status("running", step=start_step, **status)
@@ -150,7 +150,6 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
                                **status)
             raise
         wall = time.perf_counter() - started
-        run_dir.export_outputs()
         run_dir.prune_restarts(keep=1)          # the latest checkpoint, for continuing by hand
         steps_done = end_step - start_step
         run_dir.write_manifest(build_manifest(

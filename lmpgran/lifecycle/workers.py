@@ -12,14 +12,16 @@ from __future__ import annotations
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 
-from lmpgran.engines.lammps.process import die_with_parent
+from lmpgran.engines.lammps.process import die_with_parent, one_core_environment
 
 
 def worker_pool(workers: int, max_tasks_per_child: int | None = 1) -> ProcessPoolExecutor:
     """A pool of ``workers`` spawned processes that die with this one.
 
     ``max_tasks_per_child`` = 1 (default) gives every task a fresh process (LAMMPS instances
-    and MPI start clean); None keeps processes for many tasks.
+    and MPI start clean); None keeps processes for many tasks.  The workers get
+    :func:`one_core_environment`.
     """
+    one_core_environment()
     return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
                                max_tasks_per_child=max_tasks_per_child, initializer=die_with_parent)

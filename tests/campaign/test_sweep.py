@@ -11,6 +11,7 @@ import pytest
 
 from lmpgran.campaign import sweep
 from lmpgran.campaign.sweep import Sweep, SweepError
+from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
 
 pytestmark = pytest.mark.lammps        # starts LAMMPS or builds its plugin
@@ -125,7 +126,7 @@ def test_crashed_worker_fails_its_point_only_and_a_rerun_resumes_it(tmp_path):
     summary = sweep.run_sweep(s, tmp_path, workers=1, progress=False)
     assert summary["status"].tolist() == ["complete", "complete"]
     assert (first_run / "in.resume.lammps").exists()
-    series = pd.read_parquet(first_run / "series.parquet")
+    series = RunDirectory(first_run).series()
     assert series["step"].is_monotonic_increasing and series["step"].iloc[-1] == s.points[0].n_steps - (
         s.points[0].n_steps % s.points[0].steps(s.points[0].sample_interval))
 

@@ -271,10 +271,12 @@ USAGE_CASES = [
 
 @pytest.fixture(scope="module")
 def finished_run(tmp_path_factory):
-    """A complete 20 tau run of a small bed (18 disks, k = 500), and its parameters as TOML."""
+    """A complete 20 tau run of a small bed (18 disks, k = 500), read once (its Parquet caches written,
+    so that what a case writes is its own doing), and its parameters as TOML."""
     params = SimulationParams(width=3.0, bed_height=6.0, k=500.0, eta=1.0, gravity=0.05, run_time=20.0,
                               restart_interval=100.0, profile_interval=0.5)
     run_dir = runner.run(params, tmp_path_factory.mktemp("finished"), progress=False).run_dir
+    run_dir.series(), run_dir.profile()
     toml = "".join(f"{name} = {json.dumps(value)}\n" for name, value in params.to_dict().items() if value is not None)
     return run_dir.path, toml
 

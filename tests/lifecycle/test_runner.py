@@ -68,19 +68,42 @@ def test_run_directory_contents_and_noop_rerun(tmp_path, monkeypatch):
     first = runner.run(params, "runs", progress=False)       # a relative root, as the CLI default
     run_dir = first.run_dir
     assert run_dir.path.name == params.run_id
-    for name in ("params.json", "bed.data", "in.lammps", "log.lammps", "series.dat", "series.parquet",
-                 "manifest.json", "status.json"):
+    for name in ("params.json", "bed.data", "in.lammps", "log.lammps", "series.dat", "manifest.json", "status.json"):
         assert (run_dir / name).exists(), name
+    assert not list(run_dir.path.glob("*.parquet"))     # caches, left to the first reader
     manifest = run_dir.manifest()
     assert manifest["n_atoms"] == 90 and manifest["n_steps"] == params.n_steps
     assert manifest["lammps_version"] == "22 Jul 2025" and manifest["plugin_hash"] == plugin.source_hash()
     assert json.loads((run_dir / "params.json").read_text())["params"] == params.to_dict()
     log = (run_dir / "log.lammps").read_text()
     assert "pair_style      gran/hooke" in log and "Loop time of" in log          # commands echoed, run done
-    mtime = (run_dir / "series.parquet").stat().st_mtime_ns
+    mtime = (run_dir / "series.dat").stat().st_mtime_ns
     again = runner.run(params, "runs", progress=False)
     assert again.already_done and again.steps_done == 0
-    assert (run_dir / "series.parquet").stat().st_mtime_ns == mtime
+    assert (run_dir / "series.dat").stat().st_mtime_ns == mtime
+
+
+def test_the_first_reader_of_a_finished_run_caches_its_tables_and_a_continued_run_drops_them(tmp_path):
+    """series.parquet is written by the first read of a stopped or complete run and read after it
+    (the same columns as the text); a running run, or one whose text is newer, is read from the text."""
+    params = SimulationParams(**SMALL, run_time=4.0, restart_interval=1.0)
+    run_dir = runner.run(params, tmp_path, progress=False, until=2.0).run_dir
+    from_text = run_dir.series_columns(cache=False)
+    assert not (run_dir / "series.parquet").exists()
+    first = run_dir.series_columns()
+    cached = (run_dir / "series.parquet").stat().st_mtime_ns
+    for name, values in from_text.items():
+        np.testing.assert_array_equal(first[name], values)
+        np.testing.assert_array_equal(run_dir.series_columns()[name], values)
+    assert (run_dir / "series.parquet").stat().st_mtime_ns == cached           # read, not written again
+    runner.run(params, tmp_path, progress=False)                                # continued to its end
+    longer = run_dir.series_columns()                   # the stale cache was dropped: the whole run
+    assert len(longer["step"]) > len(first["step"])
+    np.testing.assert_array_equal(longer["step"], run_dir.series_columns(cache=False)["step"])
+    with run_dir.lock():                                # a run in progress: read from the text, not cached
+        (run_dir / "series.parquet").unlink()
+        run_dir.series_columns()
+        assert not (run_dir / "series.parquet").exists()
 
 
 def test_stop_step_is_the_first_checkpoint_at_or_after_until():
@@ -158,7 +181,7 @@ def test_killed_run_is_readable_and_resumes(tmp_path, engine):
     assert json.loads((run_dir / "status.json").read_text())["state"] == "running"
     assert run_dir.status()["state"] == "interrupted" and not run_dir.is_complete
     partial = run_dir.series()                                    # readable from the raw file
-    assert len(partial) > 0 and not (run_dir / "series.parquet").exists()
+    assert len(partial) > 0 and not (run_dir / "series.parquet").exists()      # not cached: not finished
 
     (latest_step, latest), (restart_step, _) = run_dir.restart_files()[:2]
     latest.write_bytes(latest.read_bytes()[:1000])          # as if killed while writing it
@@ -255,7 +278,7 @@ def test_reference_engine_fills_the_same_layout(tmp_path):
     ref = runner.run(params, tmp_path, engine="reference", progress=False).run_dir
     lmp = runner.run(params, tmp_path, progress=False).run_dir
     assert ref.path.name == params.run_id + "-reference" and lmp.path.name == params.run_id
-    for name in ("params.json", "bed.data", "series.parquet", "dump.lammpstrj", "manifest.json"):
+    for name in ("params.json", "bed.data", "series.dat", "dump.lammpstrj", "manifest.json"):
         assert (ref / name).exists(), name
     segment = ref.manifest()["segments"][-1]
     assert segment["engine"] == "reference"

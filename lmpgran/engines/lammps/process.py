@@ -5,6 +5,8 @@ the group) with the kernel's parent-death signal set to SIGTERM (Linux ``prctl``
 is killed outright (SIGKILL), the child gets SIGTERM, and ``mpirun``/``srun`` pass it on to their
 ranks.  Leaving the ``with`` block for any reason but the child's own exit sends SIGTERM to the
 whole group, then SIGKILL after ``grace`` seconds.
+
+Also the environment of a process that is one core (:func:`one_core_environment`).
 """
 
 from __future__ import annotations
@@ -16,8 +18,19 @@ import subprocess
 from pathlib import Path
 from typing import IO, Sequence
 
+#: what keeps a run's process on its one core: OpenBLAS's thread pool (one thread per core, which
+#: numpy starts at its import, ~0.06 s) is of no use to a run, which does no linear algebra
+ONE_CORE_ENVIRONMENT = {"OPENBLAS_NUM_THREADS": "1"}
+
 #: prctl option that sets the signal a process gets when its parent thread dies (linux/prctl.h)
 _PR_SET_PDEATHSIG = 1
+
+
+def one_core_environment() -> None:
+    """Put :data:`ONE_CORE_ENVIRONMENT` into ``os.environ`` where the user has not set it: for
+    this process if numpy is not imported yet, and for every process started after."""
+    for name, value in ONE_CORE_ENVIRONMENT.items():
+        os.environ.setdefault(name, value)
 
 
 def die_with_parent() -> None:
