@@ -539,7 +539,9 @@ def _boundary(args) -> int:
         rate = boundary.measured_throughput(boundary.study_dir(study, args.root))
         print(json.dumps(record, indent=2))
         print(f"~{record['estimated_atom_steps'] / rate / args.workers / 3600:.2f} h on {args.workers} cores at "
-              f"{rate:.3g} atom-steps/s each")
+              f"{rate:.3g} atom-steps/s each; on any number of cores (Slurm) >= ~"
+              f"{record['critical_path_atom_steps'] / rate / 3600:.2f} h, the slowest line's critical path "
+              "(per_round > 1 shortens it)")
         return 0
     run_wave = _slurm_waves(args)
     lines = boundary.run_study(study, args.root, args.workers, run_wave,

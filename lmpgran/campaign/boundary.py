@@ -437,10 +437,12 @@ def plan(study: Study, root: str | Path) -> dict:
     """plan.json: each line's first g (fixed once computed) and the estimated cost of the search.
 
     The estimate: per line, the probes a good first g needs (2) of the narrow pipe (none if g
-    is given), the narrow pipe run to its cap (with ``narrow_runs``), and the widths of a
-    bisection from the first guess to the resolution, each run on average to the middle of
-    [transient_time + min_time, cap_time]; at the throughput measured by the study's runs so
-    far (else ASSUMED_THROUGHPUT) on ``workers`` cores.
+    is given), the narrow pipe run to its cap (with ``narrow_runs``), and the widths of the
+    search from the first guess to the resolution (two steps, then rounds of ``per_round``
+    widths, each round dividing the bracket by per_round + 1), each run on average to the middle
+    of [transient_time + min_time, cap_time].  Also the **critical path** of each line: its
+    probes and rounds one after another, each run on one core, at that mean length -- the wall
+    time no number of cores can beat (the study's is that of its slowest line), in atom-steps.
     """
     directory = study_dir(study, root)
     path = directory / PLAN_FILE
@@ -454,17 +456,21 @@ def plan(study: Study, root: str | Path) -> dict:
             g_start = calibrate.gravity_guess(table, study.calibration_base(b, eta, 1e-3), study.cm_ratio * b)
         probe = study.calibration_base(b, eta, g_start)
         a0 = study.snap(study.first_width * b)
-        rounds = 2 + math.ceil(math.log2(max(2.0, a0 * (study.expand - 1) / max(study.resolution,
-                                                                                 study.rel_resolution * a0))))
+        spread = a0 * (study.expand - 1) / max(study.resolution, study.rel_resolution * a0)
+        rounds = 2 + math.ceil(math.log(max(2.0, spread)) / math.log(study.per_round + 1))
+        widths = 2 + (rounds - 2) * study.per_round
         mean_time = 0.5 * (study.rule.transient_time + study.rule.min_time + study.cap_time)
         probes = 0 if study.gravity_of(b, eta) else 2
-        cost = (probes * probe.n_disks * probe.steps(sum(study.calibration_times))
-                + study.narrow_runs * probe.n_disks * probe.steps(study.cap_time)
-                + rounds * study.point_params(b, eta, g_start, a0).n_disks * probe.steps(mean_time))
+        probe_cost = probes * probe.n_disks * probe.steps(sum(study.calibration_times))
+        width_cost = study.point_params(b, eta, g_start, a0).n_disks * probe.steps(mean_time)
+        cost = (probe_cost + study.narrow_runs * probe.n_disks * probe.steps(study.cap_time)
+                + widths * width_cost)
         lines[key] = {"bed_height": b, "eta": eta, "g_start": g_start, "first_width": a0,
-                      "estimated_widths": rounds, "estimated_atom_steps": cost}
+                      "estimated_widths": widths, "estimated_rounds": rounds, "estimated_atom_steps": cost,
+                      "critical_path_atom_steps": probe_cost + rounds * width_cost}
         atom_steps += cost
-    record = {"study": study.name, "lines": lines, "estimated_atom_steps": atom_steps}
+    record = {"study": study.name, "lines": lines, "estimated_atom_steps": atom_steps,
+              "critical_path_atom_steps": max(line["critical_path_atom_steps"] for line in lines.values())}
     directory.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(record, indent=2) + "\n")
     return record
@@ -571,10 +577,11 @@ def run_study(study: Study, root: str | Path = "studies", workers: int = 2,
     throughput = measured_throughput(directory)
     say(f"study {study.name}: {len(study.lines)} lines, ~{record['estimated_atom_steps']:.3g} atom-steps, "
         f"~{record['estimated_atom_steps'] / throughput / workers / 3600:.2f} h on {workers} cores at "
-        f"{throughput:.3g} atom-steps/s each")
+        f"{throughput:.3g} atom-steps/s each; on any number of cores >= ~"
+        f"{record['critical_path_atom_steps'] / throughput / 3600:.2f} h (the slowest line's critical path)")
     for key, line in record["lines"].items():
         say(f"  {key}: first g {line['g_start']:.4g}, first width {line['first_width']:g} d, "
-            f"~{line['estimated_widths']} widths")
+            f"~{line['estimated_widths']} widths in ~{line['estimated_rounds']} rounds")
     timing = _Timing(directory, "slurm" if run_wave else "local", workers)
     shown = None
 

@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 
 import pandas as pd
 import pytest
@@ -67,7 +68,6 @@ def test_an_undecided_width_inside_the_bracket_is_listed_and_its_gaps_are_narrow
 
 
 def replace_study(**changes):
-    from dataclasses import replace
     return replace(STUDY, **changes)
 
 
@@ -162,8 +162,6 @@ def test_a_tiny_study_runs_in_waves_records_its_cost_and_a_rerun_runs_nothing(tm
 def test_a_study_killed_mid_run_resumes_with_the_same_command(tmp_path):
     """SIGTERM to `lmpgran boundary` while a width's run is running: its worker dies with it (the run is
     marked interrupted, its lock freed), and the same command finishes the study, that run included."""
-    from dataclasses import replace
-
     # 90 disks, first look at 1010 tau: each width's run lasts seconds, long enough to be caught running
     study = replace(TINY, name="killed", lines=((10.0, 2.0),), cap_time=1200.0, max_width=14.0,
                     rule=replace(TINY.rule, min_time=1000.0))
@@ -200,8 +198,6 @@ def test_a_line_at_a_given_g_is_not_calibrated_and_its_narrow_pipe_runs_to_its_c
     """given_gravity: no probe is run and the line's g is the one given; narrow_runs: the narrow pipe
     (3 d) runs to cap_time whatever its state, is listed apart from the widths (not in the bracket),
     and its atom-steps are the timing's narrow stage."""
-    from dataclasses import replace
-
     study = replace(TINY, name="given", given_gravity=((6.0, 2.0, 0.02),), narrow_runs=True, min_width=4.0)
     (line,) = boundary.run_study(study, tmp_path, workers=2, say=lambda text: None)
     directory = tmp_path / "given"
@@ -217,3 +213,25 @@ def test_a_line_at_a_given_g_is_not_calibrated_and_its_narrow_pipe_runs_to_its_c
     assert timing["atom_steps"]["narrow"] == boundary.spent_atom_steps(directory / "runs" / "narrow") > 0
     record = json.loads((directory / "boundary.json").read_text())["lines"][0]
     assert record["narrow"]["run_id"] == line.narrow.run_id
+
+
+def test_the_plan_counts_rounds_and_the_critical_path_that_k_section_shortens(tmp_path):
+    """b' = 40, first width 36 d, expand 1.5, resolution max(1 d, 5 % = 1.8 d): the bracket to close is
+    36 x 0.5 / 1.8 = 10 resolutions wide, so bisection needs ceil(log2 10) = 4 rounds after its first
+    two widths and 8 widths a round need ceil(log9 10) = 2; the critical path is the probes and one
+    width per round, the whole cost the probes, the narrow pipe and every width."""
+    study = Study(name="plan", lines=((40.0, 1.1),), base={"k": 8000.0}, narrow_runs=True)
+    line = boundary.plan(study, tmp_path)["lines"]["b40-eta1.1"]
+    assert (line["first_width"], line["estimated_rounds"], line["estimated_widths"]) == (36.0, 6, 6)
+    wide = boundary.plan(replace(study, name="plan8", per_round=8), tmp_path)
+    line8 = wide["lines"]["b40-eta1.1"]
+    assert (line8["estimated_rounds"], line8["estimated_widths"]) == (4, 2 + 2 * 8)
+    probe = study.calibration_base(40.0, 1.1, line["g_start"])
+    width = study.point_params(40.0, 1.1, line["g_start"], 36.0)
+    mean = 0.5 * (1000.0 + 2000.0 + study.cap_time)
+    probes = 2 * probe.n_disks * probe.steps(3000.0)
+    assert line["critical_path_atom_steps"] == pytest.approx(probes + 6 * width.n_disks * probe.steps(mean))
+    assert line8["critical_path_atom_steps"] == pytest.approx(probes + 4 * width.n_disks * probe.steps(mean))
+    assert line["estimated_atom_steps"] == pytest.approx(
+        probes + probe.n_disks * probe.steps(study.cap_time) + 6 * width.n_disks * probe.steps(mean))
+    assert wide["critical_path_atom_steps"] == line8["critical_path_atom_steps"]
