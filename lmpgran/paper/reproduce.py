@@ -600,6 +600,10 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
 
     started = time.perf_counter()
     drawn = figures.draw_all(results, preset, directory / "figures", measured)
+    searched = directory / SEARCH_NAME / boundary.RESULT_FILE
+    if _layout(preset, root)["mode"] == "search" and searched.exists():
+        paths = figures.boundary_phase_diagram(json.loads(searched.read_text()), directory / "figures" / "fig7_search")
+        drawn["fig7_search"] = figures.DrawnFigure("Fig. 7 by search: the a* bracket of each (b, eta)", tuple(paths))
     timer.stage("figures", time.perf_counter() - started)
     started = time.perf_counter()
     path = report.write_report(results, preset, directory, drawn, measured)

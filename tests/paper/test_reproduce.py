@@ -202,8 +202,9 @@ def test_a_preset_with_a_search_measures_its_widths_by_the_search(smoke, tmp_pat
         low, high = line["a_star"]
         assert f"| {line['bed_height']:g} | {line['eta']:g} | " in (text := (directory / "report.md").read_text())
         assert f"[{low:g}, {high:g})" in text.split("## The search of a*")[1]
-    for name in figures.FIGURES:
+    for name in [*figures.FIGURES, "fig7_search"]:
         assert (directory / "figures" / f"{name}.png").stat().st_size > 0
+    assert "![Fig. 7 by search: the a* bracket of each (b, eta)](figures/fig7_search.png)" in text
     before = _status_mtimes(directory)
     reproduce.reproduce(SMOKE_SEARCH, tmp_path, workers=2, progress=False)
     assert _status_mtimes(directory) == before
