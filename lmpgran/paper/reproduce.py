@@ -22,8 +22,9 @@ Everything of one preset lives in ``<root>/<preset>/``::
     report.md, claims.json  the report and its table of the paper's claims
 
 Every stage is resumable: probes and points are runs cached by run id, so running the same
-preset again skips what is done.  With the ``full`` preset the points are exported as Slurm
-job arrays (``export_full``) and their outputs collected later (``collect_full``).
+preset again skips what is done.  The ``full`` preset searches its widths (here, or in Slurm
+waves), or exports its grid as Slurm job arrays (``export_full``) whose outputs are collected
+later (``collect_full``).
 """
 
 from __future__ import annotations
