@@ -48,7 +48,8 @@ def modules_after(code: str, cwd, packages: tuple[str, ...]) -> list[str]:
     ("import lmpgran; lmpgran.run, lmpgran.SimulationParams, lmpgran.RunDirectory", HEAVY),   # the same, API
     ("import lmpgran.cli", HEAVY),
     ("from lmpgran.cli import main\ntry:\n    main(['--version'])\nexcept SystemExit:\n    pass", HEAVY),
-    ("import lmpgran.campaign.sweep", (*OPTIONAL, "scipy.signal")),   # each spawned sweep worker (its table: pandas)
+    ("import lmpgran.campaign.sweep", (*OPTIONAL, "scipy.signal")),   # a sweep (its table: pandas)
+    ("from lmpgran.lifecycle.workers import run_task", (*HEAVY, "tqdm")),   # a sweep's or study's worker
 ])
 def test_runs_and_the_command_import_no_heavy_dependency(code, absent, tmp_path):
     assert modules_after(code, tmp_path, absent) == []

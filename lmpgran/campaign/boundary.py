@@ -65,7 +65,7 @@ from lmpgran.campaign.sweep import NAME
 from lmpgran.errors import LmpgranError, ParameterError
 from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.rundir import RunDirectory
-from lmpgran.lifecycle.workers import worker_pool
+from lmpgran.lifecycle.workers import run_task, worker_pool
 from lmpgran.model.params import SimulationParams
 
 STUDY_FILE, PLAN_FILE, RESULT_FILE, POINTS_FILE = "study.toml", "plan.json", "boundary.json", "points.csv"
@@ -490,12 +490,6 @@ def replay(study: Study, root: str | Path) -> list[LineResult]:
             for b, eta in study.lines]
 
 
-def _advance(task: Task) -> float:           # a worker process: one task; returns its wall time [s]
-    started = time.perf_counter()
-    runner.run(task.params, task.runs_root, progress=False, until=task.until)
-    return time.perf_counter() - started
-
-
 def spent_atom_steps(runs_root: Path) -> float:
     """Atom-steps integrated by every run under ``runs_root`` so far (all segments) [-]."""
     total = 0.0
@@ -618,7 +612,8 @@ def _run_continuously(look: Callable[[set[str]], list[Task]], workers: int, timi
         running: dict[str, tuple[Task, Future]] = {}
         while True:
             for task in look(set(running)):
-                running[task.params.run_id] = (task, pool.submit(_advance, task))
+                running[task.params.run_id] = (task, pool.submit(run_task, task.params.to_dict(), task.runs_root,
+                                                                 task.until))
             if not running:
                 return
             done, _ = wait([future for _, future in running.values()], return_when=FIRST_COMPLETED)
@@ -626,11 +621,13 @@ def _run_continuously(look: Callable[[set[str]], list[Task]], workers: int, timi
                 if future in done:
                     del running[run_id]
                     try:
-                        future.result()
-                    except Exception as exc:
+                        error = future.result()
+                    except Exception as exc:          # the pool broke: its worker died
+                        error = f"{type(exc).__name__}: {exc}"
+                    if error:
                         raise LmpgranError(f"run {run_id} ({task.kind}, a = {task.params.width:g} d, eta = "
-                                           f"{task.params.eta:g}) failed: {exc}; fix it and run the study again "
-                                           "to resume") from exc
+                                           f"{task.params.eta:g}) failed: {error}; fix it and run the study again "
+                                           "to resume")
                     timing.add([task])
 
 

@@ -54,7 +54,7 @@ from lmpgran.engines.lammps import plugin, restitution
 from lmpgran.errors import MAX_VALUE_TEXT, CalibrationError, LmpgranError, ParameterError, SweepError, one_line
 from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.rundir import RunDirectory
-from lmpgran.lifecycle.workers import worker_pool
+from lmpgran.lifecycle.workers import run_task, worker_pool
 from lmpgran.model.params import SimulationParams, limit_from_environment, read_input_text
 
 SWEEP_FILE = "sweep.toml"
@@ -351,7 +351,7 @@ def _run_pool(sweep: Sweep, indices: list[int], runs_root: Path, engine: str, wo
     before = {i: _mtime(path) for i, path in status_files.items()}      # runner.run rewrites it on starting
     unstarted = []
     with worker_pool(workers) as pool:
-        futures = {pool.submit(_run_point, sweep.points[i].to_dict(), str(runs_root), engine): i for i in indices}
+        futures = {pool.submit(run_task, sweep.points[i].to_dict(), str(runs_root), None, engine): i for i in indices}
         for future in as_completed(futures):
             index = futures[future]
             try:
@@ -365,17 +365,6 @@ def _run_pool(sweep: Sweep, indices: list[int], runs_root: Path, engine: str, wo
                 errors[index] = error
             bar.update()
     return sorted(unstarted)
-
-
-def _run_point(values: dict, runs_root: str, engine: str) -> str | None:
-    """Worker: run one point; return its error text, or None when it completed."""
-    try:
-        runner.run(SimulationParams.from_mapping(values), runs_root, engine=engine, progress=False)
-    except LmpgranError as exc:        # recorded in the summary; the sweep goes on
-        return str(exc)
-    except Exception as exc:
-        return f"{type(exc).__name__}: {exc}"
-    return None
 
 
 def _local_state(run_dir: RunDirectory, worker_error: str | None) -> tuple[str, str | None]:

@@ -15,6 +15,27 @@ from concurrent.futures import ProcessPoolExecutor
 from lmpgran.engines.lammps.process import die_with_parent, one_core_environment
 
 
+def run_task(values: dict, runs_root: str, until: float | None = None, engine: str = "python") -> str | None:
+    """A worker's task: the run of ``values`` (SimulationParams as a dict) advanced to ``until``
+    [tau] (None: its end) under ``runs_root``; returns the error text, or None when it got there.
+
+    It lives here, beside the pool, so that a spawned worker imports the run lifecycle alone:
+    a task of a campaign module would make every worker import it, and with it pandas and
+    pyarrow (~0.5-1 s of each task's process).
+    """
+    from lmpgran.errors import LmpgranError
+    from lmpgran.lifecycle import runner
+    from lmpgran.model.params import SimulationParams
+
+    try:
+        runner.run(SimulationParams.from_mapping(values), runs_root, engine=engine, progress=False, until=until)
+    except LmpgranError as exc:        # the caller records it and goes on
+        return str(exc)
+    except Exception as exc:
+        return f"{type(exc).__name__}: {exc}"
+    return None
+
+
 def worker_pool(workers: int, max_tasks_per_child: int | None = 1) -> ProcessPoolExecutor:
     """A pool of ``workers`` spawned processes that die with this one.
 
