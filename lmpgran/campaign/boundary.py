@@ -298,13 +298,16 @@ def judge_width(study: Study, params: SimulationParams, runs_root: Path) -> Widt
     """The verdict on a width's run at the step it has reached; raise _Pending while undecided below its cap.
 
     A run is first advanced to the rule's transient_time + min_time, then by segment_time at a
-    time; each judgement is of its whole series so far.
+    time; each judgement is of its whole series so far.  A run that a worker starts to continue
+    while it is read (the replay runs beside the workers) is pending, not judged.
     """
     first = min(study.rule.transient_time + study.rule.min_time, study.cap_time)
     run_dir = _finished(params, runs_root, first, "width")
-    series = run_dir.series()
-    verdict: Verdict = judge(series["time"].to_numpy(), series["L_net"].to_numpy(), study.rule)
     reached = runner.reached_step(run_dir)
+    series = run_dir.series()
+    if reached is None or runner.reached_step(run_dir) != reached:
+        raise _Pending(Task(params, str(runs_root), first, "width"))
+    verdict: Verdict = judge(series["time"].to_numpy(), series["L_net"].to_numpy(), study.rule)
     if verdict.decided or reached >= params.n_steps:
         return WidthResult(params.width, params.run_id, verdict.state, reached * params.time_step,
                            verdict.to_dict(), float(run_dir.manifest()["n_atoms"]) * reached)

@@ -17,6 +17,7 @@ from lmpgran.campaign import boundary, calibrate
 from lmpgran.campaign.boundary import Study, bracket, next_widths
 from lmpgran.campaign.stopping import UNDECIDED, StoppingRule
 from lmpgran.errors import ParameterError
+from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
 
@@ -235,3 +236,31 @@ def test_the_plan_counts_rounds_and_the_critical_path_that_k_section_shortens(tm
     assert line["estimated_atom_steps"] == pytest.approx(
         probes + probe.n_disks * probe.steps(study.cap_time) + 6 * width.n_disks * probe.steps(mean))
     assert wide["critical_path_atom_steps"] == line8["critical_path_atom_steps"]
+
+
+@pytest.mark.lammps
+def test_a_width_run_that_a_worker_starts_to_continue_while_it_is_judged_is_pending(tmp_path, monkeypatch):
+    """The replay judges runs while the workers advance them: a run stopped at its first look that
+    turns running between two reads of its status (here: the second read says running) is pending,
+    not judged on a series that is being rewritten (it raised TypeError on the paper-size study)."""
+    params = TINY.point_params(6.0, 2.0, 0.02, 4.0)
+    first = TINY.rule.transient_time + TINY.rule.min_time
+    runner.run(params, tmp_path, progress=False, until=first)
+    real = runner.reached_step
+    calls = []
+
+    def turns_running(run_dir):
+        calls.append(run_dir)
+        return real(run_dir) if len(calls) < 3 else None        # _finished, judge_width, then running
+
+    monkeypatch.setattr(boundary.runner, "reached_step", turns_running)
+    with pytest.raises(boundary._Pending) as pending:
+        boundary.judge_width(TINY, params, tmp_path)
+    assert pending.value.task.params == params and len(calls) == 3
+    monkeypatch.setattr(boundary.runner, "reached_step", real)      # settled again: judged
+    try:
+        result = boundary.judge_width(TINY, params, tmp_path)
+    except boundary._Pending as later:                               # undecided: its next segment
+        assert later.task.until >= first + TINY.segment_time
+    else:
+        assert result.verdict["decided"] and result.run_time >= first
