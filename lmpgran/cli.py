@@ -317,8 +317,8 @@ measured eta* (smoke: 0.5 and 2): a grid of widths (smoke, quick) or a search of
   --full    the paper's study (b' = 20, 30, 40; eta* at each; four eta; CM = 2b; runs capped at
             1.1e4 tau).  Here (or with --slurm, in waves of job arrays) a* of each (b, eta) is
             searched to 1 d, each run stopped once its state is decided (lmpgran boundary):
-            hours on 2 cores, see README "The paper's study on 2 cores".  Or the brute-force
-            grid of 22 widths up to 5b' (tens of core-hours), for a cluster:
+            hours on 2 cores (README "Reproducing the paper").  Or the brute-force grid of
+            22 widths up to 5b' (tens of core-hours), for a cluster:
               lmpgran reproduce --full --export DIR    locate eta* and calibrate g here, then
                                                        write one Slurm job array per (b, eta)
                                                        into DIR with DIR/submit_all.sh
@@ -326,8 +326,9 @@ measured eta* (smoke: 0.5 and 2): a grid of widths (smoke, quick) or a search of
               lmpgran reproduce --full --collect DIR   read the outputs back, analyse, draw, report
 
 Everything is resumable: transition points, calibration probes and sweep points are runs cached
-by run id, so the same command again skips what is done and resumes what was interrupted. --report-only redraws the figures
-and rewrites the report from the stored analyses without running anything.""")
+by run id, so the same command again skips what is done and resumes what was interrupted.
+--report-only redraws the figures and rewrites the report from the stored analyses without
+running anything.""")
     which = rep.add_mutually_exclusive_group(required=True)
     for name in ("smoke", "quick", "full"):
         which.add_argument("--" + name, dest="preset", action="store_const", const=name,
