@@ -42,6 +42,7 @@ from lmpgran.analysis.summary import table_row
 from lmpgran.campaign import boundary, calibrate, slurm, sweep
 from lmpgran.engines.lammps import restitution
 from lmpgran.errors import LmpgranError
+from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.lifecycle.workers import worker_pool
 from lmpgran.model.params import SimulationParams
 from lmpgran.paper import report, solid_transition
@@ -412,7 +413,7 @@ def _search_points(preset: Preset, root: str | Path, gravities: dict) -> list[tu
             if result is None:
                 continue
             path = runs / "narrow" / result.run_id if kind == "narrow" else runs / result.run_id
-            status = json.loads((path / "status.json").read_text())["state"]
+            status = RunDirectory(path).status()["state"]
             params = study.point_params(line.bed_height, line.eta, line.gravity, result.width)
             points.append((params, path, status, result.state))
     return points
