@@ -68,8 +68,10 @@ def _point(results: pd.DataFrame, bed_height: float, eta: float, width: float):
     return rows.iloc[0] if len(rows) else None
 
 
-def _widths(results: pd.DataFrame, bed_height: float) -> list[float]:
-    return sorted(results.loc[results["bed_height"] == bed_height, "width"].unique())
+def _widths(results: pd.DataFrame, bed_height: float, eta: float) -> list[float]:
+    """The widths run at (b, eta) [d], ascending: a search runs its own widths for each eta."""
+    rows = results[(results["bed_height"] == bed_height) & (results["eta"] == eta)]
+    return sorted(rows["width"].unique())
 
 
 def _eta_label(row) -> str:
@@ -96,9 +98,10 @@ def figure1(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
     )
 
     b = preset.figure3_bed_height
-    widths = _widths(results, b)
     low, high = min(preset.etas_for(b)), max(preset.etas_for(b))
-    cases = [("a", widths[0], high), ("b", widths[-1], high), ("c", widths[0], low), ("d", widths[-1], low)]
+    widths = {eta: _widths(results, b, eta) for eta in (low, high)}
+    cases = [("a", widths[high][0], high), ("b", widths[high][-1], high),
+             ("c", widths[low][0], low), ("d", widths[low][-1], low)]
     frames = [last_frame(_point(results, b, eta, a)["run_path"]) for _, a, eta in cases]
     top = max([float(f.positions[:, 1].max()) + 1.0 for f in frames if f is not None] or [2 * b])
     fig, axes = subplots(1, 4, figsize=(12, 6.5), gridspec_kw={"width_ratios": [max(a, 0.15 * top) for _, a, _ in cases]})
@@ -163,22 +166,29 @@ def _finish_p_of_L_axes(ax, drawn: list) -> None:
 
 
 def figure2(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
-    """P(L) for (a) a << b (narrowest pipe) and (b) a >> b (widest), every eta."""
+    """P(L) for (a) a << b (each eta's narrowest pipe) and (b) a >> b (its widest), every eta."""
     b = preset.figure3_bed_height
-    widths = _widths(results, b)
+    etas = [eta for eta in preset.etas_for(b) if _widths(results, b, eta)]
     fig, axes = subplots(1, 2, figsize=(10, 4))
-    for ax, a, tag in zip(axes, (widths[0], widths[-1]), ("(a) a << b", "(b) a >> b")):
-        drawn = [_plot_p_of_L(ax, row, f"{_eta_label(row)}: {row['state']}") for eta in preset.etas_for(b)
-                 if (row := _point(results, b, eta, a)) is not None]
+    for ax, end, tag in zip(axes, (0, -1), ("(a) a << b", "(b) a >> b")):
+        widths = {eta: _widths(results, b, eta)[end] for eta in etas}
+        common = len(set(widths.values())) == 1
+        drawn = [_plot_p_of_L(ax, row, f"{_eta_label(row)}" + ("" if common else f", a = {a:g} d")
+                              + f": {row['state']}")
+                 for eta, a in widths.items() if (row := _point(results, b, eta, a)) is not None]
         _finish_p_of_L_axes(ax, drawn)
-        ax.set_title(f"{tag}: a = {a:g} d, b = {b:g} d", fontsize=10)
+        if common and widths:
+            where = f"a = {next(iter(widths.values())):g} d"
+        else:
+            where = "each eta's widest width" if end else "each eta's narrowest width"
+        ax.set_title(f"{tag}: {where}, b = {b:g} d", fontsize=10)
     return _save(fig, directory, "fig2_p_of_L")
 
 
 def _around_sigma(results: pd.DataFrame, b: float, eta: float) -> tuple[list[float], float]:
     """Widths within [sigma/2, 2 sigma] of this (b, eta) (all widths if sigma is unknown), and sigma [d]."""
     sigma = estimators.cluster_length(results, b, eta)
-    widths = _widths(results, b)
+    widths = _widths(results, b, eta)
     if not math.isfinite(sigma):
         return widths, sigma
     near = [a for a in widths if 0.5 * sigma <= a <= 2.0 * sigma]
@@ -210,7 +220,7 @@ def figure6(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
     b = preset.figure5_bed_height
     eta = max(preset.etas_for(b))
     sigma = estimators.cluster_length(results, b, eta)
-    widths = _widths(results, b)
+    widths = _widths(results, b, eta)
     fig, ax = subplots(figsize=(7, 4.5))
     if not math.isfinite(sigma):
         _missing(ax, f"no cluster length sigma at a = {preset.narrow_width:g} d: widths cannot be placed")

@@ -204,6 +204,16 @@ def test_a_preset_with_a_search_measures_its_widths_by_the_search(smoke, tmp_pat
         assert f"[{low:g}, {high:g})" in text.split("## The search of a*")[1]
     for name in [*figures.FIGURES, "fig7_search"]:
         assert (directory / "figures" / f"{name}.png").stat().st_size > 0
+    # each line searches its own widths: a width one eta ran and another did not is no missing point
+    # (the paper-size study crashed in Fig. 5 on it); drop one line's widest width to make it so
+    line = record["lines"][-1]
+    widest = (results["bed_height"] == line["bed_height"]) & (results["eta"] == line["eta"]) \
+        & (results["width"] == max(w["width"] for w in line["widths"]))
+    searches = solid_transition.stored_searches(SMOKE_SEARCH, directory)
+    measured = solid_transition.TransitionResults(
+        searches, solid_transition.points_table(SMOKE_SEARCH, directory, searches, analyse=False))
+    uneven = figures.draw_all(results[~widest], SMOKE_SEARCH.with_sweep_etas(searches), tmp_path / "uneven", measured)
+    assert all(drawn.paths[0].stat().st_size > 0 for drawn in uneven.values())
     assert "![Fig. 7 by search: the a* bracket of each (b, eta)](figures/fig7_search.png)" in text
     before = _status_mtimes(directory)
     reproduce.reproduce(SMOKE_SEARCH, tmp_path, workers=2, progress=False)
