@@ -164,9 +164,13 @@ class ClaimContext:
 
     @property
     def widths_text(self) -> str:
-        """The preset's range and count of widths per b, e.g. "5-40 d (8)"."""
-        return "; ".join(f"{min(self.preset.widths_for(b)):g}-{max(self.preset.widths_for(b)):g} d "
-                         f"({len(self.preset.widths_for(b))})" for b in self.preset.bed_heights)
+        """The range and count of the widths run per b, e.g. "5-40 d (8) at b' = 20"."""
+        parts = []
+        for b in self.preset.bed_heights:
+            widths = sorted(self.results.loc[self.results["bed_height"] == b, "width"].unique())
+            if widths:
+                parts.append(f"{min(widths):g}-{max(widths):g} d ({len(widths)}) at b' = {b:g}")
+        return "; ".join(parts)
 
     @property
     def at_narrow(self) -> str:
@@ -372,6 +376,15 @@ def a_star_sigma(context: ClaimContext) -> Finding:
     return Finding("; ".join(parts), verdict, values, context.results["run_id"].tolist(), context.all_points)
 
 
+def _states_text(transition, peaks: bool = False) -> str:
+    """"width:state" of one (b, eta) of :func:`~lmpgran.paper.estimators.transition_widths`, the analysis's
+    state in brackets where it differs from the search's verdict, and with ``peaks`` "@" the peak of P(L)
+    of 2D states."""
+    return " ".join(f"{w:g}:{s}" + (f"@{transition.peaks[w]:.2g}" if peaks and s == "2D" else "")
+                    + (f" (analysis: {transition.analysed[w]})" if w in transition.analysed else "")
+                    for w, s in transition.states.items())
+
+
 def _bistable_widths(transition) -> list[float]:
     """Widths [d] of one (b, eta) of :func:`~lmpgran.paper.estimators.transition_widths` whose state is bistable."""
     return [w for w, s in transition.states.items() if s == "bistable"]
@@ -380,8 +393,7 @@ def _bistable_widths(transition) -> list[float]:
 def continuous_below(context: ClaimContext) -> Finding:
     """No bistable point at any (b, eta) without a flat region."""
     below = context.transitions[~context.transitions["flat"]]
-    text = "; ".join(f"eta {t.eta:g}: " + " ".join(f"{w:g}:{s}" + (f"@{t.peaks[w]:.2g}" if s == "2D" else "")
-                                                    for w, s in t.states.items()) for t in below.itertuples())
+    text = "; ".join(f"eta {t.eta:g}: " + _states_text(t, peaks=True) for t in below.itertuples())
     n_bistable = sum(len(_bistable_widths(t)) for t in below.itertuples())
     verdict = ("agrees" if n_bistable == 0 else "disagrees: bistable points below eta*") if len(below) else "not tested"
     return Finding((text or "no eta without a flat region")
@@ -395,8 +407,7 @@ def coexistence_above(context: ClaimContext) -> Finding:
     above = context.transitions[context.transitions["flat"]]
     found = {t.eta: [w for w in _bistable_widths(t) if math.isfinite(t.sigma) and w >= t.sigma * 0.75]
              for t in above.itertuples()}
-    text = "; ".join(f"eta {t.eta:g} (σ = {number(t.sigma)} d): " + " ".join(f"{w:g}:{s}" for w, s in t.states.items())
-                     for t in above.itertuples())
+    text = "; ".join(f"eta {t.eta:g} (σ = {number(t.sigma)} d): " + _states_text(t) for t in above.itertuples())
     if not found:
         verdict = "not tested (no flat region)"
     elif all(found.values()):

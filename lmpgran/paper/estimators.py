@@ -26,6 +26,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize, stats
 
+from lmpgran.campaign import stopping
 from lmpgran.errors import ParameterError
 from lmpgran.model.params import SimulationParams
 from lmpgran.paper.constants import (
@@ -293,21 +294,32 @@ def cluster_fit(narrow: pd.DataFrame) -> ClusterFit:
 
 # ----- a* -----------------------------------------------------------------------------------
 
+def verdict(row) -> str | None:
+    """The state a point counts as: the search's verdict where a search judged it (``search_state``:
+    1D, 2D, bistable or undecided), else its analysis's state (None when not analysed)."""
+    judged = row.get("search_state")
+    return judged if isinstance(judged, str) else row["state"]
+
+
 def transition_widths(results: pd.DataFrame) -> pd.DataFrame:
-    """Per (b, eta): sigma, the bracket of a* (last 1D width, first non-1D width), states and highest
-    peak of P(L) [d^2/tau] by width."""
+    """Per (b, eta): sigma, the bracket of a* (last 1D width, first 2D or bistable width; undecided
+    widths of a search take no part, as in the search), states (:func:`verdict`) and highest peak of
+    P(L) [d^2/tau] by width, and ``analysed``: the analysis's state of the widths where it differs from
+    the search's verdict."""
     rows = []
     for (b, eta), group in results.groupby(["bed_height", "eta"]):
         group = group.sort_values("width")
-        states = group["state"].tolist()
-        first = next((i for i, s in enumerate(states) if s is not None and s != "1D"), None)
-        unknown = any(s is None for s in states[: (first if first is not None else len(states))])
-        sigma = cluster_length(results, b, eta)
-        widths = group["width"].tolist()
+        states = dict(zip(group["width"], (verdict(row) for _, row in group.iterrows())))
+        decided = [(w, s) for w, s in states.items() if s != stopping.UNDECIDED]
+        first = next((i for i, (_, s) in enumerate(decided) if s is not None and s != "1D"), None)
+        unknown = any(s is None for _, s in decided[: (first if first is not None else len(decided))])
+        widths = [w for w, _ in decided]
         low = widths[first - 1] if first not in (None, 0) else (0.0 if first == 0 else widths[-1])
         high = widths[first] if first is not None else math.inf
         peaks = [max(json.loads(p)) if isinstance(p, str) else math.nan for p in group.get("peaks_of_P", [None] * len(group))]
-        rows.append({"bed_height": b, "eta": eta, "sigma": sigma, "a_star_low": low, "a_star_high": high,
-                     "states": dict(zip(widths, states)), "peaks": dict(zip(widths, peaks)), "unknown": unknown, "flat": flat_at(results, b, eta),
+        analysed = {w: s for w, s in zip(group["width"], group["state"]) if s != states[w]}
+        rows.append({"bed_height": b, "eta": eta, "sigma": cluster_length(results, b, eta), "a_star_low": low,
+                     "a_star_high": high, "states": states, "analysed": analysed,
+                     "peaks": dict(zip(group["width"], peaks)), "unknown": unknown, "flat": flat_at(results, b, eta),
                      "run_ids": group["run_id"].tolist()})
     return pd.DataFrame(rows)

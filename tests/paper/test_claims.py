@@ -212,6 +212,20 @@ def test_a_star_is_compared_with_sigma():
     assert check("a_star_sigma", small).verdict == "disagrees for 2 of 2 eta (a* bracket within a factor 1.5 of σ)"
 
 
+def test_a_star_of_a_search_is_the_searchs_bracket():
+    """Where a search judged the widths (``search_state``), its verdicts place a*, undecided widths take
+    no part (as in the search), and the analysis's state is shown where it differs."""
+    results = paper_like()
+    results["search_state"] = None
+    results = set_point(results, LOW, 15.0, search_state="1D", state="2D")     # stopped early as 1D
+    results = set_point(results, LOW, 30.0, search_state="undecided")          # analysed 1D over its cap
+    results = set_point(results, LOW, 45.0, search_state="2D")
+    found = check("a_star_sigma", results)
+    assert [v["a_star"] for v in found.values] == [[15.0, 45.0], [30.0, 45.0]]
+    text = check("continuous_below", results).ours
+    assert "eta 0.25: 9:1D 15:1D (analysis: 2D) 30:undecided (analysis: 1D) 45:2D@2 90:2D" in text
+
+
 def test_continuous_below():
     assert check("continuous_below", paper_like()).verdict == "agrees"
     bistable = set_point(paper_like(), LOW, 30.0, state="bistable")         # below eta*: no flat region at 0.25
