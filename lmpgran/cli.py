@@ -17,6 +17,7 @@ from lmpgran import __version__
 from lmpgran.analysis.l_definitions import DEFAULT_DEFINITION, DEFINITIONS
 from lmpgran.engines.lammps import plugin
 from lmpgran.errors import LmpgranError, MissingDependencyError, ParameterError, RunDirectoryError
+from lmpgran.io.jsonfile import write_json
 from lmpgran.lifecycle.engine import ENGINES, make_engine
 from lmpgran.model.params import SimulationParams, field_docs
 from lmpgran.optional import require_extra
@@ -639,7 +640,7 @@ def _crosscheck(args) -> int:
         report["statistics"] = {"cm_z": stats.cm_y.z, "L_z": stats.L.z, "ks_pvalue": stats.ks_pvalue,
                                 "passed": stats.passed}
         passed = passed and stats.passed
-    (out / "crosscheck.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
+    write_json(out / "crosscheck.json", report, default=float)
     print(f"report: {out / 'crosscheck.json'}")
     return 0 if passed else 1
 

@@ -23,8 +23,6 @@ import hashlib
 import itertools
 import json
 import math
-import os
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -52,6 +50,7 @@ from lmpgran.analysis.summary import FIELDS, SCHEMA_VERSION
 from lmpgran.analysis.timeseries import mser_truncation
 from lmpgran.io import dumps
 from lmpgran.lifecycle.rundir import RunDirectory
+from lmpgran.io.jsonfile import write_json
 
 #: smallest fraction of a run treated as transient
 MIN_DISCARD = 0.1
@@ -154,13 +153,6 @@ def _number(value):
     return None if math.isnan(value) else value
 
 
-def _write_json(path: Path, data) -> None:
-    """Write ``data`` as JSON atomically (a reader never sees half a file)."""
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as fh:
-        fh.write(json.dumps(data, indent=2) + "\n")
-    os.replace(fh.name, path)
-
-
 def _packing(run_dir: RunDirectory, params, window: pd.DataFrame, n_bootstrap: int):
     """(PackingProfile run over the window, its source) from profile.dat or the dump; (None, None) without either."""
     first_step = int(window["step"].iloc[0])
@@ -215,7 +207,7 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     window = series[series["time"] >= start].reset_index(drop=True)
     out = analysis_directory(run_dir.path, settings)
     out.mkdir(parents=True, exist_ok=True)
-    _write_json(out / SETTINGS_FILE, settings.canonical())
+    write_json(out / SETTINGS_FILE, settings.canonical())
 
     samples = OrderParameterSeries(window, definition=settings.definition).run().results
     density = smoothed_density(samples.L, tau_int=samples.tau_int)          # once, for P(L) and the state
@@ -288,7 +280,7 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     summary["figures"] = {name: str(fig) for name, fig in figures.items()}
     summary["not_computed"] = not_computed
     summary = {field.name: summary[field.name] for field in FIELDS}
-    _write_json(out / SUMMARY_FILE, summary)
+    write_json(out / SUMMARY_FILE, summary)
     _record_in_index(run_dir.path / ANALYSIS_DIR, settings)
     return summary
 
@@ -301,7 +293,7 @@ def _record_in_index(directory: Path, settings: AnalysisSettings) -> None:
         index = {}
     analyses = index.get("analyses", {}) if isinstance(index, dict) else {}
     analyses[settings.key] = settings.canonical()
-    _write_json(directory / INDEX_FILE, {"latest": settings.key, "analyses": analyses})
+    write_json(directory / INDEX_FILE, {"latest": settings.key, "analyses": analyses})
 
 
 def stored_summary(path: str | Path, settings: AnalysisSettings) -> dict | None:

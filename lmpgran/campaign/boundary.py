@@ -67,6 +67,7 @@ from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.lifecycle.workers import run_task, worker_pool
 from lmpgran.model.params import SimulationParams
+from lmpgran.io.jsonfile import write_json
 
 STUDY_FILE, PLAN_FILE, RESULT_FILE, POINTS_FILE = "study.toml", "plan.json", "boundary.json", "points.csv"
 TABLE_FILE, TIMING_FILE = "calibrations.csv", "timing.json"
@@ -475,7 +476,7 @@ def plan(study: Study, root: str | Path) -> dict:
     record = {"study": study.name, "lines": lines, "estimated_atom_steps": atom_steps,
               "critical_path_atom_steps": max(line["critical_path_atom_steps"] for line in lines.values())}
     directory.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(record, indent=2) + "\n")
+    write_json(path, record)
     return record
 
 
@@ -535,7 +536,7 @@ def write_results(study: Study, directory: Path, lines: list[LineResult]) -> Pat
         record["lines"].append({**line.to_json(), "monotonic": monotonic(line), "inelasticity": inelasticity,
                                 "eb": inelasticity * line.bed_height / study.base.get("diameter", 1.0)})
     path = directory / RESULT_FILE
-    path.write_text(json.dumps(record, indent=2, default=float) + "\n")
+    write_json(path, record, default=float)
     rows = [{"bed_height": l.bed_height, "eta": l.eta, "gravity": l.gravity, "kind": kind, "width": w.width,
              "state": w.state, "run_time": w.run_time, "run_id": w.run_id, "atom_steps": w.atom_steps,
              **{f"verdict_{k}": (json.dumps(v) if isinstance(v, (list, tuple)) else v) for k, v in w.verdict.items()}}
@@ -661,7 +662,7 @@ class _Timing:
         self.record["atom_steps"] = {kind: spent[kind] - self.before[kind] for kind in spent}
         self.history["total_wall_time_s"] = round(sum(i.get("wall_time_s", 0.0) for i in self.history["invocations"]), 1)
         self.history["atom_steps"] = spent
-        self.path.write_text(json.dumps(self.history, indent=2) + "\n")
+        write_json(self.path, self.history)
 
 
 def study_toml(study: Study) -> str:

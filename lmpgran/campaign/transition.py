@@ -35,7 +35,6 @@ Units: eta [1/tau], g [d/tau^2], lengths [d].
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -49,6 +48,7 @@ from lmpgran.errors import CalibrationError, ParameterError
 from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.workers import worker_pool
 from lmpgran.model.params import SimulationParams
+from lmpgran.io.jsonfile import write_json
 
 #: transient and averaged time of every calibration probe [tau] (calibrate's defaults)
 CALIBRATION_TIMES = (1000.0, 2000.0)
@@ -364,5 +364,4 @@ def write_search(search: TransitionSearch, directory: str | Path) -> Path:
     directory.mkdir(parents=True, exist_ok=True)
     pd.DataFrame([asdict(p) for p in search.points]).to_csv(directory / POINTS_FILE, index=False)
     path = directory / RESULT_FILE
-    path.write_text(json.dumps(search.to_json(), indent=2, default=float) + "\n")
-    return path
+    return write_json(path, search.to_json(), default=float)

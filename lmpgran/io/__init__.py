@@ -1,1 +1,1 @@
-"""Files runs write: the in-situ series and row profile, and trajectory dumps."""
+"""Files runs write: the in-situ series and row profile, trajectory dumps, and JSON records written atomically."""

@@ -44,6 +44,7 @@ import numpy as np
 from lmpgran.errors import ParameterError, RunDirectoryError
 from lmpgran.io import dumps, insitu
 from lmpgran.model.params import SimulationParams
+from lmpgran.io.jsonfile import write_json
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -61,12 +62,6 @@ CACHED_TABLES = ("series", "profile", "structure", "solid_profile")
 STATES = ("running", "interrupted", "failed", "stopped", "complete")
 #: a directory named like a run: run id, then an engine suffix
 _RUN_NAME = re.compile(r"([0-9a-f]{16})(-reference.*)?")
-
-
-def _write_json(path: Path, data) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
-    os.replace(tmp, path)
 
 
 def _frame(columns: insitu.Columns) -> pd.DataFrame:
@@ -158,7 +153,7 @@ class RunDirectory:
                 raise RunDirectoryError(f"{target} holds other parameters than this run's; refusing to overwrite")
             return
         self.path.mkdir(parents=True, exist_ok=True)
-        _write_json(target, {"run_id": params.run_id, "params": params.to_dict(), "derived": params.derived()})
+        write_json(target, {"run_id": params.run_id, "params": params.to_dict(), "derived": params.derived()}, sort_keys=True)
 
     def params(self) -> SimulationParams:
         """The parameters in params.json, checked against the run id it records and the directory's name."""
@@ -197,14 +192,14 @@ class RunDirectory:
         return status
 
     def set_status(self, state: str, **info) -> None:
-        _write_json(self / "status.json", {"state": state, **info})
+        write_json(self / "status.json", {"state": state, **info}, sort_keys=True)
 
     @property
     def is_complete(self) -> bool:
         return self.status()["state"] == "complete"
 
     def write_manifest(self, manifest: dict) -> None:
-        _write_json(self / "manifest.json", manifest)
+        write_json(self / "manifest.json", manifest, sort_keys=True)
 
     def manifest(self) -> dict:
         return _read_json_object(self / "manifest.json", "delete it; the next invocation writes a new one")

@@ -29,6 +29,7 @@ from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
 from lmpgran.campaign import calibrate, transition
 from lmpgran.errors import LmpgranError, ParameterError
 from lmpgran.model.params import SimulationParams
+from lmpgran.io.jsonfile import write_json
 
 STAGE_DIR = "transition"
 POINTS_TABLE = "transition_results.parquet"
@@ -128,7 +129,7 @@ def run_searches(preset, directory: str | Path, workers: int, progress=None) -> 
         path = transition.write_search(search, search_dir(directory, b))
         record = json.loads(path.read_text())
         record["settings"] = _stored_settings(preset)
-        path.write_text(json.dumps(record, indent=2, default=float) + "\n")
+        write_json(path, record, default=float)
         found[b] = search
     return found
 
