@@ -34,6 +34,7 @@ from lmpgran.paper.estimators import (
     narrowest_point,
 )
 from lmpgran.paper.formatting import number, plus_minus
+from lmpgran.io.jsonfile import write_json
 
 # ----- Markdown ----------------------------------------------------------------------------
 
@@ -69,8 +70,7 @@ CANNOT_SHOW = {
 
 def _timing_section(directory: Path, results: pd.DataFrame) -> str:
     timing = json.loads((directory / "timing.json").read_text()) if (directory / "timing.json").exists() else {}
-    runs = [i for i in timing.get("invocations", []) if i["mode"] in ("run", "collect")
-            and {"sweeps", "search"} & set(i["stages"])]
+    runs = [i for i in timing.get("invocations", []) if i["mode"] in ("run", "collect") and i["stages"]]
     lines = []
     if runs:
         total = sum(i.get("total_s", 0) for i in runs)
@@ -78,9 +78,13 @@ def _timing_section(directory: Path, results: pd.DataFrame) -> str:
         for invocation in runs:
             for name, seconds in invocation["stages"].items():
                 stages[name] = stages.get(name, 0.0) + seconds
-        lines.append(f"Wall time of the {len(runs)} invocation(s) that ran simulations (the last started "
-                     f"{runs[-1]['started']}, {runs[-1]['workers']} workers): **{total / 3600:.2f} h** ("
-                     + ", ".join(f"{k} {v / 60:.1f} min" for k, v in stages.items()) + ").")
+        stopped = [i for i in runs if "unfinished_stage" in i]
+        lines.append(f"Wall time of the {len(runs)} invocation(s) that ran or analysed (the first started "
+                     f"{runs[0]['started']}, the last {runs[-1]['started']}, {runs[-1]['workers']} workers): "
+                     f"**{total / 3600:.2f} h** (" + ", ".join(f"{k} {v / 60:.1f} min" for k, v in stages.items())
+                     + ")" + (f"; {len(stopped)} of them stopped in a stage ("
+                              + ", ".join(i["unfinished_stage"] for i in stopped)
+                              + "), counted to their last record" if stopped else "") + ".")
     wall = results["wall_time_s"].sum()
     atom_steps = float((results["n_atoms"] * results["steps"]).sum())
     if wall > 0:
@@ -272,7 +276,7 @@ def write_report(results: pd.DataFrame, preset, directory: str | Path,
     if results.empty:
         raise LmpgranError(f"no points in the results of {directory}")
     found = claims(results, preset, measured)
-    (directory / "claims.json").write_text(json.dumps(found, indent=2, default=float) + "\n")
+    write_json(directory / "claims.json", found, default=float)
     claim_rows = [[c["claim"], c["paper"], c["ours"], c["verdict"], c["used"]] for c in found]
     disagreements = [c for c in found if not c["verdict"].startswith("agrees")]
     figure_text = "\n\n".join(f"![{caption}]({paths[0].relative_to(directory)})\n\n{_md(caption)} "

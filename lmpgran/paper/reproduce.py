@@ -31,7 +31,9 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
@@ -48,6 +50,7 @@ from lmpgran.model.params import SimulationParams
 from lmpgran.paper import report, solid_transition
 from lmpgran.paper.constants import PAPER_WIDTHS
 from lmpgran.paper.solid_transition import TransitionSettings
+from lmpgran.io.jsonfile import write_json
 
 #: throughput assumed by the cost estimate printed before running [atom-steps/s per core]
 ASSUMED_THROUGHPUT = 2e7
@@ -292,23 +295,54 @@ def _read_json(path: Path, default):
 
 def _write_json(path: Path, data) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(data, indent=2, default=str) + "\n")
+    write_json(path, data, default=str)
 
 
 class StageTimer:
-    """Wall time of each stage of one invocation, appended to timing.json as it goes."""
+    """Wall time of each stage of one invocation, appended to timing.json as it goes.
 
-    def __init__(self, directory: Path, mode: str, workers: int):
+    ``with timer.stage(name):`` records the stage's time every ``heartbeat`` seconds while it runs
+    and when it ends, with ``unfinished_stage`` set to its name until it ends normally: an
+    invocation killed or failed in a stage keeps its time (to the last heartbeat) and says where
+    it stopped.
+    """
+
+    def __init__(self, directory: Path, mode: str, workers: int, heartbeat: float = 30.0):
         self.path = directory / TIMING_FILE
+        self.heartbeat = heartbeat
         self.record = {"started": time.strftime("%Y-%m-%d %H:%M:%S"), "mode": mode, "workers": workers, "stages": {}}
-        history = _read_json(self.path, {"invocations": []})
-        history["invocations"].append(self.record)
-        self.history = history
+        self.history = _read_json(self.path, {"invocations": []})
+        self.history["invocations"].append(self.record)
+        self._lock = threading.Lock()
 
-    def stage(self, name: str, seconds: float) -> None:
-        self.record["stages"][name] = round(seconds, 1)
-        self.record["total_s"] = round(sum(self.record["stages"].values()), 1)
-        _write_json(self.path, self.history)
+    def _set(self, name: str, seconds: float, finished: bool) -> None:
+        with self._lock:
+            self.record["stages"][name] = round(seconds, 1)
+            self.record["total_s"] = round(sum(self.record["stages"].values()), 1)
+            if finished:
+                self.record.pop("unfinished_stage", None)
+            else:
+                self.record["unfinished_stage"] = name
+            _write_json(self.path, self.history)
+
+    @contextmanager
+    def stage(self, name: str):
+        started, finished = time.perf_counter(), False
+        done = threading.Event()
+
+        def beat() -> None:
+            while not done.wait(self.heartbeat):
+                self._set(name, time.perf_counter() - started, finished=False)
+
+        beating = threading.Thread(target=beat, name=f"timing {name}", daemon=True)
+        beating.start()
+        try:
+            yield
+            finished = True
+        finally:
+            done.set()
+            beating.join()
+            self._set(name, time.perf_counter() - started, finished)
 
 
 def _say(message: str) -> None:
@@ -560,9 +594,8 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
     if mode in ("run", "export"):
         _say(f"preset {preset.name}: locating eta* at b = " + ", ".join(f"{b:g}" for b in preset.transition.bed_heights)
              + f" d, a = {preset.narrow_width:g} d")
-        started = time.perf_counter()
-        run_transition_stage(preset, root, workers)
-        timer.stage("transition", time.perf_counter() - started)
+        with timer.stage("transition"):
+            run_transition_stage(preset, root, workers)
     preset = preset.with_sweep_etas(solid_transition.stored_searches(preset, directory))
     _write_json(directory / "preset.json", asdict(preset))
     if mode in ("run", "export"):
@@ -573,42 +606,36 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
             f"{preset.n_points()} points, {preset.planned_atom_steps():.3g} atom-steps "
             f"(~{preset.planned_atom_steps() / ASSUMED_THROUGHPUT / workers / 60:.0f} min on {workers} cores at "
             f"{ASSUMED_THROUGHPUT:.0e} atom-steps/s each), plus calibrations"))
-        started = time.perf_counter()
-        gravities = run_calibrations(preset, root, workers)
-        timer.stage("calibrations", time.perf_counter() - started)
+        with timer.stage("calibrations"):
+            gravities = run_calibrations(preset, root, workers)
         if mode == "export":
             path = export_full(preset, root, cluster_dir, gravities, lmp_command, srun_mpi, partition, time_limit)
             _say(f"wrote {path}: copy it to the cluster, run {path / 'submit_all.sh'}, copy it back, then "
                  f"lmpgran reproduce --{preset.name} --collect {path}")
             return path
-        started = time.perf_counter()
         if searched:
-            run_search(preset, root, gravities, workers, run_wave)
-            timer.stage("search", time.perf_counter() - started)
+            with timer.stage("search"):
+                run_search(preset, root, gravities, workers, run_wave)
         else:
-            run_sweeps(preset, root, gravities, workers, progress)
-            timer.stage("sweeps", time.perf_counter() - started)
+            with timer.stage("sweeps"):
+                run_sweeps(preset, root, gravities, workers, progress)
     elif mode == "collect":
-        started = time.perf_counter()
-        collect_full(preset, root, cluster_dir)
-        timer.stage("collect", time.perf_counter() - started)
-    started = time.perf_counter()
-    results = collect_results(preset, root, analyse=mode != "report")
-    searches = solid_transition.stored_searches(preset, directory)
-    measured = solid_transition.TransitionResults(
-        searches, solid_transition.points_table(preset, directory, searches, analyse=mode != "report"))
-    timer.stage("results", time.perf_counter() - started)
+        with timer.stage("collect"):
+            collect_full(preset, root, cluster_dir)
+    with timer.stage("results"):
+        results = collect_results(preset, root, analyse=mode != "report")
+        searches = solid_transition.stored_searches(preset, directory)
+        measured = solid_transition.TransitionResults(
+            searches, solid_transition.points_table(preset, directory, searches, analyse=mode != "report"))
     from lmpgran.paper import figures  # matplotlib only once there is something to draw
 
-    started = time.perf_counter()
-    drawn = figures.draw_all(results, preset, directory / "figures", measured)
-    searched = directory / SEARCH_NAME / boundary.RESULT_FILE
-    if _layout(preset, root)["mode"] == "search" and searched.exists():
-        paths = figures.boundary_phase_diagram(json.loads(searched.read_text()), directory / "figures" / "fig7_search")
-        drawn["fig7_search"] = figures.DrawnFigure("Fig. 7 by search: the a* bracket of each (b, eta)", tuple(paths))
-    timer.stage("figures", time.perf_counter() - started)
-    started = time.perf_counter()
-    path = report.write_report(results, preset, directory, drawn, measured)
-    timer.stage("report", time.perf_counter() - started)
+    with timer.stage("figures"):
+        drawn = figures.draw_all(results, preset, directory / "figures", measured)
+        searched = directory / SEARCH_NAME / boundary.RESULT_FILE
+        if _layout(preset, root)["mode"] == "search" and searched.exists():
+            paths = figures.boundary_phase_diagram(json.loads(searched.read_text()), directory / "figures" / "fig7_search")
+            drawn["fig7_search"] = figures.DrawnFigure("Fig. 7 by search: the a* bracket of each (b, eta)", tuple(paths))
+    with timer.stage("report"):
+        path = report.write_report(results, preset, directory, drawn, measured)
     _say(f"report: {path} ({timer.record['total_s']:.0f} s in this invocation)")
     return path

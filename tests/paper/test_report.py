@@ -29,3 +29,23 @@ def test_numbers_are_written_to_three_significant_digits():
     assert (number(None), number(math.nan), number(math.inf), number(-math.inf)) == ("n/a", "n/a", "∞", "-∞")
     assert plus_minus(1.2345, 0.0567) == "1.23 ± 0.057"          # the error to 2 significant digits
     assert plus_minus(1.2345, math.nan) == plus_minus(1.2345, None) == "1.23"
+
+
+def test_the_cost_counts_every_invocation_that_ran_including_one_stopped_in_a_stage(tmp_path):
+    """A made-up timing.json: a run killed in its search (1800 + 300 + 3600 s), its resumption (60 + 600 s)
+    and a report-only invocation: 6360 s = 1.77 h over two invocations, the stopped one named."""
+    import json
+
+    import pandas as pd
+
+    invocations = [
+        {"started": "2026-01-01 09:00:00", "mode": "run", "workers": 2, "unfinished_stage": "search",
+         "stages": {"transition": 1800.0, "calibrations": 300.0, "search": 3600.0}, "total_s": 5700.0},
+        {"started": "2026-01-01 11:00:00", "mode": "run", "workers": 2,
+         "stages": {"transition": 60.0, "search": 600.0}, "total_s": 660.0},
+        {"started": "2026-01-01 12:00:00", "mode": "report", "workers": 2, "stages": {"report": 1.0}, "total_s": 1.0}]
+    (tmp_path / "timing.json").write_text(json.dumps({"invocations": invocations}))
+    text = report._timing_section(tmp_path, pd.DataFrame({"wall_time_s": [], "n_atoms": [], "steps": []}))
+    assert text == ("Wall time of the 2 invocation(s) that ran or analysed (the first started 2026-01-01 09:00:00, "
+                    "the last 2026-01-01 11:00:00, 2 workers): **1.77 h** (transition 31.0 min, calibrations 5.0 min, "
+                    "search 70.0 min); 1 of them stopped in a stage (search), counted to their last record.")
