@@ -35,7 +35,8 @@ EllipseCollection = require("matplotlib.collections", extra="plot").EllipseColle
 
 FORMATS = ("png", "svg")
 DPI = 110
-STATE_STYLE = {"1D": ("o", "tab:blue"), "2D": ("s", "tab:red"), "bistable": ("^", "tab:green")}
+STATE_STYLE = {"1D": ("o", "tab:blue"), "2D": ("s", "tab:red"), "bistable": ("^", "tab:green"),
+               "undecided": ("D", "tab:grey")}
 L_LABEL = r"$L=|\sum_i x_i v_{y,i}|/N$ [$d^2/\tau$]"
 #: Fig. 1's colours of |psi_6|; masked disks (too few contacts for a bond order) are grey
 PSI6_COLOURS = colormaps["viridis"].with_extremes(bad="lightgrey")
@@ -103,7 +104,8 @@ def figure1(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
     cases = [("a", widths[high][0], high), ("b", widths[high][-1], high),
              ("c", widths[low][0], low), ("d", widths[low][-1], low)]
     frames = [last_frame(_point(results, b, eta, a)["run_path"]) for _, a, eta in cases]
-    top = max([float(f.positions[:, 1].max()) + 1.0 for f in frames if f is not None] or [2 * b])
+    # the bed, not the odd disk thrown far above it, sets the height (those are counted in the titles)
+    top = max([1.2 * float(np.percentile(f.positions[:, 1], 99)) + 2.0 for f in frames if f is not None] or [2 * b])
     fig, axes = subplots(1, 4, figsize=(12, 6.5), gridspec_kw={"width_ratios": [max(a, 0.15 * top) for _, a, _ in cases]})
     disks = None
     for ax, (label, a, eta), frame in zip(axes, cases, frames):
@@ -127,11 +129,13 @@ def figure1(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
             ax.axvline(x, color="k", lw=1)
         ax.axhline(0.0, color="k", lw=2)
         ax.set_xlim(-a / 2 - 0.5, a / 2 + 0.5)
-        ax.set_xticks([0] if a < 10 else [-a / 2, 0, a / 2])
+        ax.set_xticks([0] if a < 10 else [-a / 2, a / 2])
+        ax.tick_params(axis="x", labelsize=7)
         ax.set_ylim(-0.5, top)
         ax.set_aspect("equal")
+        above = int((frame.positions[:, 1] > top).sum())
         ax.set_title(title + f", t = {frame.step * estimators.run_params(row).time_step:.0f} " + r"$\tau$"
-                     + f"\nsolid {structure.solid_fraction:.2f}", fontsize=8)
+                     + f"\nsolid {structure.solid_fraction:.2f}" + (f", {above} above" if above else ""), fontsize=8)
         ax.set_xlabel(r"$x$ [$d$]")
     axes[0].set_ylabel(r"$y$ [$d$]")
     if disks is not None:
@@ -390,15 +394,17 @@ def figure4(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
 # ----- Fig. 7 ------------------------------------------------------------------------------
 
 def figure7(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
-    """Phase diagram in (e'b', a'/b'): the state of every point, and the boundary a = sigma."""
+    """Phase diagram in (e'b', a'/b'): the state of every point (the search's verdict where a search
+    judged it: :func:`~lmpgran.paper.estimators.verdict`), and the boundary a = sigma."""
     fig, ax = subplots(figsize=(7, 5))
-    done = results[results["state"].isin(list(STATE_STYLE))]
+    states = results.apply(estimators.verdict, axis=1) if len(results) else pd.Series(dtype=object)
+    done = results[states.isin(list(STATE_STYLE))]
     x = done.apply(estimators.eb_of, axis=1) if len(done) else pd.Series(dtype=float)
     for state, (marker, colour) in STATE_STYLE.items():
-        sel = (done["state"] == state).to_numpy()
+        sel = (states[done.index] == state).to_numpy()
         if sel.any():
-            ax.scatter(x[sel], (done["width"] / done["bed_height"])[sel], marker=marker, color=colour, label=state,
-                       s=36, zorder=3)
+            ax.scatter(x[sel], (done["width"] / done["bed_height"])[sel], marker=marker, color=colour,
+                       label=state + (" at the cap" if state == "undecided" else ""), s=36, zorder=3)
     others = results[~results.index.isin(done.index)]
     if len(others):
         ax.scatter(others.apply(estimators.eb_of, axis=1), others["width"] / others["bed_height"], marker="x",
@@ -407,9 +413,9 @@ def figure7(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
     grid = np.linspace(0.08, x_max, 200)
     ax.plot(grid, paper_cluster_length(grid), "k--", lw=1, label="a = σ, σ from the paper's Eq. (4)")
     narrow = estimators.narrow_rows(results, preset)
-    if len(narrow):
-        ax.plot(narrow["eb_used"], narrow["sigma_over_b"], "kd-", ms=4, lw=0.6, mfc="white",
-                label=f"a = σ, our σ at a = {preset.narrow_width:g} d")
+    for i, (b, rows) in enumerate(narrow.groupby("bed_height")):     # one line per b, in e'b'
+        ax.plot(rows["eb_used"], rows["sigma_over_b"], "kd-", ms=4, lw=0.6, mfc="white",
+                label=f"a = σ, our σ at a = {preset.narrow_width:g} d (one line per b')" if i == 0 else None)
     ax.set_yscale("log")
     for axis_formatter in (ax.yaxis.set_major_formatter, ax.yaxis.set_minor_formatter):
         axis_formatter(ticker.FormatStrFormatter("%g"))

@@ -53,3 +53,32 @@ def test_the_phase_diagram_of_a_study_draws_closed_and_open_brackets(tmp_path):
     paths = figures.boundary_phase_diagram(record, tmp_path / "phase_diagram")
     assert [p.name for p in paths] == ["phase_diagram.png", "phase_diagram.svg"]
     assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_the_phase_diagram_of_a_search_draws_its_verdicts(tmp_path, monkeypatch):
+    """Made-up search results at b' = 20: a width the search left undecided at its cap is drawn as
+    undecided even where its analysis found a state (bistable); a point without a verdict (the narrow
+    pipe) is drawn by its analysis's state."""
+    import pandas as pd
+
+    from lmpgran.paper import figures
+    from lmpgran.paper.reproduce import PRESETS
+
+    drawn, real = [], figures.subplots
+
+    def keep(*args, **kwargs):
+        drawn.append(real(*args, **kwargs))
+        return drawn[-1]
+
+    monkeypatch.setattr(figures, "subplots", keep)
+    rows = [{"bed_height": 20.0, "eta": 2.0, "width": a, "eb": 1.0, "state": state, "search_state": verdict,
+             "flat_region": a == 9.0, "sigma": 18.0, "sigma_error": 0.5, "sigma_over_b": 0.9}
+            for a, state, verdict in ((9.0, "1D", None), (18.0, "1D", "1D"), (20.0, "bistable", "undecided"),
+                                      (22.0, "2D", "2D"))]
+    paths = figures.figure7(pd.DataFrame(rows), PRESETS["full"], tmp_path, None)
+    assert all(path.stat().st_size > 0 for path in paths)
+    (_, ax), = drawn
+    labels = ax.get_legend_handles_labels()[1]
+    assert labels[:3] == ["1D", "2D", "undecided at the cap"] and "bistable" not in labels
+    sizes = {label: len(c.get_offsets()) for c, label in zip(ax.collections, labels)}
+    assert sizes == {"1D": 2, "2D": 1, "undecided at the cap": 1}
