@@ -250,13 +250,14 @@ class _Pending(Exception):
         self.task = task
 
 
-def _finished(params: SimulationParams, runs_root: Path, until: float | None, kind: str) -> RunDirectory:
-    """The run directory of ``params`` if it has reached ``until``, else raise _Pending with its task."""
+def _finished(params: SimulationParams, runs_root: Path, until: float | None, kind: str) -> tuple[RunDirectory, int]:
+    """The run directory of ``params`` and the step it has reached, if that is ``until``, else raise
+    _Pending with its task."""
     run_dir = RunDirectory(runs_root / params.run_id)
     reached = runner.reached_step(run_dir)
     if reached is None or reached < runner.stop_step(params, until):
         raise _Pending(Task(params, str(runs_root), until, kind))
-    return run_dir
+    return run_dir, reached
 
 
 @dataclass(frozen=True)
@@ -295,35 +296,37 @@ class LineResult:
                 "pending": [{"run_id": t.params.run_id, "kind": t.kind, "until": t.until} for t in self.pending]}
 
 
+def _judged(study: Study, params: SimulationParams, run_dir: RunDirectory, reached: int, task: Task) -> WidthResult:
+    """The rule's verdict on the whole series of a run that has reached step ``reached``.  A run
+    that a worker starts to continue while it is read (the replay runs beside the workers) is
+    pending as ``task``, not judged."""
+    series = run_dir.series()
+    if runner.reached_step(run_dir) != reached:
+        raise _Pending(task)
+    verdict: Verdict = judge(series["time"].to_numpy(), series["L_net"].to_numpy(), study.rule)
+    return WidthResult(params.width, params.run_id, verdict.state, reached * params.time_step, verdict.to_dict(),
+                       float(run_dir.manifest()["n_atoms"]) * reached)
+
+
 def judge_width(study: Study, params: SimulationParams, runs_root: Path) -> WidthResult:
     """The verdict on a width's run at the step it has reached; raise _Pending while undecided below its cap.
 
     A run is first advanced to the rule's transient_time + min_time, then by segment_time at a
-    time; each judgement is of its whole series so far.  A run that a worker starts to continue
-    while it is read (the replay runs beside the workers) is pending, not judged.
+    time; each judgement is of its whole series so far.
     """
     first = min(study.rule.transient_time + study.rule.min_time, study.cap_time)
-    run_dir = _finished(params, runs_root, first, "width")
-    reached = runner.reached_step(run_dir)
-    series = run_dir.series()
-    if reached is None or runner.reached_step(run_dir) != reached:
-        raise _Pending(Task(params, str(runs_root), first, "width"))
-    verdict: Verdict = judge(series["time"].to_numpy(), series["L_net"].to_numpy(), study.rule)
-    if verdict.decided or reached >= params.n_steps:
-        return WidthResult(params.width, params.run_id, verdict.state, reached * params.time_step,
-                           verdict.to_dict(), float(run_dir.manifest()["n_atoms"]) * reached)
-    raise _Pending(Task(params, str(runs_root), reached * params.time_step + study.segment_time, "width"))
+    run_dir, reached = _finished(params, runs_root, first, "width")
+    result = _judged(study, params, run_dir, reached, Task(params, str(runs_root), first, "width"))
+    if result.verdict["decided"] or reached >= params.n_steps:
+        return result
+    raise _Pending(Task(params, str(runs_root), result.run_time + study.segment_time, "width"))
 
 
 def narrow_result(study: Study, params: SimulationParams, runs_root: Path) -> WidthResult:
     """The narrow pipe's run once it has reached its cap, with the rule's verdict on its whole
     series; raise _Pending before."""
-    run_dir = _finished(params, runs_root / "narrow", None, "narrow")
-    series = run_dir.series()
-    verdict = judge(series["time"].to_numpy(), series["L_net"].to_numpy(), study.rule)
-    reached = runner.reached_step(run_dir)
-    return WidthResult(params.width, params.run_id, verdict.state, reached * params.time_step, verdict.to_dict(),
-                       float(run_dir.manifest()["n_atoms"]) * reached)
+    run_dir, reached = _finished(params, runs_root / "narrow", None, "narrow")
+    return _judged(study, params, run_dir, reached, Task(params, str(runs_root / "narrow"), None, "narrow"))
 
 
 def line_gravity(study: Study, b: float, eta: float, g_start: float, runs_root: Path) -> calibrate.Calibration:

@@ -251,12 +251,12 @@ def test_a_width_run_that_a_worker_starts_to_continue_while_it_is_judged_is_pend
 
     def turns_running(run_dir):
         calls.append(run_dir)
-        return real(run_dir) if len(calls) < 3 else None        # _finished, judge_width, then running
+        return real(run_dir) if len(calls) < 2 else None        # _finished, then running
 
     monkeypatch.setattr(boundary.runner, "reached_step", turns_running)
     with pytest.raises(boundary._Pending) as pending:
         boundary.judge_width(TINY, params, tmp_path)
-    assert pending.value.task.params == params and len(calls) == 3
+    assert pending.value.task.params == params and len(calls) == 2
     monkeypatch.setattr(boundary.runner, "reached_step", real)      # settled again: judged
     try:
         result = boundary.judge_width(TINY, params, tmp_path)
