@@ -92,7 +92,7 @@ def last_frame(run_path: str | Path) -> dumps.Frame | None:
 
 
 def figure1(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
-    """Snapshots (last dump frame) of a << b and a >> b at the highest and lowest sweep eta (above and
+    """Snapshots (last dump frame) of the narrowest and the widest pipe at the highest and lowest sweep eta (above and
     below the measured eta*), disks coloured by their bond order |psi_6| (:mod:`lmpgran.analysis.structure`)."""
     from lmpgran.analysis.structure import (
         frame_structure,  # freud: only where a snapshot is drawn
@@ -170,11 +170,12 @@ def _finish_p_of_L_axes(ax, drawn: list) -> None:
 
 
 def figure2(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
-    """P(L) for (a) a << b (each eta's narrowest pipe) and (b) a >> b (its widest), every eta."""
+    """P(L) in (a) each eta's narrowest pipe (a << b) and (b) its widest (a >> b in a grid to 5 b; a
+    search stops near a*), every eta."""
     b = preset.figure3_bed_height
     etas = [eta for eta in preset.etas_for(b) if _widths(results, b, eta)]
     fig, axes = subplots(1, 2, figsize=(10, 4))
-    for ax, end, tag in zip(axes, (0, -1), ("(a) a << b", "(b) a >> b")):
+    for ax, end, tag in zip(axes, (0, -1), ("(a) narrowest", "(b) widest")):
         widths = {eta: _widths(results, b, eta)[end] for eta in etas}
         common = len(set(widths.values())) == 1
         drawn = [_plot_p_of_L(ax, row, f"{_eta_label(row)}" + ("" if common else f", a = {a:g} d")
@@ -182,7 +183,8 @@ def figure2(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
                  for eta, a in widths.items() if (row := _point(results, b, eta, a)) is not None]
         _finish_p_of_L_axes(ax, drawn)
         if common and widths:
-            where = f"a = {next(iter(widths.values())):g} d"
+            a = next(iter(widths.values()))
+            where = f"a = {a:g} d = {a / b:.2g} b"
         else:
             where = "each eta's widest width" if end else "each eta's narrowest width"
         ax.set_title(f"{tag}: {where}, b = {b:g} d", fontsize=10)
@@ -467,8 +469,8 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
     return _save(fig, path.parent, path.stem)
 
 
-FIGURES = {"fig1_snapshots": (figure1, "Fig. 1: snapshots, a << b and a >> b, eta above and below eta*"),
-           "fig2_p_of_L": (figure2, "Fig. 2: P(L) for a << b and a >> b"),
+FIGURES = {"fig1_snapshots": (figure1, "Fig. 1: snapshots in the narrowest and the widest pipe, eta above and below eta*"),
+           "fig2_p_of_L": (figure2, "Fig. 2: P(L) in the narrowest and the widest pipe"),
            "fig3_packing": (figure3, "Fig. 3: packing-fraction profiles at the narrow width across eta*"),
            "fig4_scaling": (figure4, "Fig. 4: h'/b'^2 and sigma'/b' against e'b'"),
            "fig5_p_of_L_widths": (figure5, "Fig. 5: P(L) for widths around sigma, eta below and above eta*"),
