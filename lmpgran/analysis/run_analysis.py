@@ -49,8 +49,8 @@ from lmpgran.analysis.packing import PackingProfile, rescaled_lengths
 from lmpgran.analysis.summary import FIELDS, SCHEMA_VERSION
 from lmpgran.analysis.timeseries import mser_truncation
 from lmpgran.io import dumps
-from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.io.jsonfile import write_json
+from lmpgran.lifecycle.rundir import RunDirectory
 
 #: smallest fraction of a run treated as transient
 MIN_DISCARD = 0.1

@@ -21,7 +21,12 @@ widths, each **line** (b, eta) of a study is searched:
 4. with ``narrow_runs``, **the narrow pipe** of each line (a = ``narrow_width`` at its g) is run
    to ``cap_time`` as well: the run whose packing profile gives h and sigma (Figs. 3-4).  It is
    never stopped early (the stopping rule judges L_net, not h or sigma) and takes no part in
-   the bracket (a search that reaches ``narrow_width`` runs that width apart, as any other).
+   the bracket (a search that reaches ``narrow_width`` runs that width apart, as any other);
+5. with ``replicates`` = n > 1, once a line is resolved **both ends of its bracket** are run
+   again with the seeds after the base seed (n - 1 more runs each), judged by the same rule.
+   They do not move the bracket (that is the first seed's search); the line says whether they
+   agree with it (1D at the low end, 2D or bistable at the high end), which measures whether
+   the bracket is narrower than the seed-to-seed scatter of a*.
 
 A line's g is calibrated by the study unless ``given_gravity`` gives it (e.g. calibrated by
 ``lmpgran reproduce`` before its search).
@@ -39,8 +44,8 @@ Layout of ``<root>/<study name>/``::
     calibrations.csv    the calibrations (lmpgran calibrate's table)
     runs/               every run (calibration probes under runs/calibration/, narrow pipes under runs/narrow/)
     waves/<n>/          a Slurm wave's tasks.txt, submit.sbatch and logs
-    boundary.json       per line: g, e'b', the a* bracket, the state of every width with its verdict
-    points.csv          one row per measured width
+    boundary.json       per line: g, e'b', the a* bracket, the state of every width (and replicate) with its verdict
+    points.csv          one row per measured width, narrow pipe and replicate
     timing.json         per invocation: wall time, atom-steps per stage, tasks (and waves)
 
 Units: lengths [d], eta [1/tau], g [d/tau^2], times [tau].
@@ -63,11 +68,11 @@ from lmpgran.campaign import calibrate
 from lmpgran.campaign.stopping import UNDECIDED, StoppingRule, Verdict, judge
 from lmpgran.campaign.sweep import NAME
 from lmpgran.errors import LmpgranError, ParameterError
+from lmpgran.io.jsonfile import write_json
 from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.lifecycle.workers import run_task, worker_pool
 from lmpgran.model.params import SimulationParams
-from lmpgran.io.jsonfile import write_json
 
 STUDY_FILE, PLAN_FILE, RESULT_FILE, POINTS_FILE = "study.toml", "plan.json", "boundary.json", "points.csv"
 TABLE_FILE, TIMING_FILE = "calibrations.csv", "timing.json"
@@ -115,6 +120,8 @@ class Study:
         Lines whose g is given: they are not calibrated.
     narrow_runs : bool
         Also run each line's narrow pipe to ``cap_time`` (its h and sigma).
+    replicates : int
+        Seeds run at each end of a resolved bracket, the search's own included (1: none more).
     """
 
     name: str
@@ -138,6 +145,7 @@ class Study:
     rule: StoppingRule = field(default_factory=StoppingRule)
     given_gravity: tuple[tuple[float, float, float], ...] = ()
     narrow_runs: bool = False
+    replicates: int = 1
 
     def __post_init__(self):
         def pair(v, first_ok, second_ok) -> bool:
@@ -179,6 +187,7 @@ class Study:
                  lambda v: is_number(v) and v >= self.width_step),
                 ("rel_resolution", "a fraction in [0, 1)", lambda v: is_number(v) and 0 <= v < 1),
                 ("per_round", "a whole number >= 1", whole(1)),
+                ("replicates", "a whole number >= 1", whole(1)),
                 ("segment_time", "a number > 0 [tau]", lambda v: is_number(v) and v > 0),
                 ("cap_time", f">= the rule's transient_time + min_time = {self.rule.transient_time + self.rule.min_time}"
                              + " [tau]", lambda v: is_number(v) and v >= self.rule.transient_time + self.rule.min_time)):
@@ -270,6 +279,7 @@ class WidthResult:
     run_time: float            # time the run was advanced to [tau]
     verdict: dict              # :class:`lmpgran.campaign.stopping.Verdict` as a dict
     atom_steps: float
+    seed: int
 
 
 @dataclass(frozen=True)
@@ -287,12 +297,14 @@ class LineResult:
     pending: tuple[Task, ...] = ()       # what it needs next (empty when done)
     calibration: calibrate.Calibration | None = None     # None: g given, or not yet calibrated
     narrow: WidthResult | None = None    # the narrow pipe run to its cap (with narrow_runs)
+    replicates: tuple[WidthResult, ...] = ()     # the bracket's ends with other seeds (with replicates > 1)
 
     def to_json(self) -> dict:
         record = {name: getattr(self, name) for name in ("bed_height", "eta", "gravity", "calibrated", "a_star",
                                                          "done", "note")}
         return {**record, "widths": [asdict(w) for w in self.widths],
                 "narrow": None if self.narrow is None else asdict(self.narrow),
+                "replicates": [asdict(w) for w in self.replicates],
                 "pending": [{"run_id": t.params.run_id, "kind": t.kind, "until": t.until} for t in self.pending]}
 
 
@@ -305,7 +317,7 @@ def _judged(study: Study, params: SimulationParams, run_dir: RunDirectory, reach
         raise _Pending(task)
     verdict: Verdict = judge(series["time"].to_numpy(), series["L_net"].to_numpy(), study.rule)
     return WidthResult(params.width, params.run_id, verdict.state, reached * params.time_step, verdict.to_dict(),
-                       float(run_dir.manifest()["n_atoms"]) * reached)
+                       float(run_dir.manifest()["n_atoms"]) * reached, params.seed)
 
 
 def judge_width(study: Study, params: SimulationParams, runs_root: Path) -> WidthResult:
@@ -414,12 +426,46 @@ def search_line(study: Study, b: float, eta: float, g_start: float, runs_root: P
             except _Pending as waiting:
                 measuring.append(waiting.task)
         note = "measuring " + ", ".join(f"{t.params.width:g}" for t in measuring) + " d" if measuring else note
+    a_star = bracket({a: w.state for a, w in widths.items()})
+    replicates: list[WidthResult] = []
+    if not measuring and study.replicates > 1 and 0 < a_star[0] and math.isfinite(a_star[1]):
+        replicates, waiting = replicate_ends(study, b, eta, gravity, a_star, runs_root)
+        note += "; " + replicates_note(a_star, replicates, waiting)
+        measuring += waiting
     if pending and not measuring:
         note += f"; the narrow pipe ({study.narrow_width:g} d) runs to its cap"
     pending += measuring
     return LineResult(b, eta, gravity, found is None or found.converged, tuple(widths[a] for a in sorted(widths)),
-                      bracket({a: w.state for a, w in widths.items()}), not pending, note, tuple(pending), found,
-                      narrow)
+                      a_star, not pending, note, tuple(pending), found, narrow, tuple(replicates))
+
+
+def replicate_ends(study: Study, b: float, eta: float, gravity: float, a_star: tuple[float, float],
+                   runs_root: Path) -> tuple[list[WidthResult], list[Task]]:
+    """The ends of a resolved bracket [d] run with the ``replicates`` - 1 seeds after the base seed:
+    (their results so far, the tasks of those still running)."""
+    results, waiting = [], []
+    for a in a_star:
+        first = study.point_params(b, eta, gravity, a)
+        for seed in range(first.seed + 1, first.seed + study.replicates):
+            try:
+                results.append(judge_width(study, first.replace(seed=seed), runs_root))
+            except _Pending as pending:
+                waiting.append(pending.task)
+    return results, waiting
+
+
+def replicates_note(a_star: tuple[float, float], replicates: list[WidthResult], waiting: list[Task]) -> str:
+    """Whether the replicates judged so far agree with the bracket (1D at its low end, 2D or bistable at
+    its high end), naming those that do not: "disagree" if one is decided the other way, else
+    "undecided" (at its cap)."""
+    if waiting:
+        return f"replicates running ({len(waiting)})"
+    expected = {a_star[0]: ("1D",), a_star[1]: ("2D", "bistable")}
+    against = [r for r in replicates if r.state not in expected[r.width]]
+    if not against:
+        return f"{len(replicates)} replicates agree"
+    verdict = "disagree" if any(r.state != UNDECIDED for r in against) else "undecided"
+    return f"replicates {verdict}: " + ", ".join(f"{r.width:g} d seed {r.seed} {r.state}" for r in against)
 
 
 def monotonic(line: LineResult) -> bool:
@@ -446,10 +492,11 @@ def plan(study: Study, root: str | Path) -> dict:
     The estimate: per line, the probes a good first g needs (2) of the narrow pipe (none if g
     is given), the narrow pipe run to its cap (with ``narrow_runs``), and the widths of the
     search from the first guess to the resolution (two steps, then rounds of ``per_round``
-    widths, each round dividing the bracket by per_round + 1), each run on average to the middle
-    of [transient_time + min_time, cap_time].  Also the **critical path** of each line: its
-    probes and rounds one after another, each run on one core, at that mean length -- the wall
-    time no number of cores can beat (the study's is that of its slowest line), in atom-steps.
+    widths, each round dividing the bracket by per_round + 1), and 2 (replicates - 1) runs at the
+    bracket's ends, each run on average to the middle of [transient_time + min_time, cap_time].
+    Also the **critical path** of each line: its probes and rounds one after another (and one
+    more round for the replicates), each run on one core, at that mean length -- the wall time no
+    number of cores can beat (the study's is that of its slowest line), in atom-steps.
     """
     directory = study_dir(study, root)
     path = directory / PLAN_FILE
@@ -466,15 +513,17 @@ def plan(study: Study, root: str | Path) -> dict:
         spread = a0 * (study.expand - 1) / max(study.resolution, study.rel_resolution * a0)
         rounds = 2 + math.ceil(math.log(max(2.0, spread)) / math.log(study.per_round + 1))
         widths = 2 + (rounds - 2) * study.per_round
+        replicates = 2 * (study.replicates - 1)
         mean_time = 0.5 * (study.rule.transient_time + study.rule.min_time + study.cap_time)
         probes = 0 if study.gravity_of(b, eta) else 2
         probe_cost = probes * probe.n_disks * probe.steps(sum(study.calibration_times))
         width_cost = study.point_params(b, eta, g_start, a0).n_disks * probe.steps(mean_time)
         cost = (probe_cost + study.narrow_runs * probe.n_disks * probe.steps(study.cap_time)
-                + widths * width_cost)
+                + (widths + replicates) * width_cost)
         lines[key] = {"bed_height": b, "eta": eta, "g_start": g_start, "first_width": a0,
-                      "estimated_widths": widths, "estimated_rounds": rounds, "estimated_atom_steps": cost,
-                      "critical_path_atom_steps": probe_cost + rounds * width_cost}
+                      "estimated_widths": widths, "estimated_rounds": rounds, "estimated_replicates": replicates,
+                      "estimated_atom_steps": cost,
+                      "critical_path_atom_steps": probe_cost + (rounds + (replicates > 0)) * width_cost}
         atom_steps += cost
     record = {"study": study.name, "lines": lines, "estimated_atom_steps": atom_steps,
               "critical_path_atom_steps": max(line["critical_path_atom_steps"] for line in lines.values())}
@@ -541,9 +590,10 @@ def write_results(study: Study, directory: Path, lines: list[LineResult]) -> Pat
     path = directory / RESULT_FILE
     write_json(path, record, default=float)
     rows = [{"bed_height": l.bed_height, "eta": l.eta, "gravity": l.gravity, "kind": kind, "width": w.width,
-             "state": w.state, "run_time": w.run_time, "run_id": w.run_id, "atom_steps": w.atom_steps,
+             "seed": w.seed, "state": w.state, "run_time": w.run_time, "run_id": w.run_id, "atom_steps": w.atom_steps,
              **{f"verdict_{k}": (json.dumps(v) if isinstance(v, (list, tuple)) else v) for k, v in w.verdict.items()}}
-            for l in lines for kind, w in [*(("width", w) for w in l.widths), *([("narrow", l.narrow)] if l.narrow else [])]]
+            for l in lines for kind, w in [*(("width", w) for w in l.widths), *([("narrow", l.narrow)] if l.narrow else []),
+                                          *(("replicate", w) for w in l.replicates)]]
     pd.DataFrame(rows).to_csv(directory / POINTS_FILE, index=False)
     return path
 

@@ -45,10 +45,10 @@ import pandas as pd
 from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, check_min_flat_length
 from lmpgran.campaign import calibrate
 from lmpgran.errors import CalibrationError, ParameterError
+from lmpgran.io.jsonfile import write_json
 from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.workers import worker_pool
 from lmpgran.model.params import SimulationParams
-from lmpgran.io.jsonfile import write_json
 
 #: transient and averaged time of every calibration probe [tau] (calibrate's defaults)
 CALIBRATION_TIMES = (1000.0, 2000.0)

@@ -43,8 +43,8 @@ import numpy as np
 
 from lmpgran.errors import ParameterError, RunDirectoryError
 from lmpgran.io import dumps, insitu
-from lmpgran.model.params import SimulationParams
 from lmpgran.io.jsonfile import write_json
+from lmpgran.model.params import SimulationParams
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -153,7 +153,8 @@ class RunDirectory:
                 raise RunDirectoryError(f"{target} holds other parameters than this run's; refusing to overwrite")
             return
         self.path.mkdir(parents=True, exist_ok=True)
-        write_json(target, {"run_id": params.run_id, "params": params.to_dict(), "derived": params.derived()}, sort_keys=True)
+        write_json(target, {"run_id": params.run_id, "params": params.to_dict(), "derived": params.derived()},
+                   sort_keys=True)
 
     def params(self) -> SimulationParams:
         """The parameters in params.json, checked against the run id it records and the directory's name."""

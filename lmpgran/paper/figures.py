@@ -92,8 +92,9 @@ def last_frame(run_path: str | Path) -> dumps.Frame | None:
 
 
 def figure1(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
-    """Snapshots (last dump frame) of the narrowest and the widest pipe at the highest and lowest sweep eta (above and
-    below the measured eta*), disks coloured by their bond order |psi_6| (:mod:`lmpgran.analysis.structure`)."""
+    """Snapshots (last dump frame) of the narrowest and the widest pipe at the highest and lowest sweep
+    eta (above and below the measured eta*), disks coloured by their bond order |psi_6|
+    (:mod:`lmpgran.analysis.structure`)."""
     from lmpgran.analysis.structure import (
         frame_structure,  # freud: only where a snapshot is drawn
     )
@@ -469,7 +470,8 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
     return _save(fig, path.parent, path.stem)
 
 
-FIGURES = {"fig1_snapshots": (figure1, "Fig. 1: snapshots in the narrowest and the widest pipe, eta above and below eta*"),
+FIGURES = {"fig1_snapshots": (figure1, "Fig. 1: snapshots in the narrowest and the widest pipe, eta above and "
+                                       "below eta*"),
            "fig2_p_of_L": (figure2, "Fig. 2: P(L) in the narrowest and the widest pipe"),
            "fig3_packing": (figure3, "Fig. 3: packing-fraction profiles at the narrow width across eta*"),
            "fig4_scaling": (figure4, "Fig. 4: h'/b'^2 and sigma'/b' against e'b'"),

@@ -19,6 +19,7 @@ import pandas as pd
 
 from lmpgran.campaign.calibrate import KEY_FIELDS
 from lmpgran.errors import LmpgranError
+from lmpgran.io.jsonfile import write_json
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model import contact
 from lmpgran.paper.claims import claims
@@ -34,7 +35,6 @@ from lmpgran.paper.estimators import (
     narrowest_point,
 )
 from lmpgran.paper.formatting import number, plus_minus
-from lmpgran.io.jsonfile import write_json
 
 # ----- Markdown ----------------------------------------------------------------------------
 
@@ -107,15 +107,19 @@ def _search_section(directory: Path) -> str:
                      f"[{low:g}, {high:g})", f"[{low / line['bed_height']:.3g}, {high / line['bed_height']:.3g})",
                      line["note"], " ".join(f"{w['width']:g}: {w['state']} ({w['run_time']:.0f} τ)"
                                                  for w in line["widths"]),
-                     "running" if narrow is None else f"{narrow['state']} ({narrow['run_time']:.0f} τ)"])
+                     "running" if narrow is None else f"{narrow['state']} ({narrow['run_time']:.0f} τ)",
+                     " ".join(f"{r['width']:g} seed {r['seed']}: {r['state']} ({r['run_time']:.0f} τ)"
+                              for r in line.get("replicates", [])) or "-"])
     timing = json.loads((directory / "search" / "timing.json").read_text())
     spent = ", ".join(f"{k} {v:.3g}" for k, v in timing["atom_steps"].items())
     return ("Each (b, eta) was searched for a*, the widest pipe whose state is 1D (bracket: widest 1D width, "
             "narrowest 2D or bistable one), from a first width of 0.9 b' to 1 d or 5 %; each width's run "
             "stopped once the stopping rule decided its state (at most the run time). The narrow pipe ran to "
-            "the run time for h and σ. Details: `search/boundary.json`, `search/points.csv`.\n\n"
+            "the run time for h and σ. Replicates: the bracket's ends run again with the next seeds, by the "
+            "same rule; they do not move the bracket, the search column says whether they agree with it. "
+            "Details: `search/boundary.json`, `search/points.csv`.\n\n"
             + _table(["b [d]", "eta [1/τ]", "e'b'", "a* [d]", "a*/b'", "search", "widths: state (run time)",
-                      "narrow pipe"], rows)
+                      "narrow pipe", "replicates"], rows)
             + f"\n\nThe search's cost: {timing['total_wall_time_s'] / 3600:.2f} h of wall time over "
               f"{len(timing['invocations'])} invocation(s); atom-steps {spent}.")
 

@@ -44,13 +44,13 @@ from lmpgran.analysis.summary import table_row
 from lmpgran.campaign import boundary, calibrate, slurm, sweep
 from lmpgran.engines.lammps import restitution
 from lmpgran.errors import LmpgranError
+from lmpgran.io.jsonfile import write_json
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.lifecycle.workers import worker_pool
 from lmpgran.model.params import SimulationParams
 from lmpgran.paper import report, solid_transition
 from lmpgran.paper.constants import PAPER_WIDTHS
 from lmpgran.paper.solid_transition import TransitionSettings
-from lmpgran.io.jsonfile import write_json
 
 #: throughput assumed by the cost estimate printed before running [atom-steps/s per core]
 ASSUMED_THROUGHPUT = 2e7
@@ -248,9 +248,10 @@ FULL_TRANSITION = TransitionSettings(
     calibration_times=(1000.0, 2000.0), calibration_tolerance=0.05, max_probes=12)
 
 #: the search of a* of the full preset: examples/boundary-paper.toml's settings (first width 0.9 b',
-#: 1 d or 5 %, 1000 tau segments, the default stopping rule: 1000 tau transient, 2000 tau at least)
+#: 1 d or 5 %, 1000 tau segments, the default stopping rule: 1000 tau transient, 2000 tau at least),
+#: and each bracket's ends run with a second seed (is the bracket narrower than the seed scatter?)
 FULL_SEARCH = {"first_width": 0.9, "resolution": 1.0, "rel_resolution": 0.05, "segment_time": 1000.0,
-               "min_width": 3.0, "max_width": 200.0}
+               "min_width": 3.0, "max_width": 200.0, "replicates": 2}
 
 #: the sweep etas as multiples of the measured eta*: two below, two above the transition
 ETA_MULTIPLES = (0.5, 0.8, 1.25, 2.0)

@@ -28,8 +28,8 @@ import pandas as pd
 from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
 from lmpgran.campaign import calibrate, transition
 from lmpgran.errors import LmpgranError, ParameterError
-from lmpgran.model.params import SimulationParams
 from lmpgran.io.jsonfile import write_json
+from lmpgran.model.params import SimulationParams
 
 STAGE_DIR = "transition"
 POINTS_TABLE = "transition_results.parquet"

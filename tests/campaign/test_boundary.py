@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -103,7 +104,8 @@ def test_gravity_guess_fits_the_table_and_falls_back_on_the_measured_fit(tmp_pat
                                           ("calibration_times", [1000.0]), ("calibration_times", [1000.0, 1.0]),
                                           ("base", 3), ("name", "../up"), ("segment_time", float("nan")),
                                           ("given_gravity", [[30.0, 2.0, 0.001]]), ("given_gravity", [[30.0, 1.0]]),
-                                          ("given_gravity", [[30.0, 1.0, -0.001]]), ("narrow_runs", "yes")])
+                                          ("given_gravity", [[30.0, 1.0, -0.001]]), ("narrow_runs", "yes"),
+                                          ("replicates", 0), ("replicates", 1.5)])
 def test_bad_study_settings_are_refused(field, value):
     with pytest.raises(ParameterError, match=field):
         Study(**{"name": "bad", "lines": ((30.0, 1.0),), field: value})
@@ -111,7 +113,8 @@ def test_bad_study_settings_are_refused(field, value):
 
 def test_a_study_file_round_trips_and_unknown_names_are_refused(tmp_path):
     study = Study(name="file", lines=((20.0, 2.8), (30.0, 1.2)), base={"k": 8000.0, "sample_interval": 0.25},
-                  per_round=2, rule=StoppingRule(min_dwells=7), given_gravity=((30.0, 1.2, 0.0013),), narrow_runs=True)
+                  per_round=2, rule=StoppingRule(min_dwells=7), given_gravity=((30.0, 1.2, 0.0013),), narrow_runs=True,
+                  replicates=2)
     path = tmp_path / "study.toml"
     path.write_text(boundary.study_toml(study))
     assert Study.from_toml(path) == study
@@ -264,3 +267,53 @@ def test_a_width_run_that_a_worker_starts_to_continue_while_it_is_judged_is_pend
         assert later.task.until >= first + TINY.segment_time
     else:
         assert result.verdict["decided"] and result.run_time >= first
+
+
+def test_replicates_rerun_the_bracket_ends_with_other_seeds_and_say_whether_they_agree(monkeypatch):
+    """An oracle judge: 1D up to 20 d, 2D above, for the search's seed; seed 2 at 20 d is 2D (the
+    bracket is narrower than the scatter), seed 3 at 21 d still running, then undecided.  The bracket
+    stays the first seed's; the note says what the replicates found."""
+    study = Study(name="reps", lines=((30.0, 1.0),), given_gravity=((30.0, 1.0, 0.002),), replicates=3)
+    base_seed = study.point_params(30.0, 1.0, 0.002, 20.0).seed
+    states = {(20.0, base_seed + 1): "2D", (21.0, base_seed + 2): None}      # None: running
+
+    def oracle(study_, params, runs_root):
+        state = states.get((params.width, params.seed), "1D" if params.width <= 20.0 else "2D")
+        if state is None:
+            raise boundary._Pending(boundary.Task(params, str(runs_root), 3000.0, "width"))
+        return boundary.WidthResult(params.width, params.run_id, state, 3000.0, {}, 0.0, params.seed)
+
+    monkeypatch.setattr(boundary, "judge_width", oracle)
+    line = boundary.search_line(study, 30.0, 1.0, 0.002, Path("runs"))
+    assert line.a_star == (20.0, 21.0) and not line.done
+    assert line.note == "resolved; replicates running (1)"
+    assert [(t.params.width, t.params.seed) for t in line.pending] == [(21.0, base_seed + 2)]
+    states[(21.0, base_seed + 2)] = UNDECIDED
+    line = boundary.search_line(study, 30.0, 1.0, 0.002, Path("runs"))
+    assert line.done and line.a_star == (20.0, 21.0)
+    assert [(r.width, r.seed, r.state) for r in line.replicates] == [
+        (20.0, base_seed + 1, "2D"), (20.0, base_seed + 2, "1D"), (21.0, base_seed + 1, "2D"),
+        (21.0, base_seed + 2, UNDECIDED)]
+    assert line.note == f"resolved; replicates disagree: 20 d seed {base_seed + 1} 2D, 21 d seed {base_seed + 2} undecided"
+    states[(20.0, base_seed + 1)] = "1D"
+    assert boundary.search_line(study, 30.0, 1.0, 0.002, Path("runs")).note == \
+        f"resolved; replicates undecided: 21 d seed {base_seed + 2} undecided"
+
+
+@pytest.mark.lammps
+def test_a_tiny_study_with_replicates_runs_its_bracket_ends_with_the_next_seed(tmp_path):
+    """36-72 disks at a given g, a* in [3, 4) d on this machine: the ends are run again with seed + 1,
+    listed in boundary.json and points.csv, and counted in the timing as widths."""
+    study = replace(TINY, name="reps", given_gravity=((6.0, 2.0, 0.02),), narrow_width=2.0, replicates=2)
+    (line,) = boundary.run_study(study, tmp_path, workers=2, say=lambda text: None)
+    seed = study.point_params(6.0, 2.0, 0.02, 3.0).seed
+    assert line.done and line.a_star == (3.0, 4.0)
+    assert [(r.width, r.seed) for r in line.replicates] == [(3.0, seed + 1), (4.0, seed + 1)]
+    assert all(r.state == UNDECIDED or r.verdict["decided"] for r in line.replicates)
+    assert {r.run_id for r in line.replicates}.isdisjoint(w.run_id for w in line.widths)
+    record = json.loads((tmp_path / "reps" / "boundary.json").read_text())["lines"][0]
+    assert [r["run_id"] for r in record["replicates"]] == [r.run_id for r in line.replicates]
+    points = pd.read_csv(tmp_path / "reps" / "points.csv")
+    assert points.loc[points["kind"] == "replicate", "seed"].tolist() == [seed + 1, seed + 1]
+    timing = json.loads((tmp_path / "reps" / "timing.json").read_text())["invocations"][0]
+    assert timing["tasks"]["width"] >= len(line.widths) + 2
