@@ -561,7 +561,9 @@ def progress_text(lines: list[LineResult], running: set[str]) -> str:
     for line in lines:
         g = "calibrating" if line.gravity is None else f"g = {line.gravity:.4g}"
         states = " ".join(f"{w.width:g}:{w.state}" for w in line.widths) or "-"
+        judged = {w.width for w in line.widths}          # a pending run at a judged width is a replicate
         waiting = " ".join(f"{t.params.width:g}{' (narrow pipe)' if t.kind == 'narrow' else ''}"
+                           f"{f' seed {t.params.seed}' if t.kind == 'width' and t.params.width in judged else ''}"
                            f"{'' if t.params.run_id in running else ' (queued)'}"
                            for t in line.pending if t.kind != "calibration")
         low, high = line.a_star

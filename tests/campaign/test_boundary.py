@@ -288,6 +288,7 @@ def test_replicates_rerun_the_bracket_ends_with_other_seeds_and_say_whether_they
     assert line.a_star == (20.0, 21.0) and not line.done
     assert line.note == "resolved; replicates running (1)"
     assert [(t.params.width, t.params.seed) for t in line.pending] == [(21.0, base_seed + 2)]
+    assert f"running 21 seed {base_seed + 2} (queued)" in boundary.progress_text([line], running=set())
     states[(21.0, base_seed + 2)] = UNDECIDED
     line = boundary.search_line(study, 30.0, 1.0, 0.002, Path("runs"))
     assert line.done and line.a_star == (20.0, 21.0)
