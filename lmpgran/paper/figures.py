@@ -434,7 +434,9 @@ def figure7(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
 def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
     """Fig. 7 of an adaptive study (boundary.json): each line's a* bracket in a'/b' against its e'b',
     with the paper's a = sigma (Eq. 4).  A bracket open on one side is drawn as an arrow from its
-    known end; an undecided or unfinished line is drawn hollow."""
+    known end; an undecided or unfinished line is drawn hollow.  A replicate (another seed at an end
+    of the bracket) that does not agree with it (not 1D at the low end, not 2D or bistable at the high
+    end) is a black cross at its width."""
     fig, ax = subplots(figsize=(7, 5))
     colours = dict(zip(sorted({line["bed_height"] for line in record["lines"]}), ("tab:blue", "tab:orange",
                                                                                    "tab:green", "tab:red")))
@@ -454,6 +456,12 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
             ax.annotate("", (x, end * (0.8 if math.isfinite(high) else 1.25)), (x, end),
                         arrowprops={"arrowstyle": "->", "color": colour})
             ax.plot([x], [end], "o", color=colour, mfc="white", label=label)
+        expected = {line["a_star"][0]: ("1D",), line["a_star"][1]: ("2D", "bistable")}
+        for replicate in line.get("replicates", []):
+            if replicate["state"] not in expected.get(replicate["width"], (replicate["state"],)):
+                ax.plot([x], [replicate["width"] / b], "x", color="black", ms=8, zorder=4,
+                        label=None if "replicate" in labelled else "another seed against the bracket")
+                labelled.add("replicate")
     eb = [line["eb"] for line in record["lines"]]
     grid = np.linspace(0.08, 1.2 * max(eb), 200)
     ax.plot(grid, paper_cluster_length(grid), "k--", lw=1, label="a = σ, σ from the paper's Eq. (4)")

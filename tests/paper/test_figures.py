@@ -37,22 +37,34 @@ def test_figure_4a_draws_the_fit_and_the_bracket_of_made_up_search_points():
     assert any(label.startswith("paper: h0 |e'b' − 0.282|^0.3") for label in labels)
 
 
-def test_the_phase_diagram_of_a_study_draws_closed_and_open_brackets(tmp_path):
+def test_the_phase_diagram_of_a_study_draws_closed_and_open_brackets(tmp_path, monkeypatch):
     """A made-up boundary.json: a resolved bracket, one open above (1D up to the widest width), one open
-    below: all three kinds are drawn and both files written."""
+    below: all three kinds are drawn and both files written; a replicate against its bracket is a cross."""
     import math
 
     from lmpgran.paper import figures
 
-    def line(b, eb, a_star, note):
-        return {"bed_height": b, "eta": 1.0, "eb": eb, "a_star": a_star, "done": True, "note": note}
+    def line(b, eb, a_star, note, replicates=()):
+        return {"bed_height": b, "eta": 1.0, "eb": eb, "a_star": a_star, "done": True, "note": note,
+                "replicates": [{"width": w, "state": s} for w, s in replicates]}
 
-    record = {"study": "made-up", "lines": [line(20.0, 0.8, [17.0, 18.0], "resolved"),
+    record = {"study": "made-up", "lines": [line(20.0, 0.8, [17.0, 18.0], "resolved", [(17.0, "2D"), (18.0, "2D")]),
                                             line(30.0, 1.5, [40.0, math.inf], "no 2D or bistable width up to 40 d"),
                                             line(40.0, 2.5, [0.0, 3.0], "no 1D width down to 3 d")]}
+    drawn, real = [], figures.subplots
+
+    def keep(*args, **kwargs):
+        drawn.append(real(*args, **kwargs))
+        return drawn[-1]
+
+    monkeypatch.setattr(figures, "subplots", keep)
     paths = figures.boundary_phase_diagram(record, tmp_path / "phase_diagram")
     assert [p.name for p in paths] == ["phase_diagram.png", "phase_diagram.svg"]
     assert all(p.stat().st_size > 1000 for p in paths)
+    (_, ax), = drawn          # the seed against the bracket (2D at its 1D end 17 d) is one cross at 17/20
+    crosses = [l for l in ax.get_lines() if l.get_marker() == "x"]
+    assert [tuple(l.get_ydata()) for l in crosses] == [(17.0 / 20.0,)]
+    assert "another seed against the bracket" in ax.get_legend_handles_labels()[1]
 
 
 def test_the_phase_diagram_of_a_search_draws_its_verdicts(tmp_path, monkeypatch):
