@@ -26,7 +26,8 @@ widths, each **line** (b, eta) of a study is searched:
    again with the seeds after the base seed (n - 1 more runs each), judged by the same rule.
    They do not move the bracket (that is the first seed's search); the line says whether they
    agree with it (1D at the low end, 2D or bistable at the high end), which measures whether
-   the bracket is narrower than the seed-to-seed scatter of a*.
+   the bracket is narrower than the seed-to-seed scatter of a*, and gives the bracket over all
+   seeds by the paper's definition (a width where any seed is 2D or bistable is not 1D).
 
 A line's g is calibrated by the study unless ``given_gravity`` gives it (e.g. calibrated by
 ``lmpgran reproduce`` before its search).
@@ -299,9 +300,17 @@ class LineResult:
     narrow: WidthResult | None = None    # the narrow pipe run to its cap (with narrow_runs)
     replicates: tuple[WidthResult, ...] = ()     # the bracket's ends with other seeds (with replicates > 1)
 
+    @property
+    def a_star_any_seed(self) -> tuple[float, float]:
+        """The bracket of a* over every seed run [d]: a width where any seed is 2D or bistable is not
+        1D (the paper's "2D not observed"); equal to ``a_star`` without replicates against it."""
+        states = {w.width: w.state for w in self.widths}
+        states.update({r.width: r.state for r in self.replicates if r.state in ("2D", "bistable")})
+        return bracket(states)
+
     def to_json(self) -> dict:
         record = {name: getattr(self, name) for name in ("bed_height", "eta", "gravity", "calibrated", "a_star",
-                                                         "done", "note")}
+                                                         "a_star_any_seed", "done", "note")}
         return {**record, "widths": [asdict(w) for w in self.widths],
                 "narrow": None if self.narrow is None else asdict(self.narrow),
                 "replicates": [asdict(w) for w in self.replicates],

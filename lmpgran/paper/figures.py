@@ -436,7 +436,8 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
     with the paper's a = sigma (Eq. 4).  A bracket open on one side is drawn as an arrow from its
     known end; an undecided or unfinished line is drawn hollow.  A replicate (another seed at an end
     of the bracket) that does not agree with it (not 1D at the low end, not 2D or bistable at the high
-    end) is a black cross at its width."""
+    end) is a black cross at its width, and the bracket over every seed (``a_star_any_seed``), where
+    it differs, a pale bar behind the point."""
     fig, ax = subplots(figsize=(7, 5))
     colours = dict(zip(sorted({line["bed_height"] for line in record["lines"]}), ("tab:blue", "tab:orange",
                                                                                    "tab:green", "tab:red")))
@@ -456,6 +457,11 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
             ax.annotate("", (x, end * (0.8 if math.isfinite(high) else 1.25)), (x, end),
                         arrowprops={"arrowstyle": "->", "color": colour})
             ax.plot([x], [end], "o", color=colour, mfc="white", label=label)
+        any_low, any_high = (v / b for v in line.get("a_star_any_seed", line["a_star"]))
+        if (any_low, any_high) != (low, high) and any_low > 0 and math.isfinite(any_high):
+            ax.plot([x, x], [any_low, any_high], color=colour, alpha=0.3, lw=6, solid_capstyle="butt", zorder=1,
+                    label=None if "any seed" in labelled else "bracket over both seeds, where it differs")
+            labelled.add("any seed")
         expected = {line["a_star"][0]: ("1D",), line["a_star"][1]: ("2D", "bistable")}
         for replicate in line.get("replicates", []):
             if replicate["state"] not in expected.get(replicate["width"], (replicate["state"],)):

@@ -102,10 +102,11 @@ def _search_section(directory: Path) -> str:
     rows = []
     for line in record["lines"]:
         low, high = line["a_star"]
+        any_low, any_high = line.get("a_star_any_seed", line["a_star"])
         narrow = line["narrow"]
         rows.append([f"{line['bed_height']:g}", f"{line['eta']:g}", number(line["eb"]),
                      f"[{low:g}, {high:g})", f"[{low / line['bed_height']:.3g}, {high / line['bed_height']:.3g})",
-                     line["note"], " ".join(f"{w['width']:g}: {w['state']} ({w['run_time']:.0f} τ)"
+                     f"[{any_low:g}, {any_high:g})", line["note"], " ".join(f"{w['width']:g}: {w['state']} ({w['run_time']:.0f} τ)"
                                                  for w in line["widths"]),
                      "running" if narrow is None else f"{narrow['state']} ({narrow['run_time']:.0f} τ)",
                      " ".join(f"{r['width']:g} seed {r['seed']}: {r['state']} ({r['run_time']:.0f} τ)"
@@ -116,10 +117,12 @@ def _search_section(directory: Path) -> str:
             "narrowest 2D or bistable one), from a first width of 0.9 b' to 1 d or 5 %; each width's run "
             "stopped once the stopping rule decided its state (at most the run time). The narrow pipe ran to "
             "the run time for h and σ. Replicates: the bracket's ends run again with the next seeds, by the "
-            "same rule; they do not move the bracket, the search column says whether they agree with it. "
+            "same rule; they do not move the bracket, the search column says whether they agree with it, and "
+            "\"any seed\" is the bracket over every seed run by the paper's definition (a width where some seed "
+            "is 2D or bistable is not 1D). "
             "Details: `search/boundary.json`, `search/points.csv`.\n\n"
-            + _table(["b [d]", "eta [1/τ]", "e'b'", "a* [d]", "a*/b'", "search", "widths: state (run time)",
-                      "narrow pipe", "replicates"], rows)
+            + _table(["b [d]", "eta [1/τ]", "e'b'", "a* [d]", "a*/b'", "a* [d], any seed", "search",
+                      "widths: state (run time)", "narrow pipe", "replicates"], rows)
             + f"\n\nThe search's cost: {timing['total_wall_time_s'] / 3600:.2f} h of wall time over "
               f"{len(timing['invocations'])} invocation(s); atom-steps {spent}.")
 

@@ -44,11 +44,12 @@ def test_the_phase_diagram_of_a_study_draws_closed_and_open_brackets(tmp_path, m
 
     from lmpgran.paper import figures
 
-    def line(b, eb, a_star, note, replicates=()):
+    def line(b, eb, a_star, note, replicates=(), any_seed=None):
         return {"bed_height": b, "eta": 1.0, "eb": eb, "a_star": a_star, "done": True, "note": note,
-                "replicates": [{"width": w, "state": s} for w, s in replicates]}
+                "replicates": [{"width": w, "state": s} for w, s in replicates], "a_star_any_seed": any_seed or a_star}
 
-    record = {"study": "made-up", "lines": [line(20.0, 0.8, [17.0, 18.0], "resolved", [(17.0, "2D"), (18.0, "2D")]),
+    record = {"study": "made-up", "lines": [line(20.0, 0.8, [17.0, 18.0], "resolved", [(17.0, "2D"), (18.0, "2D")],
+                                                 [15.0, 17.0]),
                                             line(30.0, 1.5, [40.0, math.inf], "no 2D or bistable width up to 40 d"),
                                             line(40.0, 2.5, [0.0, 3.0], "no 1D width down to 3 d")]}
     drawn, real = [], figures.subplots
@@ -65,6 +66,8 @@ def test_the_phase_diagram_of_a_study_draws_closed_and_open_brackets(tmp_path, m
     crosses = [l for l in ax.get_lines() if l.get_marker() == "x"]
     assert [tuple(l.get_ydata()) for l in crosses] == [(17.0 / 20.0,)]
     assert "another seed against the bracket" in ax.get_legend_handles_labels()[1]
+    (bar,) = [l for l in ax.get_lines() if l.get_alpha() == 0.3]        # [15, 17) over both seeds
+    assert tuple(bar.get_ydata()) == (15.0 / 20.0, 17.0 / 20.0)
 
 
 def test_the_phase_diagram_of_a_search_draws_its_verdicts(tmp_path, monkeypatch):
