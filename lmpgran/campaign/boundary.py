@@ -314,6 +314,7 @@ class LineResult:
         return {**record, "widths": [asdict(w) for w in self.widths],
                 "narrow": None if self.narrow is None else asdict(self.narrow),
                 "replicates": [asdict(w) for w in self.replicates],
+                "replicates_against": [w.run_id for w in against_bracket(self.a_star, self.replicates)],
                 "pending": [{"run_id": t.params.run_id, "kind": t.kind, "until": t.until} for t in self.pending]}
 
 
@@ -463,14 +464,19 @@ def replicate_ends(study: Study, b: float, eta: float, gravity: float, a_star: t
     return results, waiting
 
 
+def against_bracket(a_star: tuple[float, float], replicates) -> list[WidthResult]:
+    """The replicates that do not agree with the bracket: not 1D at its low end, or not 2D or bistable
+    at its high end (an undecided one agrees with neither)."""
+    expected = {a_star[0]: ("1D",), a_star[1]: ("2D", "bistable")}
+    return [r for r in replicates if r.state not in expected.get(r.width, (r.state,))]
+
+
 def replicates_note(a_star: tuple[float, float], replicates: list[WidthResult], waiting: list[Task]) -> str:
-    """Whether the replicates judged so far agree with the bracket (1D at its low end, 2D or bistable at
-    its high end), naming those that do not: "disagree" if one is decided the other way, else
-    "undecided" (at its cap)."""
+    """Whether the replicates judged so far agree with the bracket (:func:`against_bracket`), naming
+    those that do not: "disagree" if one is decided the other way, else "undecided" (at its cap)."""
     if waiting:
         return f"replicates running ({len(waiting)})"
-    expected = {a_star[0]: ("1D",), a_star[1]: ("2D", "bistable")}
-    against = [r for r in replicates if r.state not in expected[r.width]]
+    against = against_bracket(a_star, replicates)
     if not against:
         return f"{len(replicates)} replicates agree"
     verdict = "disagree" if any(r.state != UNDECIDED for r in against) else "undecided"

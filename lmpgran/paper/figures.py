@@ -435,9 +435,8 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
     """Fig. 7 of an adaptive study (boundary.json): each line's a* bracket in a'/b' against its e'b',
     with the paper's a = sigma (Eq. 4).  A bracket open on one side is drawn as an arrow from its
     known end; an undecided or unfinished line is drawn hollow.  A replicate (another seed at an end
-    of the bracket) that does not agree with it (not 1D at the low end, not 2D or bistable at the high
-    end) is a black cross at its width, and the bracket over every seed (``a_star_any_seed``), where
-    it differs, a pale bar behind the point."""
+    of the bracket) against it (``replicates_against``) is a black cross at its width, and the
+    bracket over every seed (``a_star_any_seed``), where it differs, a pale bar behind the point."""
     fig, ax = subplots(figsize=(7, 5))
     colours = dict(zip(sorted({line["bed_height"] for line in record["lines"]}), ("tab:blue", "tab:orange",
                                                                                    "tab:green", "tab:red")))
@@ -462,9 +461,9 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
             ax.plot([x, x], [any_low, any_high], color=colour, alpha=0.3, lw=6, solid_capstyle="butt", zorder=1,
                     label=None if "any seed" in labelled else "bracket over both seeds, where it differs")
             labelled.add("any seed")
-        expected = {line["a_star"][0]: ("1D",), line["a_star"][1]: ("2D", "bistable")}
+        against = set(line.get("replicates_against", []))
         for replicate in line.get("replicates", []):
-            if replicate["state"] not in expected.get(replicate["width"], (replicate["state"],)):
+            if replicate["run_id"] in against:
                 ax.plot([x], [replicate["width"] / b], "x", color="black", ms=8, zorder=4,
                         label=None if "replicate" in labelled else "another seed against the bracket")
                 labelled.add("replicate")

@@ -106,8 +106,8 @@ def _search_section(directory: Path) -> str:
         narrow = line["narrow"]
         rows.append([f"{line['bed_height']:g}", f"{line['eta']:g}", number(line["eb"]),
                      f"[{low:g}, {high:g})", f"[{low / line['bed_height']:.3g}, {high / line['bed_height']:.3g})",
-                     f"[{any_low:g}, {any_high:g})", line["note"], " ".join(f"{w['width']:g}: {w['state']} ({w['run_time']:.0f} τ)"
-                                                 for w in line["widths"]),
+                     f"[{any_low:g}, {any_high:g})", line["note"],
+                     " ".join(f"{w['width']:g}: {w['state']} ({w['run_time']:.0f} τ)" for w in line["widths"]),
                      "running" if narrow is None else f"{narrow['state']} ({narrow['run_time']:.0f} τ)",
                      " ".join(f"{r['width']:g} seed {r['seed']}: {r['state']} ({r['run_time']:.0f} τ)"
                               for r in line.get("replicates", [])) or "-"])

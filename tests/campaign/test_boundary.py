@@ -299,6 +299,7 @@ def test_replicates_rerun_the_bracket_ends_with_other_seeds_and_say_whether_they
     # over both seeds 20 d is "2D observed": a* lies below it, above the next width measured 1D (18 d)
     assert sorted(w.width for w in line.widths) == [18.0, 20.0, 21.0, 22.0, 27.0]
     assert line.a_star_any_seed == line.to_json()["a_star_any_seed"] == (18.0, 20.0)
+    assert line.to_json()["replicates_against"] == [line.replicates[0].run_id, line.replicates[3].run_id]
     states[(20.0, base_seed + 1)] = "1D"
     line = boundary.search_line(study, 30.0, 1.0, 0.002, Path("runs"))
     assert line.note == f"resolved; replicates undecided: 21 d seed {base_seed + 2} undecided"

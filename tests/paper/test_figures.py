@@ -46,7 +46,9 @@ def test_the_phase_diagram_of_a_study_draws_closed_and_open_brackets(tmp_path, m
 
     def line(b, eb, a_star, note, replicates=(), any_seed=None):
         return {"bed_height": b, "eta": 1.0, "eb": eb, "a_star": a_star, "done": True, "note": note,
-                "replicates": [{"width": w, "state": s} for w, s in replicates], "a_star_any_seed": any_seed or a_star}
+                "replicates": [{"width": w, "state": s, "run_id": f"r{w:g}"} for w, s in replicates],
+                "replicates_against": [f"r{w:g}" for w, s in replicates if (s == "1D") != (w == a_star[0])],
+                "a_star_any_seed": any_seed or a_star}
 
     record = {"study": "made-up", "lines": [line(20.0, 0.8, [17.0, 18.0], "resolved", [(17.0, "2D"), (18.0, "2D")],
                                                  [15.0, 17.0]),
