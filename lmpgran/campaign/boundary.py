@@ -77,7 +77,8 @@ from lmpgran.model.params import SimulationParams
 
 STUDY_FILE, PLAN_FILE, RESULT_FILE, POINTS_FILE = "study.toml", "plan.json", "boundary.json", "points.csv"
 TABLE_FILE, TIMING_FILE = "calibrations.csv", "timing.json"
-#: throughput assumed by the plan before any run of the study has measured one [atom-steps/s per core]
+#: throughput assumed by a cost estimate before a run has measured one (a study's plan, the grid of
+#: `lmpgran reproduce`) [atom-steps/s per core]
 ASSUMED_THROUGHPUT = 3e7
 
 

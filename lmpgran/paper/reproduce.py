@@ -52,8 +52,6 @@ from lmpgran.paper import report, solid_transition
 from lmpgran.paper.constants import PAPER_WIDTHS
 from lmpgran.paper.solid_transition import TransitionSettings
 
-#: throughput assumed by the cost estimate printed before running [atom-steps/s per core]
-ASSUMED_THROUGHPUT = 2e7
 RESULTS_FILE, TIMING_FILE, LAYOUT_FILE, TABLE_FILE = "results.parquet", "timing.json", "layout.json", "calibrations.csv"
 #: name of a preset's search of a* (its directory under the preset's)
 SEARCH_NAME = "search"
@@ -605,8 +603,8 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
         _say(f"preset {preset.name}: sweep etas {etas}; " + (
             "a* of each searched (the search prints its plan after the calibrations)" if searched else
             f"{preset.n_points()} points, {preset.planned_atom_steps():.3g} atom-steps "
-            f"(~{preset.planned_atom_steps() / ASSUMED_THROUGHPUT / workers / 60:.0f} min on {workers} cores at "
-            f"{ASSUMED_THROUGHPUT:.0e} atom-steps/s each), plus calibrations"))
+            f"(~{preset.planned_atom_steps() / boundary.ASSUMED_THROUGHPUT / workers / 60:.0f} min on {workers} cores at "
+            f"{boundary.ASSUMED_THROUGHPUT:.0e} atom-steps/s each), plus calibrations"))
         with timer.stage("calibrations"):
             gravities = run_calibrations(preset, root, workers)
         if mode == "export":
