@@ -117,13 +117,16 @@ class ClaimContext:
     flat: pd.DataFrame
 
     @classmethod
-    def of(cls, results: pd.DataFrame, preset, measured) -> ClaimContext:
-        """The context of the analysed points ``results`` (none of them without a state) and the searches."""
+    def of(cls, results: pd.DataFrame, preset, measured, search: dict | None = None) -> ClaimContext:
+        """The context of the analysed points ``results`` (none of them without a state), the searches
+        of eta*, and the search of a* (its boundary.json record, for its replicates) if there is one."""
         transitions = transition_widths(results)
         if len(transitions):
             transitions["flat"] = [eta >= measured.searches[b]["eta_bracket"][1] if b in measured.searches else flat
                                    for b, eta, flat in zip(transitions["bed_height"], transitions["eta"],
                                                            transitions["flat"])]
+            transitions["seed_flips"] = [_seed_flips(search, b, eta) for b, eta in
+                                         zip(transitions["bed_height"], transitions["eta"])]
         return cls(results=results, preset=preset, narrow=narrow_rows(results, preset), transitions=transitions,
                    measured=measured, flat=flat_points(results, measured.points, preset))
 
@@ -385,6 +388,22 @@ def _states_text(transition, peaks: bool = False) -> str:
                     for w, s in transition.states.items())
 
 
+def _seed_flips(search: dict | None, b: float, eta: float) -> list[dict]:
+    """Widths [d] of the search's line (b, eta) where a replicate is decided the other way from the
+    search's own seed (1D against 2D or bistable): each {width, state, seed, other}."""
+    line = next((l for l in (search or {}).get("lines", []) if (l["bed_height"], l["eta"]) == (b, eta)), None)
+    if line is None:
+        return []
+    first = {w["width"]: w["state"] for w in line["widths"]}
+    flips = []
+    for replicate in line.get("replicates", []):
+        states = {first.get(replicate["width"]), replicate["state"]}
+        if "1D" in states and states & {"2D", "bistable"}:
+            flips.append({"width": replicate["width"], "state": first[replicate["width"]], "seed": replicate["seed"],
+                          "other": replicate["state"]})
+    return flips
+
+
 def _bistable_widths(transition) -> list[float]:
     """Widths [d] of one (b, eta) of :func:`~lmpgran.paper.estimators.transition_widths` whose state is bistable."""
     return [w for w, s in transition.states.items() if s == "bistable"]
@@ -403,19 +422,35 @@ def continuous_below(context: ClaimContext) -> Finding:
 
 
 def coexistence_above(context: ClaimContext) -> Finding:
-    """A bistable point at a >= 0.75 sigma for every (b, eta) with a flat region."""
+    """A bistable point at a >= 0.75 sigma for every (b, eta) with a flat region.  Where a search ran
+    replicates, a width there that is 1D for one seed and 2D (or bistable) for another shows the two
+    states coexisting without a run switching between them: "inconclusive", not "disagrees"."""
     above = context.transitions[context.transitions["flat"]]
-    found = {t.eta: [w for w in _bistable_widths(t) if math.isfinite(t.sigma) and w >= t.sigma * 0.75]
-             for t in above.itertuples()}
-    text = "; ".join(f"eta {t.eta:g} (σ = {number(t.sigma)} d): " + _states_text(t) for t in above.itertuples())
+
+    def near(t, w) -> bool:
+        return math.isfinite(t.sigma) and w >= t.sigma * 0.75
+
+    found = {t.eta: [w for w in _bistable_widths(t) if near(t, w)] for t in above.itertuples()}
+    flips = {t.eta: [f for f in t.seed_flips if near(t, f["width"])] for t in above.itertuples()} \
+        if "seed_flips" in above else {}
+    text = "; ".join(f"eta {t.eta:g} (σ = {number(t.sigma)} d): " + _states_text(t)
+                     + "".join(f"; {f['width']:g} d is {f['state']} for the search's seed, {f['other']} for seed "
+                               f"{f['seed']}" for f in flips.get(t.eta, []))
+                     for t in above.itertuples())
+    missing = [e for e, w in found.items() if not w]
     if not found:
         verdict = "not tested (no flat region)"
-    elif all(found.values()):
+    elif not missing:
         verdict = "agrees"
+    elif all(flips.get(e) for e in missing):
+        verdict = ("inconclusive: no bistable run at a ≳ σ for eta " + ", ".join(f"{e:g}" for e in missing)
+                   + ", but there a width is 1D for one seed and 2D for another (the two states coexist; "
+                   "no run switches between them)")
     else:
-        verdict = "disagrees: no bistable point at a ≳ σ for eta " + ", ".join(f"{e:g}" for e, w in found.items() if not w)
+        verdict = "disagrees: no bistable point at a ≳ σ for eta " + ", ".join(f"{e:g}" for e in missing)
     return Finding(text or "no eta with a flat region", verdict,
-                   {"bistable_widths": {str(e): w for e, w in found.items()}},
+                   {"bistable_widths": {str(e): w for e, w in found.items()},
+                    "seed_flips": {str(e): f for e, f in flips.items()}},
                    [r for ids in above["run_ids"] for r in ids], context.all_points)
 
 
@@ -486,14 +521,15 @@ def claim_entry(claim_id: str, finding: Finding) -> dict:
             "used": finding.used, "values": finding.values, "runs": list(finding.runs)}
 
 
-def claims(results: pd.DataFrame, preset, measured) -> list[dict]:
+def claims(results: pd.DataFrame, preset, measured, search: dict | None = None) -> list[dict]:
     """One entry per claim of :data:`CLAIMS`: the paper's value, ours, a verdict and the runs used.
 
-    ``measured`` is the transition stage's :class:`~lmpgran.paper.solid_transition.TransitionResults`.
+    ``measured`` is the transition stage's :class:`~lmpgran.paper.solid_transition.TransitionResults`;
+    ``search`` the boundary.json record of a search of a* (its replicates), if one was run.
     Only analysed points (with a state) count; without any, every claim is "not tested".
     """
     analysed = results[results["state"].notna()]
     if analysed.empty:
         return [claim_entry(claim_id, NOTHING_ANALYSED) for claim_id in CLAIMS]
-    context = ClaimContext.of(analysed, preset, measured)
+    context = ClaimContext.of(analysed, preset, measured, search)
     return [claim_entry(claim_id, check(context)) for claim_id, check in CHECKS.items()]

@@ -93,12 +93,17 @@ def _timing_section(directory: Path, results: pd.DataFrame) -> str:
     return " ".join(lines) or "No timing recorded."
 
 
+def _search_record(directory: Path) -> dict | None:
+    """The boundary.json record of the preset's search of a*, None without one."""
+    path = directory / "search" / "boundary.json"
+    return json.loads(path.read_text()) if path.exists() else None
+
+
 def _search_section(directory: Path) -> str:
     """The search of a* of a preset with search settings: per (b, eta) its bracket and its widths' states."""
-    path = directory / "search" / "boundary.json"
-    if not path.exists():
+    record = _search_record(directory)
+    if record is None:
         return ""
-    record = json.loads(path.read_text())
     rows = []
     for line in record["lines"]:
         low, high = line["a_star"]
@@ -282,7 +287,7 @@ def write_report(results: pd.DataFrame, preset, directory: str | Path,
     directory = Path(directory)
     if results.empty:
         raise LmpgranError(f"no points in the results of {directory}")
-    found = claims(results, preset, measured)
+    found = claims(results, preset, measured, _search_record(directory))
     write_json(directory / "claims.json", found, default=float)
     claim_rows = [[c["claim"], c["paper"], c["ours"], c["verdict"], c["used"]] for c in found]
     disagreements = [c for c in found if not c["verdict"].startswith("agrees")]

@@ -101,9 +101,10 @@ PAPER_AMPLITUDE = FLAT_H / B ** 2 / (eb(HIGH) - eb(0.35)) ** 0.3
 PAPER_SEARCH = (B, search(B, (0.25, 0.35, 0.4, 0.5, 0.6, 0.8), 0.38, law=(PAPER_AMPLITUDE, None, 0.3)))
 
 
-def check(name: str, results: pd.DataFrame, measured: TransitionResults | None = None) -> claims.Finding:
+def check(name: str, results: pd.DataFrame, measured: TransitionResults | None = None,
+          search: dict | None = None) -> claims.Finding:
     measured = measured_of(PAPER_SEARCH) if measured is None else measured
-    return claims.CHECKS[name](claims.ClaimContext.of(results, PRESET, measured))
+    return claims.CHECKS[name](claims.ClaimContext.of(results, PRESET, measured, search))
 
 
 def test_every_claim_has_one_check_in_the_same_order():
@@ -234,10 +235,30 @@ def test_continuous_below():
 
 
 def test_coexistence_above():
-    assert check("coexistence_above", paper_like()).values == {"bistable_widths": {"1.0": [45.0]}}
+    assert check("coexistence_above", paper_like()).values == {"bistable_widths": {"1.0": [45.0]},
+                                                               "seed_flips": {"1.0": []}}
     assert check("coexistence_above", paper_like()).verdict == "agrees"
     moved = set_point(set_point(paper_like(), HIGH, 45.0, state="2D"), HIGH, 15.0, state="bistable")
     assert check("coexistence_above", moved).verdict == "disagrees: no bistable point at a ≳ σ for eta 1"  # 15 < 0.75 σ
+
+
+def test_coexistence_across_seeds_is_inconclusive_not_a_disagreement():
+    """No bistable run above eta*, but a search whose second seed is 2D at a width (30 d = σ) that the
+    search's seed found 1D: the two states coexist without a run switching, "inconclusive"; the
+    same flip at 15 d < 0.75 σ leaves "disagrees"."""
+    no_bistable = set_point(paper_like(), HIGH, 45.0, state="2D")
+
+    def search_with_flip(width):
+        line = {"bed_height": B, "eta": HIGH, "widths": [{"width": w, "state": s} for w, s in
+                                                        zip(sorted(PRESET.widths), STATES[HIGH])],
+                "replicates": [{"width": width, "state": "2D", "seed": 2}]}
+        return {"lines": [line]}
+
+    found = check("coexistence_above", no_bistable, search=search_with_flip(30.0))
+    assert found.verdict.startswith("inconclusive: no bistable run at a ≳ σ for eta 1, but there a width is 1D")
+    assert "30 d is 1D for the search's seed, 2D for seed 2" in found.ours
+    assert found.values["seed_flips"] == {"1.0": [{"width": 30.0, "state": "1D", "seed": 2, "other": "2D"}]}
+    assert check("coexistence_above", no_bistable, search=search_with_flip(15.0)).verdict.startswith("disagrees")
     # "above eta*" is above the search's bracket: here eta* in (1.26, 1.36] lies above both sweep etas
     higher = measured_of((B, search(B, (1.0, 1.26, 1.361, 1.6), 1.3)))
     assert check("coexistence_above", paper_like(), higher).verdict == "not tested (no flat region)"
