@@ -404,6 +404,12 @@ def _seed_flips(search: dict | None, b: float, eta: float) -> list[dict]:
     return flips
 
 
+def _flips_text(flips: list[dict]) -> str:
+    """"; 19 d is 1D for the search's seed, 2D for seed 2" for each of :func:`_seed_flips`."""
+    return "".join(f"; {f['width']:g} d is {f['state']} for the search's seed, {f['other']} for seed {f['seed']}"
+                   for f in flips)
+
+
 def _bistable_widths(transition) -> list[float]:
     """Widths [d] of one (b, eta) of :func:`~lmpgran.paper.estimators.transition_widths` whose state is bistable."""
     return [w for w, s in transition.states.items() if s == "bistable"]
@@ -412,7 +418,8 @@ def _bistable_widths(transition) -> list[float]:
 def continuous_below(context: ClaimContext) -> Finding:
     """No bistable point at any (b, eta) without a flat region."""
     below = context.transitions[~context.transitions["flat"]]
-    text = "; ".join(f"eta {t.eta:g}: " + _states_text(t, peaks=True) for t in below.itertuples())
+    text = "; ".join(f"eta {t.eta:g}: " + _states_text(t, peaks=True) + _flips_text(t.seed_flips)
+                     for t in below.itertuples())
     n_bistable = sum(len(_bistable_widths(t)) for t in below.itertuples())
     verdict = ("agrees" if n_bistable == 0 else "disagrees: bistable points below eta*") if len(below) else "not tested"
     return Finding((text or "no eta without a flat region")
@@ -423,19 +430,16 @@ def continuous_below(context: ClaimContext) -> Finding:
 
 def coexistence_above(context: ClaimContext) -> Finding:
     """A bistable point at a >= 0.75 sigma for every (b, eta) with a flat region.  Where a search ran
-    replicates, a width there that is 1D for one seed and 2D (or bistable) for another shows the two
-    states coexisting without a run switching between them: "inconclusive", not "disagrees"."""
+    replicates, a width there that is 1D for one seed and 2D (or bistable) for another may be the
+    two states coexisting without a run switching between them: "inconclusive", not "disagrees"."""
     above = context.transitions[context.transitions["flat"]]
 
     def near(t, w) -> bool:
         return math.isfinite(t.sigma) and w >= t.sigma * 0.75
 
     found = {t.eta: [w for w in _bistable_widths(t) if near(t, w)] for t in above.itertuples()}
-    flips = {t.eta: [f for f in t.seed_flips if near(t, f["width"])] for t in above.itertuples()} \
-        if "seed_flips" in above else {}
-    text = "; ".join(f"eta {t.eta:g} (σ = {number(t.sigma)} d): " + _states_text(t)
-                     + "".join(f"; {f['width']:g} d is {f['state']} for the search's seed, {f['other']} for seed "
-                               f"{f['seed']}" for f in flips.get(t.eta, []))
+    flips = {t.eta: [f for f in t.seed_flips if near(t, f["width"])] for t in above.itertuples()}
+    text = "; ".join(f"eta {t.eta:g} (σ = {number(t.sigma)} d): " + _states_text(t) + _flips_text(t.seed_flips)
                      for t in above.itertuples())
     missing = [e for e, w in found.items() if not w]
     if not found:
@@ -444,8 +448,8 @@ def coexistence_above(context: ClaimContext) -> Finding:
         verdict = "agrees"
     elif all(flips.get(e) for e in missing):
         verdict = ("inconclusive: no bistable run at a ≳ σ for eta " + ", ".join(f"{e:g}" for e in missing)
-                   + ", but there a width is 1D for one seed and 2D for another (the two states coexist; "
-                   "no run switches between them)")
+                   + ", but there a width is 1D for one seed and 2D for another (the state depends on the "
+                   "seed; no run switches between states)")
     else:
         verdict = "disagrees: no bistable point at a ≳ σ for eta " + ", ".join(f"{e:g}" for e in missing)
     return Finding(text or "no eta with a flat region", verdict,

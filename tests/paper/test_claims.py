@@ -259,6 +259,11 @@ def test_coexistence_across_seeds_is_inconclusive_not_a_disagreement():
     assert "30 d is 1D for the search's seed, 2D for seed 2" in found.ours
     assert found.values["seed_flips"] == {"1.0": [{"width": 30.0, "state": "1D", "seed": 2, "other": "2D"}]}
     assert check("coexistence_above", no_bistable, search=search_with_flip(15.0)).verdict.startswith("disagrees")
+    # below eta* the flip is shown, and the verdict (no bistable run) is unchanged
+    below = check("continuous_below", paper_like(), search={"lines": [{
+        "bed_height": B, "eta": LOW, "widths": [{"width": 45.0, "state": "2D"}],
+        "replicates": [{"width": 45.0, "state": "1D", "seed": 2}]}]})
+    assert below.verdict == "agrees" and "45 d is 2D for the search's seed, 1D for seed 2" in below.ours
     # "above eta*" is above the search's bracket: here eta* in (1.26, 1.36] lies above both sweep etas
     higher = measured_of((B, search(B, (1.0, 1.26, 1.361, 1.6), 1.3)))
     assert check("coexistence_above", paper_like(), higher).verdict == "not tested (no flat region)"
