@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from lmpgran.campaign.stopping import UNDECIDED
 from lmpgran.paper.constants import (
     PAPER_BED_HEIGHT,
     PAPER_CLUSTER_COEFFICIENTS,
@@ -389,19 +390,16 @@ def _states_text(transition, peaks: bool = False) -> str:
 
 
 def _seed_flips(search: dict | None, b: float, eta: float) -> list[dict]:
-    """Widths [d] of the search's line (b, eta) where a replicate is decided the other way from the
-    search's own seed (1D against 2D or bistable): each {width, state, seed, other}."""
+    """Widths [d] of the search's line (b, eta) where a replicate against the bracket
+    (:func:`lmpgran.campaign.boundary.against_bracket`, its ``replicates_against``) is decided, i.e.
+    the other way from the search's own seed: each {width, state, seed, other}."""
     line = next((l for l in (search or {}).get("lines", []) if (l["bed_height"], l["eta"]) == (b, eta)), None)
     if line is None:
         return []
     first = {w["width"]: w["state"] for w in line["widths"]}
-    flips = []
-    for replicate in line.get("replicates", []):
-        states = {first.get(replicate["width"]), replicate["state"]}
-        if "1D" in states and states & {"2D", "bistable"}:
-            flips.append({"width": replicate["width"], "state": first[replicate["width"]], "seed": replicate["seed"],
-                          "other": replicate["state"]})
-    return flips
+    against = set(line.get("replicates_against", []))
+    return [{"width": r["width"], "state": first[r["width"]], "seed": r["seed"], "other": r["state"]}
+            for r in line.get("replicates", []) if r["run_id"] in against and r["state"] != UNDECIDED]
 
 
 def _flips_text(flips: list[dict]) -> str:

@@ -251,7 +251,7 @@ def test_coexistence_across_seeds_is_inconclusive_not_a_disagreement():
     def search_with_flip(width):
         line = {"bed_height": B, "eta": HIGH, "widths": [{"width": w, "state": s} for w, s in
                                                         zip(sorted(PRESET.widths), STATES[HIGH])],
-                "replicates": [{"width": width, "state": "2D", "seed": 2}]}
+                "replicates": [{"width": width, "state": "2D", "seed": 2, "run_id": "r2"}], "replicates_against": ["r2"]}
         return {"lines": [line]}
 
     found = check("coexistence_above", no_bistable, search=search_with_flip(30.0))
@@ -262,7 +262,7 @@ def test_coexistence_across_seeds_is_inconclusive_not_a_disagreement():
     # below eta* the flip is shown, and the verdict (no bistable run) is unchanged
     below = check("continuous_below", paper_like(), search={"lines": [{
         "bed_height": B, "eta": LOW, "widths": [{"width": 45.0, "state": "2D"}],
-        "replicates": [{"width": 45.0, "state": "1D", "seed": 2}]}]})
+        "replicates": [{"width": 45.0, "state": "1D", "seed": 2, "run_id": "r2"}], "replicates_against": ["r2"]}]})
     assert below.verdict == "agrees" and "45 d is 2D for the search's seed, 1D for seed 2" in below.ours
     # "above eta*" is above the search's bracket: here eta* in (1.26, 1.36] lies above both sweep etas
     higher = measured_of((B, search(B, (1.0, 1.26, 1.361, 1.6), 1.3)))
