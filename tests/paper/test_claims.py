@@ -251,7 +251,8 @@ def test_coexistence_across_seeds_is_inconclusive_not_a_disagreement():
     def search_with_flip(width):
         line = {"bed_height": B, "eta": HIGH, "widths": [{"width": w, "state": s} for w, s in
                                                         zip(sorted(PRESET.widths), STATES[HIGH])],
-                "replicates": [{"width": width, "state": "2D", "seed": 2, "run_id": "r2"}], "replicates_against": ["r2"]}
+                "replicates": [{"width": width, "state": "2D", "seed": 2, "run_id": "r2"}],
+                "replicates_against": ["r2"]}
         return {"lines": [line]}
 
     found = check("coexistence_above", no_bistable, search=search_with_flip(30.0))
