@@ -99,9 +99,9 @@ def _search_record(directory: Path) -> dict | None:
     return json.loads(path.read_text()) if path.exists() else None
 
 
-def _search_section(directory: Path) -> str:
-    """The search of a* of a preset with search settings: per (b, eta) its bracket and its widths' states."""
-    record = _search_record(directory)
+def _search_section(directory: Path, record: dict | None) -> str:
+    """The search of a* of a preset with search settings (its boundary.json ``record``): per (b, eta)
+    its bracket and its widths' states."""
     if record is None:
         return ""
     rows = []
@@ -287,7 +287,8 @@ def write_report(results: pd.DataFrame, preset, directory: str | Path,
     directory = Path(directory)
     if results.empty:
         raise LmpgranError(f"no points in the results of {directory}")
-    found = claims(results, preset, measured, _search_record(directory))
+    search = _search_record(directory)
+    found = claims(results, preset, measured, search)
     write_json(directory / "claims.json", found, default=float)
     claim_rows = [[c["claim"], c["paper"], c["ours"], c["verdict"], c["used"]] for c in found]
     disagreements = [c for c in found if not c["verdict"].startswith("agrees")]
@@ -307,7 +308,7 @@ def write_report(results: pd.DataFrame, preset, directory: str | Path,
         "### Disagreements and untested claims\n\n" + ("\n".join(_md(f"- {c['claim']}: {c['verdict']}. Ours: {c['ours']}.")
                                                                  for c in disagreements) or "None."),
         "## Solid transition\n\n" + _solid_transition_section(preset, measured, found),
-        ("## The search of a*\n\n" + search) if (search := _search_section(directory)) else "",
+        ("## The search of a*\n\n" + section) if (section := _search_section(directory, search)) else "",
         "## Figures\n\n" + figure_text,
         "## Restitution: the printed formula and the one used\n\n" + _restitution_section(results, preset),
         "## Which L\n\n" + _which_L_section(results, preset),
