@@ -308,13 +308,15 @@ def test_replicates_rerun_the_bracket_ends_with_other_seeds_and_say_whether_they
 
 @pytest.mark.lammps
 def test_a_tiny_study_with_replicates_runs_its_bracket_ends_with_the_next_seed(tmp_path):
-    """36-72 disks at a given g, a* in [3, 4) d on this machine: the ends are run again with seed + 1,
-    listed in boundary.json and points.csv, and counted in the timing as widths."""
+    """36-72 disks at a given g whose search resolves a bracket (widths 2-12 d): both its ends are run
+    again with seed + 1, listed in boundary.json and points.csv, and counted in the timing as widths.
+    The plumbing is checked, not the bracket's value."""
     study = replace(TINY, name="reps", given_gravity=((6.0, 2.0, 0.02),), narrow_width=2.0, replicates=2)
     (line,) = boundary.run_study(study, tmp_path, workers=2, say=lambda text: None)
-    seed = study.point_params(6.0, 2.0, 0.02, 3.0).seed
-    assert line.done and line.a_star == (3.0, 4.0)
-    assert [(r.width, r.seed) for r in line.replicates] == [(3.0, seed + 1), (4.0, seed + 1)]
+    low, high = line.a_star
+    seed = study.point_params(6.0, 2.0, 0.02, low).seed
+    assert line.done and line.note.startswith("resolved") and 0 < low < high < math.inf
+    assert [(r.width, r.seed) for r in line.replicates] == [(low, seed + 1), (high, seed + 1)]
     assert all(r.state == UNDECIDED or r.verdict["decided"] for r in line.replicates)
     assert {r.run_id for r in line.replicates}.isdisjoint(w.run_id for w in line.widths)
     record = json.loads((tmp_path / "reps" / "boundary.json").read_text())["lines"][0]
