@@ -57,8 +57,9 @@ def build_manifest(previous: dict | None, params: SimulationParams, n_atoms: int
                    engine_facts: dict, provenance: dict, segment: dict) -> dict:
     """The manifest after one more invocation: ``segment`` appended to the segments of ``previous``.
 
-    ``segment`` holds start_step, steps, wall_time_s [s] and n_procs; its atom-steps/s [1/s],
-    engine, command line and engine facts are added here.
+    ``segment`` holds start_step, steps, wall_time_s [s] and the n_procs asked for; its atom-steps/s
+    [1/s], engine, command line and engine facts are added here. The facts win over the segment: the
+    executable engine reports the launcher it used and the rank count its LAMMPS log states.
     """
     segments = list(previous.get("segments", [])) if previous else []
     wall = segment["wall_time_s"]

@@ -93,7 +93,8 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str | 
     engine : 'python' (LAMMPS Python module, in this process), 'lmp' (the executable), 'reference'
         (the NumPy reference simulator; its runs live in ``<run id>-reference``), or an engine
         made by :func:`lmpgran.lifecycle.engine.make_engine`.
-    n_procs : MPI ranks for the 'lmp' engine (``mpirun -np n_procs``).
+    n_procs : MPI ranks for the 'lmp' engine named by string (``mpirun -np n_procs``); an engine object
+        carries its own.
     progress : show a progress bar (default: only on a terminal).
     until : stop at this time [tau] (at the checkpoint at or after it, :func:`stop_step`) and
         mark the run stopped; None (default) runs to ``params.run_time``.
@@ -101,7 +102,7 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str | 
     if isinstance(engine, str):
         engine = make_engine(engine, n_procs)
     run_dir = RunDirectory(Path(runs_root) / (params.run_id + engine.directory_suffix))
-    return _live(run_dir, params, engine, n_procs, progress, stop_step(params, until))
+    return _live(run_dir, params, engine, getattr(engine, "n_procs", 1), progress, stop_step(params, until))
 
 
 def run_directory(path: str | Path, engine: str | Engine = "python", n_procs: int = 1,

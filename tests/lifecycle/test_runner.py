@@ -13,7 +13,9 @@ from conftest import read_text_dump
 
 from lmpgran.engines.lammps import deck, lammps_env, plugin
 from lmpgran.errors import LammpsError, ParameterError, PluginBuildError
+from lmpgran.engines.lammps.driver import LammpsExecutable
 from lmpgran.lifecycle import runner
+from lmpgran.lifecycle.engine import make_engine
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
 
@@ -155,7 +157,9 @@ def test_python_engine_equals_lmp_executable(tmp_path):
 
 _KILLABLE_RUN = """
 import sys
+from lmpgran.engines.lammps.driver import LammpsExecutable
 from lmpgran.lifecycle import runner
+from lmpgran.lifecycle.engine import make_engine
 from lmpgran.model.params import SimulationParams
 runner.run(SimulationParams(**{params!r}), {root!r}, engine={engine!r}, progress=False)
 """
@@ -270,6 +274,19 @@ def test_two_rank_run_through_the_runner(tmp_path):
     assert len(both) == len(one)
     early = one["time"] <= 1.0           # ~2000 steps: summation order differs only at rounding level
     np.testing.assert_allclose(both[early][["L", "cm_y", "ke"]], one[early][["L", "cm_y", "ke"]], rtol=1e-6)
+
+
+@pytest.mark.mpi
+def test_the_manifest_records_the_ranks_lammps_ran_on_whatever_the_engine_was_asked(tmp_path):
+    """An engine object (as ``lmpgran run --engine lmp --np 2`` makes) and a launcher whose rank count
+    lmpgran cannot see: the manifest holds the count of LAMMPS' own 'Loop time ... on N procs' line."""
+    params = SimulationParams(**SMALL, run_time=2.0)
+    engine = make_engine("lmp", 2)
+    segment = runner.run(params, tmp_path / "object", engine=engine, progress=False).run_dir.manifest()["segments"][-1]
+    assert segment["n_procs"] == 2 and segment["launcher"][1:] == ["-np", "2"]
+    launched = LammpsExecutable(launcher=[lammps_env.executable("mpirun"), "-np", "2"])
+    segment = runner.run(params, tmp_path / "launcher", engine=launched, progress=False).run_dir.manifest()["segments"][-1]
+    assert segment["n_procs"] == 2 and segment["launcher"][-2:] == ["-np", "2"]
 
 
 def test_reference_engine_fills_the_same_layout(tmp_path):

@@ -14,6 +14,7 @@ Each engine satisfies :class:`lmpgran.lifecycle.engine.Engine`; the lifecycle
 
 from __future__ import annotations
 
+import re
 import shlex
 import subprocess
 import tempfile
@@ -33,6 +34,8 @@ CHUNK_SECONDS = 2.0
 FIRST_CHUNK_STEPS = 500
 #: how often the executable engine looks at its series for progress [s]
 POLL_SECONDS = 0.5
+#: the rank count in LAMMPS' closing line of a run, 'Loop time of 0.1 on 2 procs for 100 steps ...'
+LOOP_TIME_RANKS = re.compile(r"^Loop time of \S+ on (\d+) procs", re.M)
 
 
 class _LammpsEngine:
@@ -167,10 +170,9 @@ class LammpsExecutable(_LammpsEngine):
                          "-screen", "none", "-nocite"]
         if end_step != params.n_steps:
             command += ["-var", "n_steps", str(end_step)]
-        if self._launcher:
-            command = list(self._launcher) + command
-        elif self.n_procs > 1:
-            command = [lammps_env.executable("mpirun"), "-np", str(self.n_procs)] + command
+        launcher = list(self._launcher) if self._launcher else (
+            [lammps_env.executable("mpirun"), "-np", str(self.n_procs)] if self.n_procs > 1 else [])
+        command = launcher + command
         series = directory / "series.dat"
         with open(directory / "lmp.out", "ab") as out, \
                 ProcessGroup(command, cwd=directory, env=env, output=out, hold_fds=hold_fds) as group:
@@ -179,7 +181,7 @@ class LammpsExecutable(_LammpsEngine):
                 progress(insitu.last_sample_step(series, start_step))
         if group.returncode != 0:
             raise LammpsError(_lammps_error(directory / log_name, directory / "lmp.out", group.returncode))
-        return {"command": command}
+        return {"command": command, "launcher": launcher or None, "n_procs": _ranks_in_log(directory / log_name)}
 
     def _lammps_version(self, directory: Path) -> dict:
         """The version the executable printed in its log banner (``LAMMPS (22 Jul 2025 - ...)``)."""
@@ -199,6 +201,14 @@ def _words(name: str, value: str | Sequence[str] | None) -> tuple[str, ...]:
     if not words or any("\n" in w or "\0" in w for w in words):
         raise ParameterError(name, value, "a command, e.g. 'lmp' or 'srun --mpi=pmi2 -n 4'")
     return tuple(words)
+
+
+def _ranks_in_log(log: Path) -> int | None:
+    """The MPI rank count LAMMPS reports in its last ``Loop time of ... on N procs`` line, else None."""
+    if not log.exists():
+        return None
+    counts = LOOP_TIME_RANKS.findall(log.read_text(errors="replace"))
+    return int(counts[-1]) if counts else None
 
 
 def _lammps_error(log: Path, output: Path, code: int) -> str:
