@@ -22,6 +22,10 @@ from lmpgran.lifecycle.engine import ENGINES, make_engine
 from lmpgran.model.params import SimulationParams, field_docs
 from lmpgran.optional import require_extra
 
+#: what ``lmpgran --help`` says of the tool
+TOOL_DESCRIPTION = ("Simulate and analyse a strongly excited 2D granular bed in a pipe of width a, driven from "
+                    "the bottom (Awazu's model): render and run LAMMPS decks, analyse a run's P(L), 1D/2D state, "
+                    "packing profile and solid structure, search the phase diagram, and reproduce the paper.")
 #: snapshots of ``lmpgran transition`` unless --dump-interval is given [tau]
 TRANSITION_DUMP_INTERVAL = 10.0
 #: the demo: a narrow pipe (a << b) at eta = 1, about a minute on one core; a dump every 10 tau
@@ -48,6 +52,23 @@ def _params_from_args(args: argparse.Namespace, base: dict | None = None) -> Sim
         if getattr(args, name) is not None:
             values[name] = getattr(args, name)
     return SimulationParams.from_mapping(values)
+
+
+#: model-parameter flags a study command sets itself, with what sets them instead
+OVERRIDDEN_FLAGS = {
+    "calibrate": {"run_time": "--transient-time and --average-time (each probe runs their sum)",
+                  "dump_interval": "nothing: probes write no dump", "profile_interval": "nothing: probes write no profile"},
+    "transition": {"eta": "--eta-low and --eta-high (eta is searched)",
+                   "run_time": "--transient-time and --average-time (each run lasts their sum)"},
+}
+
+
+def _refuse_overridden_flags(args: argparse.Namespace, command: str) -> None:
+    """Refuse a model-parameter flag that ``command`` would replace, rather than ignore it."""
+    for name, instead in OVERRIDDEN_FLAGS[command].items():
+        if getattr(args, name) is not None:
+            raise ParameterError("--" + name.replace("_", "-"), getattr(args, name),
+                                 f"no value: '{command}' sets it from {instead}")
 
 
 def _check_option(option: str, value, accepted: str, ok) -> None:
@@ -166,7 +187,10 @@ def _sweep(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="lmpgran", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="lmpgran", description=TOOL_DESCRIPTION,
+        epilog="Every command has its own --help with each option and its unit. Units: LAMMPS lj with m = 1 "
+               "(lengths in d, times in tau).")
     parser.add_argument("--version", action="version", version=f"lmpgran {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
 
@@ -208,7 +232,7 @@ def build_parser() -> argparse.ArgumentParser:
         "analyze", help="P(L), 1D/2D state, packing profile, h and sigma of a run",
         description="Analyse a finished run directory and write analysis/<settings key>/ into it: settings.json, "
                     "summary.json, Parquet tables and one PNG per analysis (analysis/index.json lists every "
-                    "key). The transient is dropped first (MSER-5 on CM_y, at least 10 %% of the run, or "
+                    "key). The transient is dropped first (MSER-5 on CM_y, at least 10 % of the run, or "
                     "--discard-time); e' is measured in LAMMPS once per k, eta, dt and d, and cached.")
     ana.add_argument("run_dir", type=Path, help="run directory (runs/<run id>)")
     ana.add_argument("--definition", choices=DEFINITIONS, default=DEFAULT_DEFINITION,
@@ -497,6 +521,7 @@ def _analyze(args) -> int:
 def _calibrate(args) -> int:
     from lmpgran.campaign import calibrate
 
+    _refuse_overridden_flags(args, "calibrate")
     base = _params_from_args(args)
     _check_directory_option("--runs-root", args.runs_root)
     print(f"calibrating g for eta = {base.eta}, b = {base.bed_height} d, k = {base.k}, V = {base.bottom_velocity}, "
@@ -562,6 +587,7 @@ def _transition(args) -> int:
     from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
     from lmpgran.campaign import transition
 
+    _refuse_overridden_flags(args, "transition")
     base = _params_from_args(args)
     _check_directory_option("--root", args.root)
     target = 2.0 * base.bed_height if args.target_cm is None else args.target_cm

@@ -189,6 +189,12 @@ CASES = [
     ("collect-not-exported", ["sweep", "collect", "adir"], {}, {}, "sweep file adir/sweep.toml: expected a readable"),
     ("submit-not-exported", ["sweep", "submit", "afile"], {}, {}, "afile has no submit.sbatch"),
     # ---- calibrate -------------------------------------------------------------------------------
+    # flags the command would replace are refused, not ignored
+    ("calibrate-run-time", ["calibrate", "--run-time", "5"], {}, {}, "'--run-time' = 5.0 is refused"),
+    ("calibrate-dump-interval", ["calibrate", "--dump-interval", "1"], {}, {}, "'--dump-interval' = 1.0"),
+    ("calibrate-profile-interval", ["calibrate", "--profile-interval", "1"], {}, {}, "'--profile-interval' = 1.0"),
+    ("transition-eta", ["transition", "--eta", "2"], {}, {}, "'--eta' = 2.0 is refused"),
+    ("transition-run-time", ["transition", "--run-time", "5"], {}, {}, "'--run-time' = 5.0 is refused"),
     ("calibrate-table-dir", ["calibrate", "--table", "adir"], {}, {}, "calibration table adir is not a file"),
     ("calibrate-table-garbage", ["calibrate", "--table", "garbage.csv"], {}, {}, "garbage.csv cannot be read as CSV"),
     ("calibrate-table-columns", ["calibrate", "--table", "wrongcolumns.csv"], {}, {}, "column 'eta' is missing"),
