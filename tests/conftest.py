@@ -48,7 +48,12 @@ def run_in_process(directory: Path, params: SimulationParams, bed: Bed, plugin_f
 
 
 def read_text_dump(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Minimal reader for tests: (steps, frames) with frames[f, atom, (id x y z vx vy vz)], ids sorted."""
+    """Minimal reader for tests: (steps, frames) with frames[f, atom, (id x y z vx vy vz)], ids sorted.
+
+    The deck writes ``id type mass x y z vx vy vz`` (older dumps: ``id x y z vx vy vz``); type and
+    mass are left out.
+    """
+    wanted = ["id", "x", "y", "z", "vx", "vy", "vz"]
     steps, frames = [], []
     lines = Path(path).read_text().splitlines()
     i = 0
@@ -56,8 +61,10 @@ def read_text_dump(path: Path) -> tuple[np.ndarray, np.ndarray]:
         assert lines[i].startswith("ITEM: TIMESTEP")
         steps.append(int(lines[i + 1]))
         n = int(lines[i + 3])
-        assert lines[i + 8].startswith("ITEM: ATOMS id x y z vx vy vz")
-        frames.append(np.loadtxt(lines[i + 9:i + 9 + n], ndmin=2))
+        columns = lines[i + 8].split()[2:]
+        assert lines[i + 8].startswith("ITEM: ATOMS ") and set(wanted) <= set(columns), lines[i + 8]
+        table = np.loadtxt(lines[i + 9:i + 9 + n], ndmin=2)
+        frames.append(table[:, [columns.index(name) for name in wanted]])
         i += 9 + n
     return np.array(steps), np.array(frames)
 

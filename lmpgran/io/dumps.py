@@ -1,4 +1,7 @@
-"""LAMMPS text dumps of the pipe (``id x y z vx vy vz``, sorted by id): writer and readers.
+"""LAMMPS text dumps of the pipe (``id type mass x y z vx vy vz``, sorted by id): writer and readers.
+
+Every disk is type 1 of mass 1 [m]; dumps written before those two columns existed
+(``id x y z vx vy vz``) are read as well.
 
 :func:`iter_frames` is the fast streaming reader (pandas, imported when the first frame is
 parsed); :func:`iter_frames_mdanalysis` gives the same frames through MDAnalysis, to float32
@@ -20,7 +23,10 @@ from lmpgran.errors import DumpFormatError, ParameterError
 from lmpgran.model.params import SimulationParams
 from lmpgran.optional import require
 
-DUMP_COLUMNS = ("id", "x", "y", "z", "vx", "vy", "vz")
+#: the columns the deck and :func:`append_frame` write
+DUMP_COLUMNS = ("id", "type", "mass", "x", "y", "z", "vx", "vy", "vz")
+#: the columns :func:`iter_frames_mdanalysis` needs (older dumps lack type and mass)
+MDANALYSIS_COLUMNS = ("id", "x", "y", "z", "vx", "vy", "vz")
 
 
 @dataclass(frozen=True)
@@ -56,18 +62,19 @@ def append_frame(path: str | Path, step: int, positions: np.ndarray, velocities:
                  params: SimulationParams) -> None:
     """Append one frame in the format of the deck's dump (10 significant digits).
 
-    The box is the pipe, x in [-a/2, a/2], y from 0 to just above the highest disk [d].
+    The box is the pipe, x in [-a/2, a/2], y from 0 to just above the highest disk [d]; every
+    disk is type 1 of mass 1 [m].
     """
     n = len(positions)
     top = float(positions[:, 1].max()) + params.diameter if n else params.diameter
-    table = np.column_stack([np.arange(1, n + 1), positions[:, 0], positions[:, 1], np.zeros(n),
-                             velocities[:, 0], velocities[:, 1], np.zeros(n)])
+    table = np.column_stack([np.arange(1, n + 1), np.ones(n), np.ones(n), positions[:, 0], positions[:, 1],
+                             np.zeros(n), velocities[:, 0], velocities[:, 1], np.zeros(n)])
     header = (f"ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS ff fm pp\n"
               f"{-0.5 * params.width:.16e} {0.5 * params.width:.16e}\n0.0 {top:.16e}\n-0.5 0.5\n"
               f"ITEM: ATOMS {' '.join(DUMP_COLUMNS)}\n")
     with open(path, "a") as fh:
         fh.write(header)
-        np.savetxt(fh, table, fmt=["%d"] + ["%.10g"] * 6)
+        np.savetxt(fh, table, fmt=["%d", "%d"] + ["%.10g"] * 7)
 
 
 def truncate_dump(path: Path, before_step: int) -> None:
@@ -377,7 +384,9 @@ def iter_frames_mdanalysis(path: str | Path, start: int = 0, stop: int | None = 
     Parameters
     ----------
     path : str or Path
-        A dump as for :func:`iter_frames`, with all of ``id x y z vx vy vz``.
+        A dump as for :func:`iter_frames`, with all of ``id x y z vx vy vz`` (``type`` and
+        ``mass`` too in dumps of this version: without them MDAnalysis sets every type to 1
+        and every mass to 1.0, which is what they are, and its warnings are silenced here).
     start, stop, step : int
         As for :func:`iter_frames`.
 
@@ -406,10 +415,11 @@ def iter_frames_mdanalysis(path: str | Path, start: int = 0, stop: int | None = 
                 f"{path}, line {line}: the number of atoms changes from {n0} (step {step0}) to {n_atoms} "
                 f"(step {at_step}); MDAnalysis reads only dumps with a fixed number of atoms: "
                 "read this file with lmpgran.io.dumps.iter_frames")
-        if missing := [name for name in DUMP_COLUMNS if name not in columns]:
+        if missing := [name for name in MDANALYSIS_COLUMNS if name not in columns]:
             raise DumpFormatError(f"{path}, line {line + 8}: the MDAnalysis reader needs columns "
-                                  f"{' '.join(DUMP_COLUMNS)}; missing {' '.join(missing)} (iter_frames does not)")
-    with warnings.catch_warnings():           # it guesses masses and types, which a dump lacks
+                                  f"{' '.join(MDANALYSIS_COLUMNS)}; missing {' '.join(missing)} (iter_frames does "
+                                  "not)")
+    with warnings.catch_warnings():           # it guesses masses and types, which older dumps lack
         warnings.filterwarnings("ignore", r"(Guessed all Masses|Set all atom types)", UserWarning)
         universe = MDAnalysis.Universe(str(path), format="LAMMPSDUMP", dt=1.0)   # dt unused: no warning
     ids = universe.atoms.ids.astype(np.int64)

@@ -8,6 +8,7 @@ correct reader returns them exactly; the MDAnalysis path to float32 precision.
 from __future__ import annotations
 
 import tracemalloc
+import warnings
 
 import numpy as np
 import pytest
@@ -110,6 +111,18 @@ def test_mdanalysis_reader_matches_the_fast_one_on_a_lammps_dump(lammps_dump):
     for frame32, frame64 in zip(mda, exact):
         assert_float32_close(frame32, frame64)
     assert any(not np.array_equal(a.velocities, b.velocities) for a, b in zip(mda, exact))   # float32 indeed
+
+
+def test_mdanalysis_reads_a_lammps_dump_without_a_warning(lammps_dump):
+    """The deck's dump has type and mass: MDAnalysis guesses nothing (dt given: it has no time step)."""
+    MDAnalysis = pytest.importorskip("MDAnalysis")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        universe = MDAnalysis.Universe(str(lammps_dump), format="LAMMPSDUMP", dt=LAMMPS_RUN.dump_interval)
+        steps = [ts.data["step"] for ts in universe.trajectory]
+    assert steps == [f.step for f in iter_frames(lammps_dump)]
+    assert set(universe.atoms.types) == {"1"}
+    np.testing.assert_array_equal(universe.atoms.masses, 1.0)         # the deck sets every mass to 1 m
 
 
 @pytest.mark.parametrize("where", ["mid atom line", "last line cut short", "header after the step", "first line"])
@@ -256,10 +269,11 @@ def test_header_errors_name_file_line_and_expectation(tmp_path, reader, line, te
 
 
 @pytest.mark.parametrize("line, text, message", [
-    (12, "3 0.5 abc 0 1 2 0\n", r"line 12: expected 7 numbers \(id x y z vx vy vz\), got '3 0.5 abc 0 1 2 0'"),
-    (13, "4 0.5 1.5 0 1 2\n", "line 13: expected 7 numbers"),
-    (14, "2 0.5 1.5 0 1 2 0\n", "atom id 2 appears more than once in the frame at step 7"),
-    (15, "6 1 2 0 3 4 0\n6 1 2 0 3 4 0\n", "line 16: expected 'ITEM: TIMESTEP' .* after the 6 atom lines"),
+    (12, "3 1 1 0.5 abc 0 1 2 0\n",
+     r"line 12: expected 9 numbers \(id type mass x y z vx vy vz\), got '3 1 1 0.5 abc 0 1 2 0'"),
+    (13, "4 1 1 0.5 1.5 0 1 2\n", "line 13: expected 9 numbers"),
+    (14, "2 1 1 0.5 1.5 0 1 2 0\n", "atom id 2 appears more than once in the frame at step 7"),
+    (15, "6 1 1 1 2 0 3 4 0\n6 1 1 1 2 0 3 4 0\n", "line 16: expected 'ITEM: TIMESTEP' .* after the 6 atom lines"),
 ])
 def test_atom_line_errors_name_file_and_line(tmp_path, line, text, message):
     path = edited(tmp_path, line, text)
