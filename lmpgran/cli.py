@@ -13,7 +13,7 @@ import os
 import sys
 from pathlib import Path
 
-from lmpgran import __version__
+from lmpgran import __version__, notes
 from lmpgran.analysis.l_definitions import DEFAULT_DEFINITION, DEFINITIONS
 from lmpgran.engines.lammps import plugin
 from lmpgran.errors import LmpgranError, MissingDependencyError, ParameterError, RunDirectoryError
@@ -706,6 +706,7 @@ def _reproduce(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    notes.install()
     try:
         if args.command == "render":
             return _render(args)

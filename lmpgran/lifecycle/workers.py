@@ -12,6 +12,7 @@ from __future__ import annotations
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 
+from lmpgran import notes
 from lmpgran.engines.lammps.process import die_with_parent, one_core_environment
 
 
@@ -36,13 +37,19 @@ def run_task(values: dict, runs_root: str, until: float | None = None, engine: s
     return None
 
 
+def _start_worker() -> None:
+    """A worker's first act: die with the parent, and show notes as the parent does."""
+    die_with_parent()
+    notes.install_if_asked()
+
+
 def worker_pool(workers: int, max_tasks_per_child: int | None = 1) -> ProcessPoolExecutor:
     """A pool of ``workers`` spawned processes that die with this one.
 
     ``max_tasks_per_child`` = 1 (default) gives every task a fresh process (LAMMPS instances
     and MPI start clean); None keeps processes for many tasks.  The workers get
-    :func:`one_core_environment`.
+    :func:`one_core_environment` and show notes as this process does (:mod:`lmpgran.notes`).
     """
     one_core_environment()
     return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                               max_tasks_per_child=max_tasks_per_child, initializer=die_with_parent)
+                               max_tasks_per_child=max_tasks_per_child, initializer=_start_worker)
