@@ -94,3 +94,13 @@ def test_a_parameter_error_survives_pickling():
     error = lmpgran.ParameterError("eta", 128.0, "a number below sqrt(2k)")
     again = pickle.loads(pickle.dumps(error))
     assert (type(again), str(again), again.field, again.value) == (type(error), str(error), "eta", 128.0)
+
+
+def test_user_facing_objects_print_what_they_are(tmp_path):
+    run_dir = lmpgran.RunDirectory(tmp_path / "nowhere")
+    assert repr(run_dir) == f"RunDirectory({str(tmp_path / 'nowhere')!r}, state='new')"
+    (tmp_path / "nowhere").mkdir()
+    (tmp_path / "nowhere" / "status.json").write_text("garbage")
+    assert repr(run_dir).endswith("state='unreadable')")          # a repr never raises
+    sweep = Sweep.from_toml(REPOSITORY / "examples" / "sweep.toml")
+    assert repr(sweep) == "Sweep('example-narrow-wide', 4 points, grid: eta=[0.38, 1.0], width=[9.0, 40.0])"

@@ -119,6 +119,10 @@ class Sweep:
     points: tuple[SimulationParams, ...]
     text: str                        # the sweep file's TOML text
 
+    def __repr__(self) -> str:
+        grid = ", ".join(f"{name}={list(values)}" for name, values in self.grid.items())
+        return f"Sweep({self.name!r}, {len(self.points)} points, grid: {grid})"
+
     @classmethod
     def from_toml(cls, path: str | Path) -> "Sweep":
         """Load and validate a sweep file."""

@@ -144,6 +144,13 @@ class RunDirectory:
     def __truediv__(self, name: str) -> Path:
         return self.path / name
 
+    def __repr__(self) -> str:
+        try:
+            state = self.status()["state"]
+        except (RunDirectoryError, OSError):
+            state = "unreadable"
+        return f"RunDirectory({str(self.path)!r}, state={state!r})"
+
     # ----- parameters ------------------------------------------------------
     def write_params(self, params: SimulationParams) -> None:
         """Write params.json once; refuse if a different parameter set is already there."""
