@@ -48,7 +48,7 @@ from lmpgran.analysis.order_parameter import (
 from lmpgran.analysis.packing import PackingProfile, rescaled_lengths
 from lmpgran.analysis.summary import FIELDS, SCHEMA_VERSION
 from lmpgran.analysis.timeseries import mser_truncation
-from lmpgran.io import dumps
+from lmpgran.io import dumps, tables
 from lmpgran.io.jsonfile import write_json
 from lmpgran.lifecycle.rundir import RunDirectory
 
@@ -59,6 +59,15 @@ ANALYSIS_DIR, INDEX_FILE, SETTINGS_FILE, SUMMARY_FILE = "analysis", "index.json"
 #: the run's files an analysis reads; a stored analysis older than any of them is made again
 INPUT_FILES = ("params.json", "series.dat", "series.parquet", "profile.dat", "profile.parquet", "structure.dat",
                "structure.parquet", "solid_profile.dat", "solid_profile.parquet", "dump.lammpstrj")
+#: the unit of each column of an analysis's tables, by file (written with lmpgran.io.tables): P(L)
+#: and its Poisson error at the histogram's bin centres of L; the solid structure and the d x d
+#: cell profile at offsets y - y_CM
+TABLE_UNITS = {
+    "p_of_L.parquet": {"centre": "d^2/tau", "density": "tau/d^2", "error": "tau/d^2"},
+    "solid_structure.parquet": {"offset": "d", "solid_row_fraction": "-", "solid_density": "1/d^2",
+                                "cell_profile": "-"},
+    "packing_profile.parquet": {"offset": "d", "value": "-", "error": "-", "smoothed": "-"},
+}
 #: hex digits of the settings hash naming an analysis directory
 KEY_LENGTH = 12
 #: why the packing profile's fields are None when a run has no profile
@@ -153,6 +162,11 @@ def _number(value):
     return None if math.isnan(value) else value
 
 
+def _write_table(frame: pd.DataFrame, path: Path) -> None:
+    """Write one of an analysis's tables with its columns' units (:data:`TABLE_UNITS`)."""
+    tables.write_parquet(frame, path, TABLE_UNITS[path.name])
+
+
 def _packing(run_dir: RunDirectory, params, window: pd.DataFrame, n_bootstrap: int):
     """(PackingProfile run over the window, its source) from profile.dat or the dump; (None, None) without either."""
     first_step = int(window["step"].iloc[0])
@@ -234,8 +248,8 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     else:
         for name in ("dwell_low_mean", "dwell_high_mean"):
             summary[name], not_computed[name] = None, state.not_computed["segmentation"]
-    pd.DataFrame({"centre": order.histogram.centres, "density": order.histogram.density,
-                  "error": order.histogram.error}).to_parquet(out / "p_of_L.parquet", index=False)
+    _write_table(pd.DataFrame({"centre": order.histogram.centres, "density": order.histogram.density,
+                               "error": order.histogram.error}), out / "p_of_L.parquet")
     figures = {"p_of_L": plots.plot_order_parameter(order, out / "p_of_L.png", settings.definition),
                "L_time": plots.plot_state(window, state, SERIES_COLUMN[settings.definition], out / "L_time.png")}
     if structure is not None:
@@ -245,9 +259,9 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
                        largest_solid_cluster=float(structure.largest_cluster.mean()), h=structure.h,
                        flat_region=structure.flat_region, plateau_level=_number(structure.plateau_level),
                        close_packed_level=structure.close_packed_level)
-        pd.DataFrame({"offset": structure.offset, "solid_row_fraction": structure.solid_row_fraction,
-                      "solid_density": structure.solid_density, "cell_profile": structure.cell_profile}
-                     ).to_parquet(out / "solid_structure.parquet", index=False)
+        _write_table(pd.DataFrame({"offset": structure.offset, "solid_row_fraction": structure.solid_row_fraction,
+                                   "solid_density": structure.solid_density, "cell_profile": structure.cell_profile}),
+                     out / "solid_structure.parquet")
         figures["solid_structure"] = plots.plot_solid_structure(structure, out / "solid_structure.png")
     else:
         for name in STRUCTURE_FIELDS:
@@ -259,8 +273,8 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
         summary.update(profile_source=profile_source, n_profile_frames=int(packing.results.n_frames),
                        sigma=_number(cells.sigma), sigma_error=_number(cells.sigma_error),
                        smoothing=_number(cells.smoothing))
-        pd.DataFrame({"offset": cells.offset, "value": cells.value, "error": cells.error,
-                      "smoothed": cells.smoothed}).to_parquet(out / "packing_profile.parquet", index=False)
+        _write_table(pd.DataFrame({"offset": cells.offset, "value": cells.value, "error": cells.error,
+                                   "smoothed": cells.smoothed}), out / "packing_profile.parquet")
         figures["packing_profile"] = plots.plot_packing_profile(cells, structure, out / "packing_profile.png")
     else:
         for name in ("profile_source", "n_profile_frames", "sigma", "sigma_error", "smoothing"):

@@ -104,6 +104,9 @@ FIELDS: tuple[SummaryField, ...] = (
 FIELD = {field.name: field for field in FIELDS}
 #: the columns a table of runs has from their summaries
 TABLE_COLUMNS: tuple[str, ...] = tuple(column for field in FIELDS for column in field.columns())
+#: the unit of each numeric table column (text and JSON columns have none), for the tables' Parquet schemas
+TABLE_UNITS: dict[str, str] = {column: field.unit for field in FIELDS if field.kind in ("number", "interval")
+                               for column in field.columns()}
 
 
 def table_row(summary: dict | None) -> dict:

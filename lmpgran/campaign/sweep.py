@@ -48,10 +48,11 @@ from typing import Any, Callable, Sequence
 import pandas as pd
 from tqdm import tqdm
 
-from lmpgran.analysis.summary import TABLE_COLUMNS, table_row
+from lmpgran.analysis.summary import TABLE_COLUMNS, TABLE_UNITS, table_row
 from lmpgran.campaign.calibrate import lookup_gravity
 from lmpgran.engines.lammps import plugin, restitution
 from lmpgran.errors import MAX_VALUE_TEXT, CalibrationError, LmpgranError, ParameterError, SweepError, one_line
+from lmpgran.io import tables
 from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.lifecycle.workers import run_task, worker_pool
@@ -275,7 +276,9 @@ def summary_table(sweep: Sweep, run_dirs: Sequence[RunDirectory], states: Sequen
 def write_summary(frame: pd.DataFrame, directory: str | Path) -> Path:
     """Write the summary as sweep_summary.parquet and .csv in ``directory``; return the Parquet path."""
     directory = Path(directory)
-    frame.to_parquet(directory / SUMMARY_FILE, index=False)
+    units = {**tables.parameter_units(), **TABLE_UNITS, "point": "-", "cm_y_mean": "d", "cm_y_std": "d",
+             "L_mean": "d^2/tau", "L_std": "d^2/tau"}
+    tables.write_parquet(frame, directory / SUMMARY_FILE, units)
     frame.to_csv(directory / SUMMARY_CSV, index=False)
     return directory / SUMMARY_FILE
 

@@ -39,6 +39,16 @@ PROFILE_COLUMNS = ("step", "y", "count", "vy")
 STRUCTURE_COLUMNS = ("step", "n_solid", "largest_cluster", "mean_psi6")
 SOLID_PROFILE_COLUMNS = ("step", "y", "count", "solid")
 
+#: the unit of each column of the tables read from the in-situ files (their Parquet caches carry
+#: them: lmpgran.io.tables), by table: series, profile, structure, solid_profile
+UNITS = {
+    "series": {"step": "-", "time": "tau", "L": "d^2/tau", "L_net": "d^2/tau", "cm_y": "d", "ke": "m d^2/tau^2",
+               "resets": "-"},
+    "profile": {"step": "-", "y": "d", "count": "-", "vy": "d/tau"},
+    "structure": {"step": "-", "n_solid": "-", "largest_cluster": "-", "mean_psi6": "-"},
+    "solid_profile": {"step": "-", "y": "d", "count": "-", "solid": "-"},
+}
+
 #: the columns of a table read from an in-situ file: name -> values, one per sample (or row of a sample)
 Columns = dict[str, np.ndarray]
 

@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from lmpgran.errors import ParameterError, RunDirectoryError
-from lmpgran.io import dumps, insitu
+from lmpgran.io import dumps, insitu, tables
 from lmpgran.io.jsonfile import write_json
 from lmpgran.model.params import SimulationParams
 
@@ -74,29 +74,10 @@ def _frame(columns: insitu.Columns) -> pd.DataFrame:
 _DTYPES = {"int64": np.dtype(np.int64), "double": np.dtype(np.float64)}
 
 
-def _write_parquet_columns(columns: insitu.Columns, path: Path) -> None:
-    """Write int64 and float64 NumPy ``columns`` as a Parquet table.
-
-    The Arrow arrays are made from the columns' buffers: ``pyarrow.table`` and ``pyarrow.array``
-    import pandas (~0.25 s), which a run does not otherwise need.
-    """
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    arrays = []
-    for name, values in columns.items():
-        if values.dtype not in _DTYPES.values():
-            raise TypeError(f"column {name!r} is {values.dtype}, not int64 or float64")
-        values = np.ascontiguousarray(values)
-        arrays.append(pa.Array.from_buffers(pa.from_numpy_dtype(values.dtype), len(values),
-                                            [None, pa.py_buffer(values)]))
-    pq.write_table(pa.Table.from_arrays(arrays, names=list(columns)), path)
-
-
 def _read_parquet_columns(path: Path) -> insitu.Columns:
     """A Parquet table of int64 and double columns without nulls as NumPy columns.
 
-    Read from the Arrow buffers, as :func:`_write_parquet_columns` writes: pyarrow's ``read_table``
+    Read from the Arrow buffers, as :func:`lmpgran.io.tables.write_parquet` writes: pyarrow's ``read_table``
     and ``to_numpy`` import pandas.  Raises ValueError for any other column.
     """
     import pyarrow.parquet as pq
@@ -112,6 +93,16 @@ def _read_parquet_columns(path: Path) -> insitu.Columns:
             [np.empty(0, dtype)] + [np.frombuffer(chunk.buffers()[1], dtype)[chunk.offset:chunk.offset + len(chunk)]
                                     for chunk in column.chunks])
     return columns
+
+
+def _has_units(path: Path) -> bool:
+    """Whether the Parquet table at ``path`` carries units (a cache written before they were added
+    does not: it is read from the text again and rewritten); an unreadable one counts as having them,
+    so that reading it reports the fault."""
+    try:
+        return bool(tables.read_units(path))
+    except (OSError, ValueError):
+        return True
 
 
 def _read_json_object(path: Path, what_to_do: str) -> dict:
@@ -294,7 +285,8 @@ class RunDirectory:
         ``cache``, cached when the run is finished: :meth:`_cache`), each read through a checked path."""
         parquet = self / parquet_name
         text = parquet.with_suffix(".dat")
-        fresh = parquet.exists() and (not text.exists() or parquet.stat().st_mtime_ns >= text.stat().st_mtime_ns)
+        fresh = parquet.exists() and (not text.exists() or (parquet.stat().st_mtime_ns >= text.stat().st_mtime_ns
+                                                            and _has_units(parquet)))
         try:
             columns = _read_parquet_columns(parquet) if fresh else read_text()
         except FileNotFoundError as exc:
@@ -313,7 +305,8 @@ class RunDirectory:
         """Write ``columns`` as the Parquet cache ``parquet`` if the run is stopped or complete and no
         process holds its lock; written beside it and renamed, and skipped where the directory is
         not writable.  The table has the columns and dtypes of ``DataFrame.to_parquet(index=False)``,
-        without its pandas schema metadata (``pandas.read_parquet`` gives the same DataFrame)."""
+        without its pandas schema metadata (``pandas.read_parquet`` gives the same DataFrame), and
+        each column's unit (:data:`lmpgran.io.insitu.UNITS`)."""
         try:
             finished = self.status().get("state") in ("stopped", "complete") and not self.is_locked()
         except RunDirectoryError:
@@ -322,7 +315,7 @@ class RunDirectory:
             return
         partial = parquet.with_name(f".{parquet.name}.{os.getpid()}.tmp")
         try:
-            _write_parquet_columns(columns, partial)
+            tables.write_parquet(columns, partial, insitu.UNITS[parquet.stem])
             os.replace(partial, parquet)
         except OSError:
             partial.unlink(missing_ok=True)

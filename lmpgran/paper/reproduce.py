@@ -40,10 +40,11 @@ from pathlib import Path
 import pandas as pd
 
 from lmpgran.analysis import run_analysis
-from lmpgran.analysis.summary import table_row
+from lmpgran.analysis.summary import TABLE_UNITS, table_row
 from lmpgran.campaign import boundary, calibrate, slurm, sweep
 from lmpgran.engines.lammps import restitution
 from lmpgran.errors import LmpgranError
+from lmpgran.io import tables
 from lmpgran.io.jsonfile import write_json
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.lifecycle.workers import worker_pool
@@ -543,7 +544,9 @@ def collect_results(preset: Preset, root: str | Path, analyse: bool = True) -> p
         row["steps"] = sum(s["steps"] for s in manifest["segments"]) if manifest else 0     # integrated so far
         rows.append(row)
     frame = pd.DataFrame(rows)
-    frame.to_parquet(directory / RESULTS_FILE, index=False)
+    units = {**tables.parameter_units(), **TABLE_UNITS, "n_atoms": "-", "inelasticity_closed_form": "-",
+             "wall_time_s": "s", "steps": "-"}
+    tables.write_parquet(frame, directory / RESULTS_FILE, units)
     frame.to_csv(directory / RESULTS_FILE.replace(".parquet", ".csv"), index=False)
     return frame
 

@@ -28,6 +28,7 @@ import pandas as pd
 from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
 from lmpgran.campaign import calibrate, transition
 from lmpgran.errors import LmpgranError, ParameterError
+from lmpgran.io import tables
 from lmpgran.io.jsonfile import write_json
 from lmpgran.model.params import SimulationParams
 
@@ -178,7 +179,7 @@ def points_table(preset, directory: str | Path, searches: dict[float, dict], ana
     and its h, and the analysis columns of :func:`lmpgran.analysis.summary.table_row` (the window after the
     search's transient); also ``transition_results.parquet``."""
     from lmpgran.analysis import run_analysis
-    from lmpgran.analysis.summary import table_row
+    from lmpgran.analysis.summary import TABLE_UNITS, table_row
 
     runs_root = stage_dir(directory) / "runs"
     rows = []
@@ -200,7 +201,8 @@ def points_table(preset, directory: str | Path, searches: dict[float, dict], ana
             row.update(table_row(summary))
             rows.append(row)
     frame = pd.DataFrame(rows)
-    frame.to_parquet(Path(directory) / POINTS_TABLE, index=False)
+    units = {**tables.parameter_units(), **TABLE_UNITS, "search_h": "d", "search_h_over_b2": "-", "search_eb": "-"}
+    tables.write_parquet(frame, Path(directory) / POINTS_TABLE, units)
     return frame
 
 

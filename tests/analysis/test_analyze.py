@@ -15,10 +15,10 @@ from lmpgran.analysis.dimension_state import DimensionState
 from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
 from lmpgran.analysis.order_parameter import OrderParameter
 from lmpgran.analysis.packing import PackingProfile
-from lmpgran.analysis.summary import FIELDS, TABLE_COLUMNS, table_row
+from lmpgran.analysis.summary import FIELD, FIELDS, TABLE_COLUMNS, table_row
 from lmpgran.engines.lammps import restitution
 from lmpgran.errors import ParameterError
-from lmpgran.io import dumps
+from lmpgran.io import dumps, tables
 from lmpgran.lifecycle import runner
 from lmpgran.model import contact
 from lmpgran.model.params import SimulationParams
@@ -84,6 +84,11 @@ def test_analyze_writes_summary_and_figures(short_run, capsys):
     # the row profile holds every disk: the integral of (centres per cell) over y is N / (a/d)
     profile = pd.read_parquet(out / "packing_profile.parquet")
     assert (profile["value"] * np.diff(profile["offset"]).mean()).sum() == pytest.approx(90 / 9.0, rel=1e-6)
+    # units in the schemas: L's [d^2/tau] (summary field peaks_of_P), so P(L) is per d^2/tau; offsets [d]
+    assert tables.read_units(out / "p_of_L.parquet") == {"centre": "d^2/tau", "density": "tau/d^2",
+                                                         "error": "tau/d^2"}
+    assert tables.read_units(out / "packing_profile.parquet")["offset"] == FIELD["sigma"].unit == "d"
+    assert tables.read_units(out / "solid_structure.parquet")["solid_density"] == "1/d^2"
 
 
 def test_one_density_per_window_gives_the_numbers_of_the_separate_analyses(short_run):

@@ -1,0 +1,83 @@
+"""Parquet tables with units: every table lmpgran writes goes through :func:`write_parquet`.
+
+Each column's unit is in its Arrow field metadata under ``b"unit"`` (e.g. ``b"d^2/tau"``; ``-``
+for a count or a pure number), in the package's units: LAMMPS ``lj`` with m = 1, lengths in d,
+times in tau.  Text columns and columns of no known unit carry none.  Read them back with
+:func:`read_units` or ``pyarrow.parquet.read_schema(path).field(name).metadata``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+#: the key of a column's unit in its Arrow field metadata
+UNIT_KEY = b"unit"
+#: the NumPy column types :func:`write_parquet` takes without pandas
+_NUMPY_TYPES = (np.dtype(np.int64), np.dtype(np.float64))
+
+
+def _arrow_table(table):
+    """``table`` (int64/float64 NumPy columns, or a DataFrame) as a pyarrow Table.
+
+    NumPy columns become Arrow arrays from their buffers: ``pyarrow.table`` and ``pyarrow.array``
+    import pandas, which a run does not otherwise need.
+    """
+    import pyarrow as pa
+
+    if not isinstance(table, Mapping):
+        return pa.Table.from_pandas(table, preserve_index=False)
+    arrays = []
+    for name, values in table.items():
+        if values.dtype not in _NUMPY_TYPES:
+            raise TypeError(f"column {name!r} is {values.dtype}, not int64 or float64")
+        values = np.ascontiguousarray(values)
+        arrays.append(pa.Array.from_buffers(pa.from_numpy_dtype(values.dtype), len(values),
+                                            [None, pa.py_buffer(values)]))
+    return pa.Table.from_arrays(arrays, names=list(table))
+
+
+def write_parquet(table: Mapping[str, np.ndarray] | pd.DataFrame, path: str | Path,
+                  units: Mapping[str, str]) -> None:
+    """Write ``table`` to ``path`` as Parquet, each column named in ``units`` with its unit.
+
+    Parameters
+    ----------
+    table : mapping of str to numpy.ndarray, or pandas.DataFrame
+        NumPy columns (int64 or float64: written without importing pandas) or a DataFrame
+        (written as ``DataFrame.to_parquet(index=False)`` writes it).
+    path : str or Path
+        The file to write.
+    units : mapping of str to str
+        Column name -> unit text (``"d^2/tau"``, ``"-"`` for a pure number); names that are no
+        column of ``table`` are ignored, so one mapping may serve several tables.
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    arrow = _arrow_table(table)
+    fields = [field.with_metadata({**(field.metadata or {}), UNIT_KEY: units[field.name].encode()})
+              if field.name in units else field for field in arrow.schema]
+    schema = pa.schema(fields, metadata=arrow.schema.metadata)
+    pq.write_table(pa.Table.from_arrays(arrow.columns, schema=schema), path)
+
+
+def read_units(path: str | Path) -> dict[str, str]:
+    """Column name -> unit of the Parquet table at ``path``, for the columns that carry one."""
+    import pyarrow.parquet as pq
+
+    return {field.name: field.metadata[UNIT_KEY].decode() for field in pq.read_schema(path)
+            if field.metadata and UNIT_KEY in field.metadata}
+
+
+def parameter_units() -> dict[str, str]:
+    """The unit of every simulation parameter, by name (:class:`lmpgran.model.params.SimulationParams`)."""
+    from lmpgran.model.params import field_docs
+
+    return {name: unit for name, unit, _, _ in field_docs()}
