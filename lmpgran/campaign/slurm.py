@@ -9,6 +9,7 @@
     submit.sbatch            the job array: one task per point
     slurm-logs/              the tasks' stdout and stderr (<job id>_<task>.out)
     README.txt               what to run on the cluster
+    lmpgran-<version>-py3-none-any.whl   the lmpgran that wrote the directory, to install there
 
 Each task runs its point through the same run lifecycle as a local run,
 ``lmpgran run runs/<run id> --engine lmp --lmp $LMP --launcher "srun [--mpi=...] -n N" --plugin-file
@@ -32,6 +33,8 @@ from typing import Sequence
 
 import pandas as pd
 
+from lmpgran import __version__
+from lmpgran.campaign import wheel
 from lmpgran.campaign.sweep import (
     SUMMARIES,
     SWEEP_FILE,
@@ -43,6 +46,7 @@ from lmpgran.campaign.sweep import (
 )
 from lmpgran.engines.lammps import deck, plugin
 from lmpgran.errors import ParameterError, SlurmError
+from lmpgran.lifecycle.manifest import source_commit
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
 
@@ -118,7 +122,8 @@ def export_slurm(sweep: Sweep, directory: str | Path, lmp_command: str = "lmp", 
     (directory / LOG_DIR).mkdir(exist_ok=True)
     _write_script(directory / SBATCH_FILE, _sbatch_script(sweep, lmp_command, plugin_path, srun_mpi,
                                                           ntasks_per_point, partition, time_limit, lmpgran_command))
-    (directory / "README.txt").write_text(_readme(sweep, srun_mpi, ntasks_per_point))
+    shipped = wheel.ship_wheel(directory)
+    (directory / "README.txt").write_text(_readme(sweep, srun_mpi, ntasks_per_point, shipped.name))
     return directory
 
 
@@ -312,8 +317,10 @@ exec $LMPGRAN run "$SLURM_SUBMIT_DIR/$point" --engine lmp --lmp "$LMP" --launche
 """
 
 
-def _readme(sweep: Sweep, srun_mpi: str | None, ntasks: int) -> str:
+def _readme(sweep: Sweep, srun_mpi: str | None, ntasks: int, wheel_file: str) -> str:
     n = len(sweep.points)
+    commit = source_commit()
+    made_by = f"lmpgran {__version__}" + (f" at commit {commit}" if commit else "")
     mpi = f"srun --mpi={srun_mpi}" if srun_mpi else "srun (the cluster's MpiDefault)"
     return f"""lmpgran sweep "{sweep.name}": {n} points, one Slurm array task each ({ntasks} rank(s), {mpi}).
 
@@ -328,8 +335,12 @@ def _readme(sweep: Sweep, srun_mpi: str | None, ntasks: int) -> str:
        sbatch {SBATCH_FILE}
    (LMP=/path/to/lmp PLUGIN=/path/to/{plugin.PLUGIN_FILE} sbatch {SBATCH_FILE} to use others.)
    Clusters cap array sizes (MaxArraySize, often 1001); {n} tasks are asked for.
-3. Each task runs `lmpgran run runs/<run id> --engine lmp ...` (lmpgran must be installed there:
-   pip install lmpgran; LMPGRAN=/path/to/lmpgran sbatch {SBATCH_FILE} to name it), which writes
+3. Each task runs `lmpgran run runs/<run id> --engine lmp ...`. Install the lmpgran that wrote this
+   directory ({made_by}), shipped here as {wheel_file}, e.g.
+       python3 -m venv ~/lmpgran-env && ~/lmpgran-env/bin/pip install ./{wheel_file}
+       export PATH=~/lmpgran-env/bin:$PATH     # or: LMPGRAN=~/lmpgran-env/bin/lmpgran sbatch {SBATCH_FILE}
+   (pip takes its dependencies from the package index; where the cluster has none, add --no-deps in
+   an environment that has numpy, scipy, pandas, pyarrow, jinja2 and tqdm). The task writes
    status.json, manifest.json, log.lammps, series.dat and restart files in runs/<run id>/, and its
    stdout/stderr to {LOG_DIR}/.  Resubmitting skips complete points and resumes the others from
    their latest restart file.
