@@ -24,6 +24,7 @@ _EXPORTS = {
     "RunResult": "lmpgran.lifecycle.runner",
     "make_engine": "lmpgran.lifecycle.engine",
     "RunDirectory": "lmpgran.lifecycle.rundir",
+    "runs_table": "lmpgran.lifecycle.catalog",
     "analyze_run": "lmpgran.analysis.run_analysis",
     "cached_inelasticity": "lmpgran.engines.lammps.restitution",
     "Sweep": "lmpgran.campaign.sweep",

@@ -378,6 +378,18 @@ running anything.""")
                           "grid run, a' = 200 at b' = 40, takes ~2.5 h at 2e7 atom-steps/s)")
     rep.add_argument("--no-progress", action="store_true", help="no progress bars")
 
+    runs = commands.add_parser(
+        "runs", help="list the runs under a directory: status, key parameters, time done, state",
+        description="List every run directory under ROOT (searched below; each holds a params.json): its id, "
+                    "status, width, bed_height, eta, k, gravity, seed, run_time, the time done [tau] and the "
+                    "1D/2D state of its latest analysis. Directories that cannot be read are listed as "
+                    "unreadable with the reason. From Python: lmpgran.runs_table(ROOT, where={...}).")
+    runs.add_argument("root", nargs="?", type=Path, default=Path("runs"), metavar="ROOT",
+                      help="directory of run directories (default runs)")
+    runs.add_argument("--where", action="append", default=[], metavar="NAME=VALUE",
+                      help="list only runs with this parameter value (any parameter, status or state; "
+                           "numbers match as numbers: eta=1 is eta=1.0); repeatable, all must hold")
+
     _add_sweep_parser(commands)
 
     plug = commands.add_parser("plugin", help="build the bottom/reset LAMMPS plugin")
@@ -671,6 +683,13 @@ def _crosscheck(args) -> int:
     return 0 if passed else 1
 
 
+def _runs(args) -> int:
+    from lmpgran.lifecycle import catalog
+
+    print(catalog.format_table(catalog.runs_table(args.root, args.where)))
+    return 0
+
+
 def _plugin_build(args) -> int:
     if not args.include:
         print(plugin.ensure_wheel_plugin(args.compiler))
@@ -714,6 +733,8 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "analyze":
             return _analyze(args)
+        if args.command == "runs":
+            return _runs(args)
         if args.command == "crosscheck":
             return _crosscheck(args)
         if args.command == "calibrate":
