@@ -1,7 +1,9 @@
-"""Figures of one run (PNG), drawn on Figure objects of their own: no pyplot, so no backend is chosen or switched."""
+"""Figures of one run (PNG at :data:`DPI`, an SVG beside each), drawn on Figure objects of their own:
+no pyplot, so no backend is chosen or switched."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +13,19 @@ from lmpgran.optional import require
 
 Figure = require("matplotlib.figure", extra="plot").Figure
 
+#: resolution of every PNG [dots per inch]
+DPI = 200
+#: P(L) with its unit: L is in d^2/tau, so its density is in tau/d^2
+P_OF_L_LABEL = r"$P(L)$ [$\tau/d^2$]"
+#: axis labels of the series' columns, each with its definition and unit
+SERIES_LABELS = {"L_net": r"$L_{net}=|\sum_i x_i v_{y,i}|/N$ [$d^2/\tau$]",
+                 "L": r"printed $L=\sum_i |x_i v_{y,i}|/N$ [$d^2/\tau$]",
+                 "cm_y": r"$CM_y$ [$d$]", "ke": r"KE [$m d^2/\tau^2$]"}
+#: the paper's 'packing fraction' is a count of disk centres per d x d cell, not an area fraction
+CELL_COUNT_LABEL = r"centres per $d\times d$ cell"
+CELL_COUNT_NOTE = ("the paper's 'packing fraction': disk centres per d×d cell\n"
+                   "(a count, not an area fraction: it may exceed 0.907)")
+
 
 def subplots(*grid: int, figsize: tuple[float, float], **kwargs):
     """A new Figure (not registered with pyplot: nothing to close) and its axes, as ``pyplot.subplots``."""
@@ -18,23 +33,71 @@ def subplots(*grid: int, figsize: tuple[float, float], **kwargs):
     return figure, figure.subplots(*grid, **kwargs)
 
 
+def save(fig, path: str | Path, tight_layout: bool = True) -> list[Path]:
+    """Write ``fig`` as ``path`` with suffix .png (at :data:`DPI`) and .svg; returns [PNG, SVG].
+
+    The saved area is the drawing's bounding box, so a legend outside the axes is not cut off;
+    ``tight_layout=False`` for a layout the tight-layout engine cannot fit (a colour bar shared by
+    several axes)."""
+    png = Path(path).with_suffix(".png")
+    paths = [png, png.with_suffix(".svg")]
+    if tight_layout:
+        fig.tight_layout()
+    for target in paths:
+        fig.savefig(target, dpi=DPI, bbox_inches="tight")
+    return paths
+
+
+def alpha_text(alpha: float) -> str:
+    """The generalised-normal exponent as text: its value, or that the fit stopped at an end of
+    :data:`~lmpgran.analysis.order_parameter.ALPHA_RANGE` (no estimate: P(L) is not of that form)."""
+    from lmpgran.analysis.order_parameter import ALPHA_RANGE  # scipy: not for the series figure
+
+    if alpha is None or not math.isfinite(alpha):
+        return "α not fitted"
+    low, high = ALPHA_RANGE
+    if alpha >= high * (1 - 1e-3):
+        return f"α at bound (≥ {high:g})"
+    if alpha <= low * (1 + 1e-3):
+        return f"α at bound (≤ {low:g})"
+    return f"α = {alpha:.2f}"
+
+
+def draw_density_with_error(ax, centres, density, error, log: bool, **style) -> None:
+    """A histogram density [tau/d^2] as points with error bars that stay positive: on linear axes the
+    lower bar is clipped at 0; on log axes a bar whose lower end is <= 0 is left out (the point stays)."""
+    centres, density, error = (np.asarray(v, dtype=float) for v in (centres, density, error))
+    if not log:
+        ax.errorbar(centres, density, yerr=[np.minimum(error, density), error], fmt=".", ms=3, lw=0.6, **style)
+        return
+    shown = density > 0
+    barred = shown & (density - error > 0)
+    bars = ax.errorbar(centres[barred], density[barred], yerr=error[barred], fmt=".", ms=3, lw=0.6, **style)
+    if (shown & ~barred).any():
+        ax.plot(centres[shown & ~barred], density[shown & ~barred], "x", ms=3, lw=0, color=bars.lines[0].get_color(),
+                label="P(L) whose error reaches 0 (no bar)")
+
+
 def plot_series(series: pd.DataFrame, path: str | Path, title: str = "") -> Path:
-    """L(t) [d^2/tau], CM_y(t) [d] and KE(t) [m d^2/tau^2] stacked over time [tau]."""
+    """L_net(t) [d^2/tau] (the L every analysis uses; the printed L faint beside it), CM_y(t) [d] and
+    KE(t) [m d^2/tau^2] stacked over time [tau]; returns the PNG's path."""
     fig, axes = subplots(3, 1, figsize=(8, 7), sharex=True)
-    for ax, column, label in zip(axes, ("L", "cm_y", "ke"),
-                                 (r"$L=\sum|x v_y|/N$ [$d^2/\tau$]", r"$CM_y$ [$d$]", r"KE [$m d^2/\tau^2$]")):
+    axes[0].plot(series["time"], series["L_net"], lw=0.6, label=SERIES_LABELS["L_net"] + " (analysed)")
+    axes[0].plot(series["time"], series["L"], lw=0.4, color="grey", alpha=0.4, label=SERIES_LABELS["L"])
+    axes[0].set_ylabel(r"$L$ [$d^2/\tau$]")
+    axes[0].legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=2, frameon=False)   # off the data
+    for ax, column in zip(axes[1:], ("cm_y", "ke")):
         ax.plot(series["time"], series[column], lw=0.6)
-        ax.set_ylabel(label)
+        ax.set_ylabel(SERIES_LABELS[column])
     axes[-1].set_xlabel(r"time [$\tau$]")
     if title:
-        axes[0].set_title(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    return Path(path)
+        fig.suptitle(title)
+    return save(fig, path)[0]
 
 
-def plot_distributions(edges: np.ndarray, densities: dict[str, np.ndarray], path: str | Path, xlabel: str) -> Path:
-    """Histogram densities sharing ``edges``, linear and semi-log side by side."""
+def plot_distributions(edges: np.ndarray, densities: dict[str, np.ndarray], path: str | Path, xlabel: str,
+                       ylabel: str = P_OF_L_LABEL) -> Path:
+    """Histogram densities sharing ``edges``, linear and semi-log side by side; returns the PNG's path."""
     fig, axes = subplots(1, 2, figsize=(10, 4))
     centres = 0.5 * (edges[1:] + edges[:-1])
     for label, density in densities.items():
@@ -43,43 +106,44 @@ def plot_distributions(edges: np.ndarray, densities: dict[str, np.ndarray], path
     axes[1].set_yscale("log")
     for ax in axes:
         ax.set_xlabel(xlabel)
-        ax.set_ylabel("probability density")
+        ax.set_ylabel(ylabel)
     axes[0].legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    return Path(path)
+    return save(fig, path)[0]
 
 
 def plot_order_parameter(results, path: str | Path, definition: str) -> Path:
-    """P(L) with its smoothed density and the half-normal and exponential fits, linear and semi-log."""
+    """P(L) [tau/d^2] with its smoothed density and the half-normal and exponential fits, linear and
+    semi-log; returns the PNG's path."""
     hist = results.histogram
     fig, axes = subplots(1, 2, figsize=(10, 4))
     L = np.linspace(0.0, hist.edges[-1], 200)
     gamma0, gamma1 = results.half_normal.gamma0, results.exponential.gamma1
     curves = {r"$2\sqrt{\gamma_0/\pi}\,e^{-\gamma_0 L^2}$": 2 * np.sqrt(gamma0 / np.pi) * np.exp(-gamma0 * L ** 2),
               r"$\gamma_1 e^{-\gamma_1 L}$": gamma1 * np.exp(-gamma1 * L)}
-    for ax in axes:
-        ax.errorbar(hist.centres, hist.density, yerr=hist.error, fmt=".", ms=3, lw=0.6, label="P(L)")
+    for ax, log in zip(axes, (False, True)):
+        draw_density_with_error(ax, hist.centres, hist.density, hist.error, log, label="P(L) ± error")
         ax.plot(results.density.grid, results.density.value, lw=1, label="smoothed")
         for label, curve in curves.items():
             ax.plot(L, curve, lw=0.8, ls="--", label=label)
         for peak in results.peaks:
             ax.axvline(peak, color="grey", lw=0.5)
         ax.set_xlabel(r"$L$ [$d^2/\tau$] (" + (r"$|\sum x v_y|/N$" if definition == "net" else r"$\sum|x v_y|/N$") + ")")
-        ax.set_ylabel(r"$P(L)$")
+        ax.set_ylabel(P_OF_L_LABEL)
     axes[1].set_yscale("log")
     positive = hist.density[hist.density > 0]
     if len(positive):
         axes[1].set_ylim(positive.min() / 3, positive.max() * 3)
+    axes[0].set_ylim(bottom=0)
     axes[0].legend(fontsize=8)
-    axes[0].set_title(rf"$\alpha$ = {results.gennorm.alpha:.2f}")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    return Path(path)
+    if len(axes[1].get_legend_handles_labels()[1]) > len(axes[0].get_legend_handles_labels()[1]):
+        axes[1].legend(fontsize=8, loc="lower left")        # it has the points without a bar; below a peak at 0
+    axes[0].set_title(alpha_text(results.gennorm.alpha) + " (generalised-normal fit)", fontsize=10)
+    return save(fig, path)[0]
 
 
 def plot_state(series: pd.DataFrame, results, column: str, path: str | Path) -> Path:
-    """L(t) with the two-state segmentation when the run is bistable."""
+    """L(t) [d^2/tau] of the series' ``column`` with the two-state segmentation when the run is bistable;
+    returns the PNG's path."""
     fig, ax = subplots(figsize=(9, 3.5))
     ax.plot(series["time"], series[column], lw=0.5)
     seg = results.segmentation
@@ -87,11 +151,10 @@ def plot_state(series: pd.DataFrame, results, column: str, path: str | Path) -> 
         for threshold in seg.thresholds:
             ax.axhline(threshold, color="grey", lw=0.6, ls=":")
     ax.set_xlabel(r"time [$\tau$]")
-    ax.set_ylabel(rf"{column} [$d^2/\tau$]")
-    ax.set_title(f"state: {results.state} (dip test p = {results.dip_pvalue:.3g})")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    return Path(path)
+    ax.set_ylabel(SERIES_LABELS[column])
+    ax.set_title(f"state: {results.state} (dip test p = {results.dip_pvalue:.3g})"
+                 + (", dotted: thresholds of the two states" if seg is not None else ""))
+    return save(fig, path)[0]
 
 
 def flat_spans(structure) -> list[tuple[float, float]]:
@@ -106,8 +169,9 @@ def flat_spans(structure) -> list[tuple[float, float]]:
 def draw_packing_profile(ax, cells, structure=None) -> None:
     """The d x d profile against y - y_CM with its inflection points on ``ax``; the flat region
     shaded only when the solid structure (a StructureSummary) has one."""
-    ax.fill_between(cells.offset, cells.value - cells.error, cells.value + cells.error, alpha=0.3, lw=0)
-    ax.plot(cells.offset, cells.value, lw=0.8, label="d x d cells")
+    ax.fill_between(cells.offset, np.maximum(cells.value - cells.error, 0.0), cells.value + cells.error, alpha=0.3,
+                    lw=0)
+    ax.plot(cells.offset, cells.value, lw=0.8, label="d×d cells ± error")
     ax.plot(cells.offset, cells.smoothed, lw=1.2, label=f"smoothed ({cells.smoothing:g} d)")
     if structure is not None and structure.flat_region:
         for i, span in enumerate(flat_spans(structure)):
@@ -115,7 +179,7 @@ def draw_packing_profile(ax, cells, structure=None) -> None:
                        label=rf"flat region (solid row fraction > 1/2): h = {structure.h:.2f} d" if i == 0 else None)
     if structure is not None:
         ax.axhline(structure.close_packed_level, color="grey", lw=0.6, ls=":",
-                   label=f"close-packed level {structure.close_packed_level:.3f}")
+                   label=f"close-packed level {structure.close_packed_level:.3f} per cell")
     for x in cells.inflections:
         ax.axvline(x, color="tab:red", lw=0.8, ls="--")
     ax.plot([], [], color="tab:red", ls="--", label=rf"inflections: $\sigma$ = {cells.sigma:.2f} d")
@@ -123,7 +187,7 @@ def draw_packing_profile(ax, cells, structure=None) -> None:
     if len(occupied):
         ax.set_xlim(occupied[0] - 5.0, occupied[-1] + 5.0)
     ax.set_xlabel(r"$y - y_{CM}$ [$d$]")
-    ax.set_ylabel("packing fraction (centres per cell)")
+    ax.set_ylabel(CELL_COUNT_LABEL)
     if structure is None:
         ax.set_title("no solid structure measured (no dump frames): flat region unknown", fontsize=9)
     elif not structure.flat_region:
@@ -131,20 +195,20 @@ def draw_packing_profile(ax, cells, structure=None) -> None:
 
         ax.set_title(f"no flat region: h = {structure.h:.2f} d < {MIN_FLAT_LENGTH:g} d "
                      f"(solid fraction {structure.solid_fraction_mean:.3f})", fontsize=9)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, title=CELL_COUNT_NOTE, title_fontsize=7)
 
 
 def plot_packing_profile(cells, structure, path: str | Path) -> Path:
-    """:func:`draw_packing_profile` as a PNG; ``structure`` a StructureSummary or None."""
-    fig, ax = subplots(figsize=(8, 4))
+    """:func:`draw_packing_profile` as a PNG and an SVG; ``structure`` a StructureSummary or None; returns
+    the PNG's path."""
+    fig, ax = subplots(figsize=(8, 4.5))
     draw_packing_profile(ax, cells, structure)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    return Path(path)
+    return save(fig, path)[0]
 
 
 def plot_solid_structure(structure, path: str | Path) -> Path:
-    """Time-averaged solid row fraction phi(u) and solid density against u = y - y_CM (a StructureSummary)."""
+    """Time-averaged solid row fraction phi(u) [-] and solid density [1/d^2] against u = y - y_CM [d] (a
+    StructureSummary); returns the PNG's path."""
     fig, axes = subplots(2, 1, figsize=(8, 6), sharex=True)
     u = structure.offset
     ax = axes[0]
@@ -168,6 +232,4 @@ def plot_solid_structure(structure, path: str | Path) -> Path:
     if len(occupied):
         ax.set_xlim(occupied[0] - 5.0, occupied[-1] + 5.0)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    return Path(path)
+    return save(fig, path)[0]
