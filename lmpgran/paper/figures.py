@@ -6,7 +6,8 @@ files each run's analysis left in its ``analysis_dir`` (``p_of_L.parquet``,
 whose data is missing says so instead of being left out, so every file is always written.
 
 Units: lengths [d], L = |sum x v_y|/N [d^2/tau] (the analyses' default form, README
-"Which L"), P(L) [tau/d^2], packing fraction [centres per d x d cell].
+"Which L"), P(L) [tau/d^2], the paper's packing fraction [centres per d x d cell].  Primed
+quantities (a', b', h', sigma', e'b') are dimensionless, as in the paper.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
-from lmpgran.analysis.plots import subplots
+from lmpgran.analysis.plots import CELL_COUNT_LABEL, CELL_COUNT_NOTE, P_OF_L_LABEL, alpha_text, save, subplots
 from lmpgran.io import dumps
 from lmpgran.optional import require
 from lmpgran.paper import estimators
@@ -32,22 +33,33 @@ from lmpgran.paper.constants import (
 colormaps = require("matplotlib", extra="plot").colormaps
 ticker = require("matplotlib.ticker", extra="plot")
 EllipseCollection = require("matplotlib.collections", extra="plot").EllipseCollection
+Line2D = require("matplotlib.lines", extra="plot").Line2D
+Patch = require("matplotlib.patches", extra="plot").Patch
+offset_copy = require("matplotlib.transforms", extra="plot").offset_copy
 
+#: the files of every figure, as :func:`lmpgran.analysis.plots.save` writes them
 FORMATS = ("png", "svg")
-DPI = 110
-STATE_STYLE = {"1D": ("o", "tab:blue"), "2D": ("s", "tab:red"), "bistable": ("^", "tab:green"),
-               "undecided": ("D", "tab:grey")}
+#: colour of each state in the phase diagrams
+STATE_COLOURS = {"1D": "tab:blue", "2D": "tab:red", "bistable": "tab:green", "undecided": "tab:grey"}
+#: marker and colour of the i-th bed height b' in the phase diagrams (colours apart from the states')
+BED_MARKERS = ("o", "s", "^", "D", "v", "P")
+BED_COLOURS = ("black", "tab:purple", "tab:brown", "tab:olive", "tab:cyan", "tab:pink")
+#: horizontal shift between the bed heights' markers in a phase diagram [points]: apart, not moved in e'b'
+BED_SHIFT = 4.0
+PAPER_CRITICAL_LABEL = f"paper's (e'b')* = {PAPER_PLATEAU_CRITICAL:g}"
 L_LABEL = r"$L=|\sum_i x_i v_{y,i}|/N$ [$d^2/\tau$]"
 #: Fig. 1's colours of |psi_6|; masked disks (too few contacts for a bond order) are grey
 PSI6_COLOURS = colormaps["viridis"].with_extremes(bad="lightgrey")
 
 
-def _save(fig, directory: Path, name: str) -> list[Path]:
-    paths = [directory / f"{name}.{fmt}" for fmt in FORMATS]
-    fig.tight_layout()
-    for path in paths:
-        fig.savefig(path, dpi=DPI)
-    return paths
+def _save(fig, directory: Path, name: str, tight_layout: bool = True) -> list[Path]:
+    return save(fig, directory / f"{name}.png", tight_layout)
+
+
+def _bed_shift(ax, i: int, n: int):
+    """Data coordinates shifted sideways for the i-th of n bed heights, so that their markers do not hide
+    each other (a shift on the page, not in e'b')."""
+    return offset_copy(ax.transData, fig=ax.figure, x=BED_SHIFT * (i - (n - 1) / 2), y=0.0, units="points")
 
 
 def _missing(ax, text: str) -> None:
@@ -105,14 +117,15 @@ def figure1(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
     cases = [("a", widths[high][0], high), ("b", widths[high][-1], high),
              ("c", widths[low][0], low), ("d", widths[low][-1], low)]
     frames = [last_frame(_point(results, b, eta, a)["run_path"]) for _, a, eta in cases]
-    # the bed, not the odd disk thrown far above it, sets the height (those are counted in the titles)
-    top = max([1.2 * float(np.percentile(f.positions[:, 1], 99)) + 2.0 for f in frames if f is not None] or [2 * b])
+    # every disk is drawn: the highest one (its centre and radius, and a margin) sets the height
+    top = max([float(f.positions[:, 1].max()) + 1.0 for f in frames if f is not None] or [2 * b])
     fig, axes = subplots(1, 4, figsize=(12, 6.5), gridspec_kw={"width_ratios": [max(a, 0.15 * top) for _, a, _ in cases]})
     disks = None
     for ax, (label, a, eta), frame in zip(axes, cases, frames):
         row = _point(results, b, eta, a)
         side = ">" if eta == high else "<"
-        title = f"({label}) a = {a:g} d\n" + rf"$\eta$ = {eta:g} ({side} $\eta^*$)" + f"\n{row['state'] or 'not analysed'}"
+        state = row["state"] if isinstance(row["state"], str) else "not analysed"
+        title = f"({label}) a = {a:g} d\n" + rf"$\eta$ = {eta:g} ({side} $\eta^*$)" + f"\n{state}"
         if frame is None:
             _missing(ax, "no dump")
             ax.set_title(title, fontsize=8)
@@ -134,19 +147,15 @@ def figure1(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
         ax.tick_params(axis="x", labelsize=7)
         ax.set_ylim(-0.5, top)
         ax.set_aspect("equal")
-        above = int((frame.positions[:, 1] > top).sum())
         ax.set_title(title + f", t = {frame.step * estimators.run_params(row).time_step:.0f} " + r"$\tau$"
-                     + f"\nsolid {structure.solid_fraction:.2f}" + (f", {above} above" if above else ""), fontsize=8)
+                     + f"\nsolid {structure.solid_fraction:.2f}", fontsize=8)
         ax.set_xlabel(r"$x$ [$d$]")
-    axes[0].set_ylabel(r"$y$ [$d$]")
+        ax.set_ylabel(r"$y$ [$d$]", labelpad=0)
     if disks is not None:
         fig.colorbar(disks, ax=list(axes), shrink=0.6, pad=0.02,
                      label=r"$|\psi_6|$ (grey: < 3 contacts; black rim: solid disk)")
     fig.suptitle(f"Fig. 1: last dump frame, b = {b:g} d", fontsize=10, y=1.04)   # above the 4-line titles
-    paths = [directory / f"fig1_snapshots.{fmt}" for fmt in FORMATS]
-    for path in paths:                   # no tight_layout: it does not fit a colour bar shared by 4 axes
-        fig.savefig(path, dpi=DPI, bbox_inches="tight")
-    return paths
+    return _save(fig, directory, "fig1_snapshots", tight_layout=False)   # it cannot fit a bar shared by 4 axes
 
 
 # ----- Figs. 2, 5, 6: P(L) -----------------------------------------------------------------
@@ -167,7 +176,7 @@ def _finish_p_of_L_axes(ax, drawn: list) -> None:
         return
     ax.legend(fontsize=7)
     ax.set_xlabel(L_LABEL)
-    ax.set_ylabel(r"$P(L)$")
+    ax.set_ylabel(P_OF_L_LABEL)
 
 
 def figure2(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
@@ -233,16 +242,18 @@ def figure6(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
         _missing(ax, f"no cluster length sigma at a = {preset.narrow_width:g} d: widths cannot be placed")
         return _save(fig, directory, "fig6_semilog")
     chosen = sorted({min(widths, key=lambda a: abs(a - f * sigma)) for f in (0.5, 1.0, 1.5)})
-    drawn = False
+    drawn, lowest = False, math.inf
     for a, colour in zip(chosen, ("tab:blue", "tab:orange", "tab:green")):
         row = _point(results, b, eta, a)
-        if not _plot_p_of_L(ax, row, f"a = {a:g} d (a/σ = {a / sigma:.2f}), α = {row['alpha']:.2f}: {row['state']}",
-                            log=True, color=colour):
+        label = f"a = {a:g} d (a/σ = {a / sigma:.2f}), {alpha_text(row['alpha'])}: {row['state']}"
+        if not _plot_p_of_L(ax, row, label, log=True, color=colour):
             continue
         drawn = True
+        table = _analysis_table(row, "p_of_L")
+        lowest = min(lowest, float(table["density"][table["density"] > 0].min()))
         if row["state"] == "2D":          # the two fits describe a peak at L = 0 only
             continue
-        L = np.linspace(0.0, float(_analysis_table(row, "p_of_L")["centre"].max()), 200)
+        L = np.linspace(0.0, float(table["centre"].max()), 200)
         g0, g1 = row["gamma0"], row["gamma1"]
         ax.plot(L, 2 * np.sqrt(g0 / np.pi) * np.exp(-g0 * L * L), color=colour, ls="--", lw=0.8)
         ax.plot(L, g1 * np.exp(-g1 * L), color=colour, ls=":", lw=0.8)
@@ -250,10 +261,11 @@ def figure6(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
         _missing(ax, "no analysed run")
     else:
         ax.set_yscale("log")
+        ax.set_ylim(bottom=lowest / 3)             # the data, not a fit's tail, set the range
         ax.legend(fontsize=7, title=r"dashed: $e^{-\gamma_0 L^2}$, dotted: $e^{-\gamma_1 L}$ (ML fits; not for 2D)",
                   title_fontsize=7)
         ax.set_xlabel(L_LABEL)
-        ax.set_ylabel(r"$P(L)$")
+        ax.set_ylabel(P_OF_L_LABEL)
     ax.set_title(rf"Fig. 6: $\eta$ = {eta:g} ($e'$ = {estimators.inelasticity_of(results, b, eta):.4f}), "
                  f"b = {b:g} d, σ = {sigma:.1f} d", fontsize=9)
     return _save(fig, directory, "fig6_semilog")
@@ -270,10 +282,10 @@ def _search_bed_height(preset, measured) -> float | None:
 
 
 def figure3(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
-    """Packing-fraction profiles against y - y_CM of the transition search's runs at the narrow width,
-    across eta* (solid: flat region; dashed: none)."""
+    """Profiles of centres per d x d cell (the paper's packing fraction) against y - y_CM of the transition
+    search's runs at the narrow width, across eta* (solid: flat region; dashed: none)."""
     a, b = preset.narrow_width, _search_bed_height(preset, measured)
-    fig, ax = subplots(figsize=(9, 5))
+    fig, ax = subplots(figsize=(11, 5))
     points = measured.points[measured.points["bed_height"] == b].sort_values("eta") if b is not None else None
     drawn = False
     if points is not None and len(points):
@@ -290,11 +302,11 @@ def figure3(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
                           + (", flat" if flat else ""))
     if drawn:
         level = float(points["close_packed_level"].dropna().iloc[0])    # the summaries' level of this pipe
-        ax.axhline(level, color="grey", lw=0.8, ls=":", label=f"close-packed pipe ({level:.3g})")
-        ax.legend(fontsize=7, loc="upper left")
+        ax.axhline(level, color="grey", lw=0.8, ls=":", label=f"close-packed pipe ({level:.3g} per cell)")
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), title=CELL_COUNT_NOTE, title_fontsize=7)
         ax.set_xlim(-2.5 * b, 2.5 * b)                 # the bed and its dilute tails, not the whole gas
         ax.set_xlabel(r"$y - y_{CM}$ [$d$]")
-        ax.set_ylabel("packing fraction (centres per $d^2$ cell)")
+        ax.set_ylabel(CELL_COUNT_LABEL + " (the paper's packing fraction)")
         search = measured.searches[b]
         title = (f"Fig. 3: a = {a:g} d, b = {b:g} d, the runs of the search for eta* "
                  f"(eta* in ({search['eta_bracket'][0]:.3g}, {search['eta_bracket'][1]:.3g}])\n"
@@ -306,9 +318,20 @@ def figure3(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
     return _save(fig, directory, "fig3_packing")
 
 
+def _exponent_fit_text(fit: estimators.ExponentFit) -> str:
+    """β with its interval and (e'b')*, saying where either is only a bound of the fit."""
+    beta = f"β = {fit.exponent:.2f} [{fit.interval[0]:.2f}, {fit.interval[1]:.2f}]"
+    if not fit.bounded:
+        beta += " (the data do not bound it)"
+    critical = (f"(e'b')* at bound (≤ first point {fit.critical:.3f})" if fit.critical_at_bound
+                else f"(e'b')* = {fit.critical:.3f}")
+    return f"{beta}, {critical}"
+
+
 def _figure4a(ax, results: pd.DataFrame, preset, measured) -> None:
     """h'/b'^2 against e'b': every search point and narrow sweep run, the fit of Eq. (3) per b with its
-    exponent, the (e'b')* bracket of each b shaded, and the paper's law (its h0 fitted to our flat points)."""
+    exponent, the (e'b')* bracket of each b shaded, and the paper's law (its h0 fitted to our flat points).
+    Colour tells b', marker the kind of point; the legend sits below the axes."""
     flat = estimators.flat_points(results, measured.points, preset)
     narrow = estimators.narrow_rows(results, preset) if "flat_region" in results else pd.DataFrame()
     shown = [measured.points["search_eb"]] + ([narrow["eb_used"]] if len(narrow) else [])
@@ -319,47 +342,58 @@ def _figure4a(ax, results: pd.DataFrame, preset, measured) -> None:
     x_max = 1.15 * float(values.max())
     fits = estimators.exponent_fits(flat, measured.searches)
     bed_heights = sorted(set(measured.points["bed_height"]) | set(narrow.get("bed_height", [])))
-    notes = []
+    min_flat = preset.transition.min_flat_length
+    kinds = {("o", "full"): "search, flat region", ("o", "none"): f"search, h < {min_flat:g} d",
+             ("s", "full"): f"sweep ({preset.run_time:g} τ), flat region", ("s", "none"): "sweep, not flat"}
+    used, handles, notes = set(), [], []
     for b, colour in zip(bed_heights, colormaps["tab10"].colors):
         at_b = measured.points[measured.points["bed_height"] == b]
-        for mask, fill in ((at_b["search_flat"].astype(bool), "full"), (~at_b["search_flat"].astype(bool), "none")):
-            if mask.any():
-                ax.plot(at_b["search_eb"][mask], at_b["search_h_over_b2"][mask], "o", fillstyle=fill, color=colour,
-                        label=f"b' = {b:g}, search" + ("" if fill == "full" else f" (h < {preset.transition.min_flat_length:g} d)"))
         sweep = narrow[narrow["bed_height"] == b] if len(narrow) else narrow
-        masks = ((sweep["flat"].astype(bool), "full"), (~sweep["flat"].astype(bool), "none")) if len(sweep) else ()
-        for mask, fill in masks:
-            if mask.any():
-                ax.plot(sweep["eb_used"][mask], sweep["h_over_b2"][mask], "s", fillstyle=fill, color=colour, ms=7,
-                        label=f"b' = {b:g}, sweep ({preset.run_time:g} τ)" + ("" if fill == "full" else ", not flat"))
+        for marker, table, eb, h in (("o", at_b, "search_eb", "search_h_over_b2"),
+                                     ("s", sweep, "eb_used", "h_over_b2")):
+            if not len(table):
+                continue
+            is_flat = table["search_flat" if marker == "o" else "flat"].astype(bool)
+            for mask, fill in ((is_flat, "full"), (~is_flat, "none")):
+                if mask.any():
+                    ax.plot(table[eb][mask], table[h][mask], marker, fillstyle=fill, color=colour, ls="none",
+                            ms=6 if marker == "o" else 7)
+                    used.add((marker, fill))
+        text = f"b' = {b:g}"
         if b in measured.searches:
             low, high = measured.searches[b]["eb_bracket"]
             if low > 0 and math.isfinite(high):
-                ax.axvspan(low, high, color=colour, alpha=0.15, label=f"b' = {b:g}: (e'b')* in ({low:.3g}, {high:.3g}]")
+                ax.axvspan(low, high, color=colour, alpha=0.15)
+                text += f": (e'b')* in ({low:.3g}, {high:.3g}]"
         fit = fits.get(b)
-        if isinstance(fit, estimators.ExponentFit):
-            grid = np.linspace(fit.critical, x_max, 300)
-            ax.plot(grid, plateau_law(grid, fit.amplitude, fit.critical, fit.exponent), "-", color=colour, lw=1.2,
-                    label=f"fit: β = {fit.exponent:.2f} [{fit.interval[0]:.2f}, {fit.interval[1]:.2f}], "
-                          f"(e'b')* = {fit.critical:.3f}")
+        if isinstance(fit, estimators.ExponentFit):         # over the points it was fitted to, from its (e'b')*
+            grid = np.linspace(fit.critical, float(flat[flat["bed_height"] == b]["eb"].max()), 300)
+            ax.plot(grid, plateau_law(grid, fit.amplitude, fit.critical, fit.exponent), "-", color=colour, lw=1.2)
+            text += f"\n  fit: {_exponent_fit_text(fit)}"
         elif fit is not None:
             notes.append(f"b' = {b:g}: {fit} flat point(s), no fit (>= 4 needed)")
+        handles.append(Line2D([], [], color=colour, lw=1.2 if isinstance(fit, estimators.ExponentFit) else 6,
+                              alpha=1.0 if isinstance(fit, estimators.ExponentFit) else 0.4, label=text))
+    handles += [Line2D([], [], marker=marker, fillstyle=fill, color="dimgrey", ls="none", label=label)
+                for (marker, fill), label in kinds.items() if (marker, fill) in used]
+    if measured.searches:
+        handles.append(Patch(color="dimgrey", alpha=0.15, label="shaded: the search's (e'b')* bracket"))
     above = flat[flat["eb"] > PAPER_PLATEAU_CRITICAL]
     if len(above):
         f = np.abs(above["eb"].to_numpy() - PAPER_PLATEAU_CRITICAL) ** PAPER_PLATEAU_EXPONENT
         amplitude = float(np.sum(f * above["h_over_b2"].to_numpy()) / np.sum(f * f))
         grid = np.linspace(PAPER_PLATEAU_CRITICAL, x_max, 300)
-        ax.plot(grid, plateau_law(grid, amplitude), "k--", lw=1,
-                label=f"paper: h0 |e'b' − 0.282|^0.3 (h0 = {amplitude:.3g} fitted to our flat points)")
-    ax.axvline(PAPER_PLATEAU_CRITICAL, color="grey", lw=0.6, ls=":")
+        handles += ax.plot(grid, plateau_law(grid, amplitude), "k--", lw=1,
+                           label=f"paper: h0 |e'b' − 0.282|^0.3 (h0 = {amplitude:.3g} fitted to our flat points)")
+    handles += [ax.axvline(PAPER_PLATEAU_CRITICAL, color="grey", lw=0.6, ls=":", label=PAPER_CRITICAL_LABEL)]
     ax.set_xlim(0, x_max)
     heights = pd.concat([measured.points["search_h_over_b2"]] + ([narrow["h_over_b2"]] if len(narrow) else [])).dropna()
-    ax.set_ylim(-0.002, 1.8 * max(float(heights.max()) if len(heights) else 0.0, 0.01))   # room for the legend
+    ax.set_ylim(-0.002, 1.1 * max(float(heights.max()) if len(heights) else 0.0, 0.01))
     ax.set_xlabel(r"$e'b'$ ($e'$ measured in LAMMPS)")
     ax.set_ylabel(r"$h'/b'^2$")
     ax.set_title(f"(a) flat-region length, a = {preset.narrow_width:g} d" + "".join(f"\n({n})" for n in notes),
                  fontsize=9)
-    ax.legend(fontsize=7, loc="upper left")      # above the highest point: see the y limits
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.13), ncol=2, frameon=False)
 
 
 def figure4(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
@@ -380,9 +414,12 @@ def figure4(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
     grid = np.linspace(0.05, max(x_max, 0.3), 300)
     ax.plot(grid, paper_cluster_length(grid), "k--", lw=1, label="paper: 0.0255/x² - 0.105/x + 0.98")
     cluster = estimators.cluster_fit(narrow)
-    if cluster.coefficients is not None:
+    if cluster.coefficients is not None:           # over the e'b' of the points fitted, not beyond them
         c2, c1, c0 = cluster.coefficients
-        ax.plot(grid, c2 / grid ** 2 + c1 / grid + c0, "r-", lw=1, label=f"ours: {c2:.3g}/x² {c1:+.3g}/x {c0:+.3g}")
+        fitted = narrow["eb_used"][narrow["sigma_over_b"].notna()]
+        x = np.linspace(float(fitted.min()), float(fitted.max()), 300)
+        ax.plot(x, c2 / x ** 2 + c1 / x + c0, "r-", lw=1,
+                label=f"ours: {c2:.3g}/x² {c1:+.3g}/x {c0:+.3g}, x = e'b' (over our points)")
     finite = narrow["sigma_over_b"].dropna()
     top = 2.0 * float(finite.max()) if len(finite) else 3.0
     ax.set_ylim(0, max(top, 1.5))
@@ -396,89 +433,129 @@ def figure4(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
 
 # ----- Fig. 7 ------------------------------------------------------------------------------
 
+def _bed_legend(ax, bed_heights: list[float], extra: list, title: str) -> None:
+    """The legend of a phase diagram, outside the axes on the right: ``extra`` handles, then one marker per b'."""
+    handles = extra + [Line2D([], [], marker=BED_MARKERS[i % len(BED_MARKERS)], color=BED_COLOURS[i % len(BED_COLOURS)],
+                              mfc="white", ls="none", label=f"b' = {b:g}") for i, b in enumerate(bed_heights)]
+    ax.legend(handles=handles, fontsize=7, title=title, title_fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+
+
 def figure7(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
     """Phase diagram in (e'b', a'/b'): the state of every point (the search's verdict where a search
-    judged it: :func:`~lmpgran.paper.estimators.verdict`), and the boundary a = sigma."""
-    fig, ax = subplots(figsize=(7, 5))
+    judged it: :func:`~lmpgran.paper.estimators.verdict`) as its colour, its b' as its marker, and the
+    boundary a = sigma, the paper's and ours (one line per b', in its marker and colour)."""
+    fig, ax = subplots(figsize=(9, 5))
     states = results.apply(estimators.verdict, axis=1) if len(results) else pd.Series(dtype=object)
-    done = results[states.isin(list(STATE_STYLE))]
-    x = done.apply(estimators.eb_of, axis=1) if len(done) else pd.Series(dtype=float)
-    for state, (marker, colour) in STATE_STYLE.items():
-        sel = (states[done.index] == state).to_numpy()
-        if sel.any():
-            ax.scatter(x[sel], (done["width"] / done["bed_height"])[sel], marker=marker, color=colour,
-                       label=state + (" at the cap" if state == "undecided" else ""), s=36, zorder=3)
-    others = results[~results.index.isin(done.index)]
-    if len(others):
-        ax.scatter(others.apply(estimators.eb_of, axis=1), others["width"] / others["bed_height"], marker="x",
-                   color="grey", label="not analysed / failed")
-    x_max = 1.2 * float(results.apply(estimators.eb_of, axis=1).max())
-    grid = np.linspace(0.08, x_max, 200)
-    ax.plot(grid, paper_cluster_length(grid), "k--", lw=1, label="a = σ, σ from the paper's Eq. (4)")
+    x = results.apply(estimators.eb_of, axis=1) if len(results) else pd.Series(dtype=float)
+    y = results["width"] / results["bed_height"] if len(results) else pd.Series(dtype=float)
+    bed_heights = sorted(results["bed_height"].unique()) if len(results) else []
     narrow = estimators.narrow_rows(results, preset)
-    for i, (b, rows) in enumerate(narrow.groupby("bed_height")):     # one line per b, in e'b'
-        ax.plot(rows["eb_used"], rows["sigma_over_b"], "kd-", ms=4, lw=0.6, mfc="white",
-                label=f"a = σ, our σ at a = {preset.narrow_width:g} d (one line per b')" if i == 0 else None)
+    if len(results):               # the shifted markers are not counted by autoscaling: their data are
+        ax.update_datalim(np.column_stack([x, y]))
+    seen = set()
+    for i, b in enumerate(bed_heights):
+        marker, colour = BED_MARKERS[i % len(BED_MARKERS)], BED_COLOURS[i % len(BED_COLOURS)]
+        shifted = _bed_shift(ax, i, len(bed_heights))
+        at_b = (results["bed_height"] == b).to_numpy()
+        for state, fill in STATE_COLOURS.items():
+            sel = at_b & (states == state).to_numpy()
+            if sel.any():
+                ax.scatter(x[sel], y[sel], marker=marker, color=fill, edgecolors="white", linewidths=0.4, s=40,
+                           alpha=0.8, zorder=3, transform=shifted)
+                seen.add(state)
+        lost = at_b & ~states.isin(list(STATE_COLOURS)).to_numpy()
+        if lost.any():
+            ax.scatter(x[lost], y[lost], marker="x", color="grey", zorder=3, transform=shifted)
+            seen.add("lost")
+        line = narrow[narrow["bed_height"] == b].sort_values("eb_used")
+        if len(line):
+            ax.plot(line["eb_used"], line["sigma_over_b"], marker=marker, color=colour, ms=5, lw=0.8, mfc="white",
+                    zorder=4, transform=shifted)
+    extra = [Patch(color=colour, label=state + (" at the cap" if state == "undecided" else ""))
+             for state, colour in STATE_COLOURS.items() if state in seen]
+    if "lost" in seen:
+        extra.append(Line2D([], [], marker="x", color="grey", ls="none", label="not analysed / failed"))
+    x_max = 1.2 * float(x.max()) if len(x) else 1.0
+    grid = np.linspace(0.08, x_max, 200)
+    extra += ax.plot(grid, paper_cluster_length(grid), "k--", lw=1, label="a = σ, σ from the paper's Eq. (4)")
+    if len(narrow):
+        extra.append(Line2D([], [], color="dimgrey", marker="o", mfc="white", lw=0.8,
+                            label=f"a = σ, our σ at a = {preset.narrow_width:g} d"))
+    extra += [ax.axvline(PAPER_PLATEAU_CRITICAL, color="grey", lw=0.6, ls=":", label=PAPER_CRITICAL_LABEL)]
     ax.set_yscale("log")
     for axis_formatter in (ax.yaxis.set_major_formatter, ax.yaxis.set_minor_formatter):
         axis_formatter(ticker.FormatStrFormatter("%g"))
     ax.set_xlim(0, x_max)
     ax.set_xlabel(r"$e'b'$")
     ax.set_ylabel(r"$a'/b'$")
-    ax.axvline(PAPER_PLATEAU_CRITICAL, color="grey", lw=0.6, ls=":")
     ax.set_title("Fig. 7: effective dimension (state of P(L), L = |Σ x v_y|/N)", fontsize=9)
-    ax.legend(fontsize=7)
+    _bed_legend(ax, bed_heights, extra, "colour: state; marker: b'\n(b' markers shifted apart sideways)")
     return _save(fig, directory, "fig7_phase_diagram")
 
 
 def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
-    """Fig. 7 of an adaptive study (boundary.json): each line's a* bracket in a'/b' against its e'b',
-    with the paper's a = sigma (Eq. 4).  A bracket open on one side is drawn as an arrow from its
-    known end; an undecided or unfinished line is drawn hollow.  A replicate (another seed at an end
-    of the bracket) against it (``replicates_against``) is a black cross at its width, and the
-    bracket over every seed (``a_star_any_seed``), where it differs, a pale bar behind the point."""
-    fig, ax = subplots(figsize=(7, 5))
-    colours = dict(zip(sorted({line["bed_height"] for line in record["lines"]}), ("tab:blue", "tab:orange",
-                                                                                   "tab:green", "tab:red")))
-    labelled = set()
+    """Fig. 7 of an adaptive study (boundary.json): each line's a* bracket [widest 1D, narrowest 2D) in
+    a'/b' against its e'b', with the paper's a = sigma (Eq. 4).  A bracket is a bar from a filled marker
+    (its 1D end, in the bracket) to a hollow one (its 2D or bistable end, outside it), one marker and
+    colour per b'; a bracket open on one side is an arrow from its known end; an undecided or unfinished
+    line's bar is dashed.  A replicate (another seed at an end of the bracket) against it
+    (``replicates_against``) is a black cross at its width, and the bracket over every seed
+    (``a_star_any_seed``), where it differs, a pale bar behind."""
+    fig, ax = subplots(figsize=(9, 5))
+    bed_heights = sorted({line["bed_height"] for line in record["lines"]})
+    seen = set()
     for line in record["lines"]:
         b, x = line["bed_height"], line["eb"]
+        i = bed_heights.index(b)
+        marker, colour = BED_MARKERS[i % len(BED_MARKERS)], BED_COLOURS[i % len(BED_COLOURS)]
+        shifted = _bed_shift(ax, i, len(bed_heights))
         low, high = (v / b for v in line["a_star"])
-        colour = colours.get(b, "black")
-        label = None if b in labelled else f"b' = {b:g}"
-        labelled.add(b)
-        face = colour if line["done"] and line["note"].startswith("resolved") else "white"
+        resolved = line["done"] and line["note"].startswith("resolved")
+        seen.add("resolved" if resolved else "open")
+        style = {"color": colour, "lw": 1.6, "ls": "-" if resolved else "--", "transform": shifted, "zorder": 3}
         if math.isfinite(high) and low > 0:
-            ax.errorbar([x], [0.5 * (low + high)], yerr=[[0.5 * (high - low)]], fmt="o", color=colour,
-                        mfc=face, capsize=3, label=label)
-        else:
-            end = high if math.isfinite(high) else low
-            ax.annotate("", (x, end * (0.8 if math.isfinite(high) else 1.25)), (x, end),
-                        arrowprops={"arrowstyle": "->", "color": colour})
-            ax.plot([x], [end], "o", color=colour, mfc="white", label=label)
+            ax.plot([x, x], [low, high], **style)
+        else:                        # open on one side: an arrow from the end that was measured
+            end, towards = (high, 0.8 * high) if math.isfinite(high) else (low, 1.25 * low)
+            ax.annotate("", (x, towards), (x, end), xycoords=shifted,
+                        arrowprops={"arrowstyle": "->", "color": colour, "ls": style["ls"]})
+        if low > 0:
+            ax.plot([x], [low], marker, color=colour, ms=6, transform=shifted, zorder=4)
+        if math.isfinite(high):
+            ax.plot([x], [high], marker, color=colour, mfc="white", ms=6, transform=shifted, zorder=4)
         any_low, any_high = (v / b for v in line.get("a_star_any_seed", line["a_star"]))
         if (any_low, any_high) != (low, high) and any_low > 0 and math.isfinite(any_high):
-            ax.plot([x, x], [any_low, any_high], color=colour, alpha=0.3, lw=6, solid_capstyle="butt", zorder=1,
-                    label=None if "any seed" in labelled else "bracket over both seeds, where it differs")
-            labelled.add("any seed")
+            ax.plot([x, x], [any_low, any_high], color=colour, alpha=0.3, lw=7, solid_capstyle="butt", zorder=1,
+                    transform=shifted)
+            seen.add("any seed")
         against = set(line.get("replicates_against", []))
         for replicate in line.get("replicates", []):
             if replicate["run_id"] in against:
-                ax.plot([x], [replicate["width"] / b], "x", color="black", ms=8, zorder=4,
-                        label=None if "replicate" in labelled else "another seed against the bracket")
-                labelled.add("replicate")
+                ax.plot([x], [replicate["width"] / b], "x", color="black", ms=8, zorder=5, transform=shifted)
+                seen.add("replicate")
+    extra = [Line2D([], [], color="dimgrey", marker="o", mfc="white", lw=1.6,
+                    label="a* bracket [1D, 2D): filled end 1D, hollow end 2D/bistable")]
+    if "open" in seen:
+        extra.append(Line2D([], [], color="dimgrey", lw=1.6, ls="--",
+                            label="line not resolved (undecided or unfinished)"))
+    if "any seed" in seen:
+        extra.append(Line2D([], [], color="dimgrey", alpha=0.3, lw=7,
+                            label="bracket over both seeds, where it differs"))
+    if "replicate" in seen:
+        extra.append(Line2D([], [], marker="x", color="black", ms=8, ls="none",
+                            label="another seed against the bracket"))
     eb = [line["eb"] for line in record["lines"]]
     grid = np.linspace(0.08, 1.2 * max(eb), 200)
-    ax.plot(grid, paper_cluster_length(grid), "k--", lw=1, label="a = σ, σ from the paper's Eq. (4)")
+    extra += ax.plot(grid, paper_cluster_length(grid), "k--", lw=1, label="a = σ, σ from the paper's Eq. (4)")
+    extra += [ax.axvline(PAPER_PLATEAU_CRITICAL, color="grey", lw=0.6, ls=":", label=PAPER_CRITICAL_LABEL)]
     ends = [v / line["bed_height"] for line in record["lines"] for v in line["a_star"] if 0 < v < math.inf]
     if ends:              # the brackets, not Eq. (4)'s rise towards e'b' = 0, set the height
         ax.set_ylim(0.8 * min(ends), 1.25 * max(ends))
-    ax.axvline(PAPER_PLATEAU_CRITICAL, color="grey", lw=0.6, ls=":")
     ax.set_xlim(0, 1.2 * max(eb))
     ax.set_xlabel(r"$e'b'$")
-    ax.set_ylabel(r"$a^*/b'$ (bracket: widest 1D, narrowest 2D or bistable width)")
-    ax.set_title(f"Fig. 7 by search: study {record['study']}", fontsize=9)
-    ax.legend(fontsize=7)
+    ax.set_ylabel(r"$a'/b'$ at the boundary ($a^*$ bracket)")
+    ax.set_title("Fig. 7: phase diagram from the a* search", fontsize=9)
+    _bed_legend(ax, bed_heights, extra, "marker and colour: b'\n(b' shifted apart sideways)")
     path = Path(path)
     return _save(fig, path.parent, path.stem)
 
@@ -486,7 +563,8 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
 FIGURES = {"fig1_snapshots": (figure1, "Fig. 1: snapshots in the narrowest and the widest pipe, eta above and "
                                        "below eta*"),
            "fig2_p_of_L": (figure2, "Fig. 2: P(L) in the narrowest and the widest pipe"),
-           "fig3_packing": (figure3, "Fig. 3: packing-fraction profiles at the narrow width across eta*"),
+           "fig3_packing": (figure3, "Fig. 3: disk centres per d x d cell (the paper's packing fraction) at the "
+                                     "narrow width across eta*"),
            "fig4_scaling": (figure4, "Fig. 4: h'/b'^2 and sigma'/b' against e'b'"),
            "fig5_p_of_L_widths": (figure5, "Fig. 5: P(L) for widths around sigma, eta below and above eta*"),
            "fig6_semilog": (figure6, "Fig. 6: semi-log P(L) for a < sigma, a ~ sigma, a > sigma"),

@@ -31,9 +31,9 @@ def test_figure_4a_draws_the_fit_and_the_bracket_of_made_up_search_points():
     measured = TransitionResults({15.0: {"eb_bracket": [1.25, 1.35], "eta_bracket": [3.75, 4.05]}}, points)
     _, ax = subplots(figsize=(6, 4))
     figures._figure4a(ax, pd.DataFrame(), PRESETS["quick"], measured)
-    labels = ax.get_legend_handles_labels()[1]
-    assert any(label.startswith("fit: β = 0.50 [") and "(e'b')* = 1.300" in label for label in labels), labels
-    assert "b' = 15: (e'b')* in (1.25, 1.35]" in labels
+    labels = [text.get_text() for text in ax.get_legend().get_texts()]
+    assert any(label.startswith("b' = 15: (e'b')* in (1.25, 1.35]\n  fit: β = 0.50 [") and "(e'b')* = 1.300" in label
+               for label in labels), labels
     assert any(label.startswith("paper: h0 |e'b' − 0.282|^0.3") for label in labels)
 
 
@@ -67,7 +67,7 @@ def test_the_phase_diagram_of_a_study_draws_closed_and_open_brackets(tmp_path, m
     (_, ax), = drawn          # the seed against the bracket (2D at its 1D end 17 d) is one cross at 17/20
     crosses = [l for l in ax.get_lines() if l.get_marker() == "x"]
     assert [tuple(l.get_ydata()) for l in crosses] == [(17.0 / 20.0,)]
-    assert "another seed against the bracket" in ax.get_legend_handles_labels()[1]
+    assert "another seed against the bracket" in [text.get_text() for text in ax.get_legend().get_texts()]
     (bar,) = [l for l in ax.get_lines() if l.get_alpha() == 0.3]        # [15, 17) over both seeds
     assert tuple(bar.get_ydata()) == (15.0 / 20.0, 17.0 / 20.0)
 
@@ -77,6 +77,7 @@ def test_the_phase_diagram_of_a_search_draws_its_verdicts(tmp_path, monkeypatch)
     undecided even where its analysis found a state (bistable); a point without a verdict (the narrow
     pipe) is drawn by its analysis's state."""
     import pandas as pd
+    from matplotlib.colors import to_rgb
 
     from lmpgran.paper import figures
     from lmpgran.paper.reproduce import PRESETS
@@ -95,7 +96,7 @@ def test_the_phase_diagram_of_a_search_draws_its_verdicts(tmp_path, monkeypatch)
     paths = figures.figure7(pd.DataFrame(rows), PRESETS["full"], tmp_path, None)
     assert all(path.stat().st_size > 0 for path in paths)
     (_, ax), = drawn
-    labels = ax.get_legend_handles_labels()[1]
+    labels = [text.get_text() for text in ax.get_legend().get_texts()]
     assert labels[:3] == ["1D", "2D", "undecided at the cap"] and "bistable" not in labels
-    sizes = {label: len(c.get_offsets()) for c, label in zip(ax.collections, labels)}
-    assert sizes == {"1D": 2, "2D": 1, "undecided at the cap": 1}
+    sizes = {tuple(c.get_facecolor()[0][:3]): len(c.get_offsets()) for c in ax.collections}
+    assert sizes == {to_rgb(figures.STATE_COLOURS[state]): n for state, n in (("1D", 2), ("2D", 1), ("undecided", 1))}
