@@ -49,6 +49,28 @@ def test_report_and_every_figure_exist(smoke):
         assert (directory / target).exists()
 
 
+def test_every_figure_of_the_smoke_preset_is_labelled_with_units(smoke, tmp_path, monkeypatch):
+    """The paper's figures redrawn from the smoke run's results, and the figures of its runs' analyses:
+    every axis labelled, with a unit where its quantity has one; each a 200 dpi PNG with an SVG."""
+    from figure_checks import check_written, keep_figures, label_problems
+
+    directory, _ = smoke
+    results = pd.read_parquet(directory / reproduce.RESULTS_FILE)
+    searches = solid_transition.stored_searches(SMOKE, directory)
+    measured = solid_transition.TransitionResults(
+        searches, solid_transition.points_table(SMOKE, directory, searches, analyse=False))
+    kept = keep_figures(monkeypatch, figures)
+    drawn = figures.draw_all(results, _resolved(directory), tmp_path, measured)
+    assert len(kept) == len(drawn) == len(figures.FIGURES)
+    for (name, files), (figure, _) in zip(drawn.items(), kept):
+        check_written(files.paths)
+        assert label_problems(figure) == [], name
+    for run in results.dropna(subset=["analysis_dir"]).itertuples():
+        summary = json.loads((Path(run.run_path) / run.analysis_dir / "summary.json").read_text())
+        for png in map(Path, summary["figures"].values()):
+            check_written([png, png.with_suffix(".svg")])
+
+
 def test_claims_table_has_one_row_per_claim(smoke):
     directory, text = smoke
     rows = _claims_table(text)
