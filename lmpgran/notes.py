@@ -65,11 +65,28 @@ def _show(message, category, filename, lineno, file=None, line=None) -> None:
     logger.warning(text if source is None else f"{source} says: {text}")
 
 
-def install(stream=None) -> None:
-    """Show warnings and the ``lmpgran`` logger's records as one-line notes on ``stream`` (stderr)."""
+class _Stderr(logging.Handler):
+    """Write to whatever ``sys.stderr`` is when a note comes (a test harness may swap it)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.write(self.format(record))
+
+    @staticmethod
+    def write(line: str) -> None:
+        try:
+            sys.stderr.write(line + "\n")
+            sys.stderr.flush()
+        except (ValueError, OSError):             # stderr closed: the note is lost, the command goes on
+            pass
+
+
+def install() -> None:
+    """Show warnings and the ``lmpgran`` logger's records as one-line notes on stderr."""
+    warnings.showwarning = _show
+    os.environ[ENVIRONMENT_VARIABLE] = "1"
     if getattr(logger, "_lmpgran_notes", False):
         return
-    handler = logging.StreamHandler(stream or sys.stderr)
+    handler = _Stderr()
     handler.setFormatter(logging.Formatter("lmpgran: note: %(message)s"))
     once = _OncePerKind()
     handler.addFilter(once)
@@ -77,13 +94,10 @@ def install(stream=None) -> None:
     logger.setLevel(logging.INFO)
     logger.propagate = False
     logger._lmpgran_notes = True
-    warnings.showwarning = _show
-    os.environ[ENVIRONMENT_VARIABLE] = "1"
 
     def summarise() -> None:
         for line in once.summary():
-            handler.stream.write(f"lmpgran: note: {line}\n")
-        handler.flush()
+            handler.write(f"lmpgran: note: {line}")
 
     atexit.register(summarise)
 
