@@ -164,7 +164,7 @@ def _sweep(args) -> int:
         _check_directory_option("--sweeps-root", args.sweeps_root)
         _check_directory_option("--runs-root", args.runs_root)
         summary = sweep.run_sweep(swept, args.sweeps_root, args.runs_root, args.workers, args.engine,
-                                  progress=False if args.no_progress else None)
+                                  progress=False if args.no_progress else None, say=print)
         return _print_sweep_summary(summary, args.sweeps_root / swept.name)
     if args.sweep_command == "export":
         _check_directory_option("--output", args.output)
@@ -471,6 +471,7 @@ def _run(args, base: dict | None = None) -> int:
 
     one_core_environment()                  # before numpy is imported
     from lmpgran.lifecycle import runner
+    from lmpgran.lifecycle.rundir import RunDirectory
 
     _check_directory_option("--runs-root", args.runs_root)
     progress = False if args.no_progress else None
@@ -485,12 +486,32 @@ def _run(args, base: dict | None = None) -> int:
         if overrides:
             raise LmpgranError(f"{source} is a run directory: its params.json decides; parameter flags "
                                f"(--{overrides[0].replace('_', '-')}) are refused")
+        _print_run_plan(RunDirectory(source), engine, args.until)
         _report(runner.run_directory(source, engine=engine, progress=progress, until=args.until),
                 args.plot)
     else:
-        _report(runner.run(_params_from_args(args, base), args.runs_root, engine=engine, progress=progress,
-                           until=args.until), args.plot)
+        params = _params_from_args(args, base)
+        _print_run_plan(RunDirectory(Path(args.runs_root) / (params.run_id + engine.directory_suffix)), engine,
+                        args.until, params)
+        _report(runner.run(params, args.runs_root, engine=engine, progress=progress, until=args.until), args.plot)
     return 0
+
+
+def _print_run_plan(run_dir, engine, until: float | None, params: SimulationParams | None = None) -> None:
+    """The plan line of a run that will advance: disks, steps left, atom-steps, estimated time."""
+    from lmpgran.lifecycle import cost, runner
+
+    params = params or run_dir.params()
+    status = run_dir.status()
+    reached = int(status.get("step", 0)) if status["state"] != "new" else 0
+    end_step = runner.stop_step(params, until)
+    if status["state"] in ("complete", "stopped") and reached >= end_step:
+        return
+    rate, measured = cost.measured_throughput(run_dir.path.parent)
+    ranks = getattr(engine, "n_procs", 1)
+    print(cost.plan_text(f"run {run_dir.path.name}: {params.n_disks} disks, steps {reached}..{end_step} of "
+                         f"{params.n_steps} ({params.run_time:g} tau)", float(params.n_disks) * (end_step - reached),
+                         ranks, rate, measured), flush=True)
 
 
 def _analyze(args) -> int:
@@ -532,12 +553,17 @@ def _analyze(args) -> int:
 
 def _calibrate(args) -> int:
     from lmpgran.campaign import calibrate
+    from lmpgran.lifecycle import cost
 
     _refuse_overridden_flags(args, "calibrate")
     base = _params_from_args(args)
     _check_directory_option("--runs-root", args.runs_root)
     print(f"calibrating g for eta = {base.eta}, b = {base.bed_height} d, k = {base.k}, V = {base.bottom_velocity}, "
           f"a = {base.width} d: target CM_y = {args.target_cm} d")
+    rate, measured = cost.measured_throughput(args.runs_root)
+    print(cost.plan_text(f"up to {args.max_probes} probes of {args.transient_time + args.average_time:g} tau",
+                         calibrate.most_atom_steps(base, args.transient_time, args.average_time, args.max_probes),
+                         1, rate, measured, bound=True), flush=True)
 
     def show(probe: calibrate.Probe) -> None:
         flag = "" if probe.steady else "  (halves disagree: not steady)"
@@ -598,6 +624,7 @@ def _transition(args) -> int:
     require_extra("analysis")
     from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
     from lmpgran.campaign import transition
+    from lmpgran.lifecycle import cost
 
     _refuse_overridden_flags(args, "transition")
     base = _params_from_args(args)
@@ -608,6 +635,13 @@ def _transition(args) -> int:
              + (f"-h{args.min_flat_length:g}" if args.min_flat_length is not None else ""))
     print(f"locating eta* at a = {base.width:g} d, b = {base.bed_height:g} d, k = {base.k:g}, CM = {target:g} d "
           f"(flat region: h >= {MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length:g} d)")
+
+    rate, measured = cost.measured_throughput(args.root / "runs")
+    print(cost.plan_text(f"up to {args.max_points} etas, each calibrated and run {args.seeds} time(s) for "
+                         f"{args.transient_time + args.average_time:g} tau",
+                         transition.most_atom_steps(base, args.eta_high, args.max_points, args.transient_time,
+                                                    args.average_time, seeds=args.seeds),
+                         args.workers, rate, measured, bound=True), flush=True)
 
     def show(p: transition.TransitionPoint) -> None:
         print(f"  eta = {p.eta:.4g}: g = {p.gravity:.4g} (CM {p.cm:.1f} d{'' if p.calibrated else ', NOT calibrated'}), "

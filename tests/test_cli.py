@@ -70,9 +70,17 @@ def test_run_until_stops_the_run_and_a_plain_rerun_continues_it(tmp_path, capsys
     assert cli.main(["run", *flags, "--until", "2"]) == 0
     (path,) = tmp_path.iterdir()
     run_dir = RunDirectory(path)
-    assert "stopped at step" in capsys.readouterr().out and run_dir.status()["state"] == "stopped"
+    params, stopped = run_dir.params(), run_dir.status()["step"]
+    out = capsys.readouterr().out
+    assert "stopped at step" in out and run_dir.status()["state"] == "stopped"
+    # the plan comes first: disks, the steps this invocation will run, their atom-steps
+    assert out.startswith(f"plan: run {path.name}: {params.n_disks} disks, steps 0..{stopped} of {params.n_steps} "
+                          f"(4 tau): ~{params.n_disks * stopped:.3g} atom-steps")
     assert cli.main(["run", *flags]) == 0
     assert run_dir.is_complete and len(run_dir.manifest()["segments"]) == 2
+    assert capsys.readouterr().out.startswith(f"plan: run {path.name}: {params.n_disks} disks, steps "
+                                              f"{stopped}..{params.n_steps} of {params.n_steps}")
+    assert cli.main(["run", *flags]) == 0 and "plan:" not in capsys.readouterr().out    # nothing left to run
     assert cli.main(["run", *flags, "--until", "-1"]) == 2
     assert "until" in capsys.readouterr().err
 

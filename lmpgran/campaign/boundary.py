@@ -70,17 +70,13 @@ from lmpgran.campaign.stopping import UNDECIDED, StoppingRule, Verdict, judge
 from lmpgran.campaign.sweep import NAME
 from lmpgran.errors import LmpgranError, ParameterError
 from lmpgran.io.jsonfile import write_json
-from lmpgran.lifecycle import runner
+from lmpgran.lifecycle import cost, runner
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.lifecycle.workers import run_task, worker_pool
 from lmpgran.model.params import SimulationParams
 
 STUDY_FILE, PLAN_FILE, RESULT_FILE, POINTS_FILE = "study.toml", "plan.json", "boundary.json", "points.csv"
 TABLE_FILE, TIMING_FILE = "calibrations.csv", "timing.json"
-#: throughput assumed by a cost estimate before a run has measured one (a study's plan, the grid of
-#: `lmpgran reproduce`) [atom-steps/s per core]
-ASSUMED_THROUGHPUT = 3e7
-
 
 @dataclass(frozen=True)
 class Study:
@@ -549,9 +545,8 @@ def plan(study: Study, root: str | Path) -> dict:
 
 
 def measured_throughput(directory: Path) -> float:
-    """Median atom-steps/s of the study's finished run segments [1/s per core], else ASSUMED_THROUGHPUT."""
-    rates = sorted(json.loads(m.read_text())["atom_steps_per_s"] for m in (directory / "runs").rglob("manifest.json"))
-    return rates[len(rates) // 2] if rates else ASSUMED_THROUGHPUT
+    """Median atom-steps/s of the study's finished run segments [1/s per core], else the assumed one."""
+    return cost.measured_throughput(directory / "runs")[0]
 
 
 def replay(study: Study, root: str | Path) -> list[LineResult]:

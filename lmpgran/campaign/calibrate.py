@@ -33,7 +33,7 @@ import pandas as pd
 from lmpgran.analysis.base import check_setting, is_number
 from lmpgran.analysis.timeseries import SteadyMean, steady_mean
 from lmpgran.errors import CalibrationError, ParameterError
-from lmpgran.lifecycle import runner
+from lmpgran.lifecycle import cost, runner
 from lmpgran.model.params import SimulationParams
 
 #: the parameters a calibrated g depends on (its key in the calibration table)
@@ -82,6 +82,11 @@ def probe_params(base: SimulationParams, gravity: float, transient_time: float, 
     """The run of one probe: ``base`` at ``gravity``, long enough for its transient and average."""
     return base.replace(gravity=gravity, run_time=transient_time + average_time, dump_interval=0.0,
                         profile_interval=0.0)
+
+
+def most_atom_steps(base: SimulationParams, transient_time: float, average_time: float, max_probes: int) -> float:
+    """Atom-steps of ``max_probes`` probes of ``base``: the most one calibration runs [-]."""
+    return max_probes * cost.atom_steps(probe_params(base, base.gravity, transient_time, average_time))
 
 
 def run_probe(params: SimulationParams, transient_time: float, runs_root: str | Path) -> Probe:

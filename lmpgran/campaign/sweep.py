@@ -46,14 +46,14 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import pandas as pd
-from tqdm import tqdm
 
 from lmpgran.analysis.summary import TABLE_COLUMNS, TABLE_UNITS, table_row
 from lmpgran.campaign.calibrate import lookup_gravity
 from lmpgran.engines.lammps import plugin, restitution
 from lmpgran.errors import MAX_VALUE_TEXT, CalibrationError, LmpgranError, ParameterError, SweepError, one_line
 from lmpgran.io import tables
-from lmpgran.lifecycle import runner
+from lmpgran.lifecycle import cost, runner
+from lmpgran.lifecycle.progress import ProgressView
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.lifecycle.workers import run_task, worker_pool
 from lmpgran.model.params import SimulationParams, limit_from_environment, read_input_text
@@ -303,7 +303,8 @@ def prepare_directory(sweep: Sweep, directory: str | Path) -> Path:
 
 
 def run_sweep(sweep: Sweep, sweeps_root: str | Path = "sweeps", runs_root: str | Path | None = None,
-              workers: int | None = None, engine: str = "python", progress: bool | None = None) -> pd.DataFrame:
+              workers: int | None = None, engine: str = "python", progress: bool | None = None,
+              say: Callable[[str], None] | None = None) -> pd.DataFrame:
     """Run every point not yet complete, in parallel worker processes, and write the summary.
 
     Each point is ``runner.run`` in a fresh process of its own, so complete points are
@@ -317,7 +318,9 @@ def run_sweep(sweep: Sweep, sweeps_root: str | Path = "sweeps", runs_root: str |
     runs_root : where the run directories go (default ``<sweep directory>/runs``).
     workers : parallel points (default ``os.cpu_count()``); each LAMMPS run uses one core.
     engine : 'python', 'lmp' or 'reference', as for :func:`lmpgran.lifecycle.runner.run`.
-    progress : progress bar over the points (default: only on a terminal).
+    progress : progress over the points: True a bar, False none, None (default) a bar on a terminal
+        and lines elsewhere.
+    say : where the plan (points to run, atom-steps, estimated time) goes before anything runs.
 
     Returns
     -------
@@ -333,11 +336,15 @@ def run_sweep(sweep: Sweep, sweeps_root: str | Path = "sweeps", runs_root: str |
     runs_root = Path(runs_root) if runs_root is not None else directory / "runs"
     run_dirs = [RunDirectory.for_params(p, runs_root, reference=engine == "reference") for p in sweep.points]
     pending = [i for i, run_dir in enumerate(run_dirs) if not run_dir.is_complete]
+    if say is not None:
+        rate, measured = cost.measured_throughput(runs_root)
+        say(cost.plan_text(f"sweep {sweep.name}: {len(pending)} of {len(run_dirs)} points to run",
+                           sum(cost.atom_steps(sweep.points[i]) for i in pending), min(workers, max(len(pending), 1)),
+                           rate, measured, bound=True))
     errors: dict[int, str] = {}
     if pending and engine != "reference":
         plugin.ensure_wheel_plugin()          # once here, not in every worker at the same time
-    with tqdm(total=len(run_dirs), initial=len(run_dirs) - len(pending), unit="point", desc=f"sweep {sweep.name}",
-              disable=None if progress is None else not progress, dynamic_ncols=True) as bar:
+    with ProgressView(len(run_dirs), len(run_dirs) - len(pending), "point", f"sweep {sweep.name}", progress) as bar:
         while pending:
             unstarted = _run_pool(sweep, pending, runs_root, engine, min(workers, len(pending)), errors, bar)
             if unstarted == pending:          # the pool broke before any point started: give up on them
@@ -351,7 +358,7 @@ def run_sweep(sweep: Sweep, sweeps_root: str | Path = "sweeps", runs_root: str |
 
 
 def _run_pool(sweep: Sweep, indices: list[int], runs_root: Path, engine: str, workers: int,
-              errors: dict[int, str], bar: tqdm) -> list[int]:
+              errors: dict[int, str], bar: ProgressView) -> list[int]:
     """Run points in one process pool; return those that never started because the pool broke."""
     status_files = {i: RunDirectory.for_params(sweep.points[i], runs_root, reference=engine == "reference")
                     / "status.json" for i in indices}

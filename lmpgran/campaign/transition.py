@@ -46,7 +46,7 @@ from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, check_min_flat_length
 from lmpgran.campaign import calibrate
 from lmpgran.errors import CalibrationError, ParameterError
 from lmpgran.io.jsonfile import write_json
-from lmpgran.lifecycle import runner
+from lmpgran.lifecycle import cost, runner
 from lmpgran.lifecycle.workers import worker_pool
 from lmpgran.model.params import SimulationParams
 
@@ -130,6 +130,18 @@ def check_measurement(base: SimulationParams, transient_time: float = 1000.0, av
         if not ok:                                  # NaN fails every comparison and is refused too
             raise ParameterError(name, value, accepted)
     point_params(base, base.gravity, transient_time + average_time, dump_interval)   # ParameterError if not
+
+
+def most_atom_steps(base: SimulationParams, eta_high: float, max_points: int, transient_time: float = 1000.0,
+                    average_time: float = 2000.0, calibration_times: tuple[float, float] = CALIBRATION_TIMES,
+                    max_probes: int = MAX_PROBES, seeds: int = 1) -> float:
+    """Atom-steps of ``max_points`` etas, each with its most calibration probes and its ``seeds`` runs [-].
+
+    Steps are counted at ``eta_high``, where the time step t_c/50 is shortest.
+    """
+    at_eta = base.replace(eta=eta_high)
+    run = cost.atom_steps(point_params(at_eta, base.gravity, transient_time + average_time, average_time))
+    return max_points * (calibrate.most_atom_steps(at_eta, *calibration_times, max_probes) + seeds * run)
 
 
 def point_params(at_eta: SimulationParams, gravity: float, run_time: float, dump_interval: float) -> SimulationParams:

@@ -34,7 +34,6 @@ import math
 import os
 import signal
 import socket
-import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -44,6 +43,7 @@ from lmpgran.errors import ParameterError, RunInterrupted
 from lmpgran.io import insitu
 from lmpgran.lifecycle.engine import ENGINES, Engine, make_engine
 from lmpgran.lifecycle.manifest import build_manifest
+from lmpgran.lifecycle.progress import ProgressView
 from lmpgran.lifecycle.rundir import INSITU_TEXT_FILES, RunDirectory
 from lmpgran.model.params import SimulationParams
 
@@ -95,7 +95,8 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str | 
         made by :func:`lmpgran.lifecycle.engine.make_engine`.
     n_procs : MPI ranks for the 'lmp' engine named by string (``mpirun -np n_procs``); an engine object
         carries its own.
-    progress : show a progress bar (default: only on a terminal).
+    progress : True a progress bar, False none, None (default) a bar on a terminal and a line every
+        30 s elsewhere (:mod:`lmpgran.lifecycle.progress`).
     until : stop at this time [tau] (at the checkpoint at or after it, :func:`stop_step`) and
         mark the run stopped; None (default) runs to ``params.run_time``.
     """
@@ -177,22 +178,16 @@ def _resume_point(run_dir: RunDirectory, params: SimulationParams, engine: Engin
 
 
 class _Progress:
-    """The engine's ``progress(step)``: bar, throttled status.json, restart pruning.
-
-    The bar is drawn when ``enabled``, or if None when stderr is a terminal; only then is tqdm
-    imported (~0.04 s, a run in a script or a sweep does without).
-    """
+    """The engine's ``progress(step)``: throttled status.json, restart pruning, and the progress view
+    (:class:`~lmpgran.lifecycle.progress.ProgressView`: a bar on a terminal, lines elsewhere, off when
+    ``enabled`` is False)."""
 
     def __init__(self, run_dir: RunDirectory, params: SimulationParams, n_atoms: int, start_step: int,
                  status: dict, enabled: bool | None):
         self.run_dir, self.params, self.n_atoms, self.status = run_dir, params, n_atoms, status
         self.start_step, self.started = start_step, time.perf_counter()
         self.last_status = self.started
-        self.bar = None
-        if sys.stderr.isatty() if enabled is None else enabled:
-            from tqdm import tqdm
-            self.bar = tqdm(total=params.n_steps, initial=start_step, unit="step", dynamic_ncols=True,
-                            desc=f"run {params.run_id}")
+        self.view = ProgressView(params.n_steps, start_step, "step", f"run {params.run_id}", enabled)
 
     def __enter__(self) -> "_Progress":
         return self
@@ -203,15 +198,13 @@ class _Progress:
             self.run_dir.set_status("running", step=step, **self.status)
             self.run_dir.prune_restarts(keep=KEPT_RESTARTS)
             self.last_status = now
-        if self.bar is not None and step > self.bar.n:
+        if step > self.view.n:
             rate = (step - self.start_step) / max(now - self.started, 1e-9)
-            self.bar.update(step - self.bar.n)
-            self.bar.set_postfix_str(f"t={step * self.params.time_step:.1f} tau, "
-                                     f"{rate * self.n_atoms:.3g} atom-steps/s")
+            self.view.update_to(step, f"t={step * self.params.time_step:.1f} tau, "
+                                      f"{rate * self.n_atoms:.3g} atom-steps/s")
 
     def __exit__(self, *exc) -> None:
-        if self.bar is not None:
-            self.bar.close()
+        self.view.close()
 
 
 @contextlib.contextmanager

@@ -46,6 +46,7 @@ from lmpgran.engines.lammps import restitution
 from lmpgran.errors import LmpgranError
 from lmpgran.io import tables
 from lmpgran.io.jsonfile import write_json
+from lmpgran.lifecycle import cost
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.lifecycle.workers import worker_pool
 from lmpgran.model.params import SimulationParams
@@ -204,6 +205,11 @@ class Preset:
                 p = SimulationParams(width=a, bed_height=b, eta=eta, k=self.k, run_time=self.run_time)
                 total += p.n_columns * p.n_rows * p.n_steps
         return total
+
+    def most_calibration_atom_steps(self) -> float:
+        """Atom-steps of the calibrations of every (b, eta) if each ran its most probes [-]."""
+        return sum(calibrate.most_atom_steps(self.calibration_base(b, eta), self.calibration_transient,
+                                             self.calibration_average, self.max_probes) for b, eta in self.sweep_keys())
 
     def n_points(self) -> int:
         """Sweep points of the preset (calibration probes not included)."""
@@ -596,6 +602,9 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
     if mode in ("run", "export"):
         _say(f"preset {preset.name}: locating eta* at b = " + ", ".join(f"{b:g}" for b in preset.transition.bed_heights)
              + f" d, a = {preset.narrow_width:g} d")
+        rate, measured = cost.measured_throughput(directory)
+        _say(cost.plan_text(f"eta* searches, up to {preset.transition.max_points} etas per b, probes included",
+                            solid_transition.most_atom_steps(preset), workers, rate, measured, bound=True))
         with timer.stage("transition"):
             run_transition_stage(preset, root, workers)
     preset = preset.with_sweep_etas(solid_transition.stored_searches(preset, directory))
@@ -605,9 +614,13 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
         etas = "; ".join(f"b = {b:g}: " + ", ".join(f"{e:g}" for e in preset.etas_for(b)) for b in preset.bed_heights)
         _say(f"preset {preset.name}: sweep etas {etas}; " + (
             "a* of each searched (the search prints its plan after the calibrations)" if searched else
-            f"{preset.n_points()} points, {preset.planned_atom_steps():.3g} atom-steps "
-            f"(~{preset.planned_atom_steps() / boundary.ASSUMED_THROUGHPUT / workers / 60:.0f} min on {workers} cores at "
-            f"{boundary.ASSUMED_THROUGHPUT:.0e} atom-steps/s each), plus calibrations"))
+            f"{preset.n_points()} points"))
+        rate, measured = cost.measured_throughput(directory)
+        _say(cost.plan_text(f"calibrations of g, {len(preset.sweep_keys())} (b, eta), up to {preset.max_probes} "
+                            "probes each", preset.most_calibration_atom_steps(), workers, rate, measured, bound=True))
+        if not searched:
+            _say(cost.plan_text(f"sweeps, {preset.n_points()} points", preset.planned_atom_steps(), workers, rate,
+                                measured))
         with timer.stage("calibrations"):
             gravities = run_calibrations(preset, root, workers)
         if mode == "export":

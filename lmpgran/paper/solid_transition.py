@@ -109,6 +109,15 @@ def search_base(preset, bed_height: float, eta: float) -> SimulationParams:
     return base.replace(gravity=calibrate.gravity_guess(None, base, preset.cm_ratio * bed_height))
 
 
+def most_atom_steps(preset) -> float:
+    """Atom-steps of the eta* searches if each measured its most etas, probes included [-]."""
+    settings = preset.transition
+    return sum(transition.most_atom_steps(search_base(preset, b, eta_high), eta_high, settings.max_points,
+                                          settings.transient_time, settings.average_time,
+                                          tuple(settings.calibration_times), settings.max_probes)
+               for b, _, eta_high in settings.start_brackets)
+
+
 def _stored_settings(preset) -> dict:
     """What a stored search must have been run with to be this preset's (compared on reading it)."""
     return {"measurement": {k: list(v) if isinstance(v, tuple) else v
