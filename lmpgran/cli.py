@@ -342,7 +342,7 @@ measured eta* (smoke: 0.5 and 2): a grid of widths (smoke, quick) or a search of
   --full    the paper's study (b' = 20, 30, 40; eta* at each; four eta; CM = 2b; runs capped at
             1.1e4 tau).  Here (or with --slurm, in waves of job arrays) a* of each (b, eta) is
             searched to 1 d, each run stopped once its state is decided (lmpgran boundary):
-            about 3 h on 2 cores (README "Reproducing the paper").  Or the brute-force grid of
+            about 3 h on 2 cores (docs/results.md §1).  Or the brute-force grid of
             22 widths up to 5b' (tens of core-hours), for a cluster:
               lmpgran reproduce --full --export DIR    locate eta* and calibrate g here, then
                                                        write one Slurm job array per (b, eta)

@@ -70,7 +70,26 @@ def test_readme_python_example_runs(tmp_path, monkeypatch, capsys):
     assert summary["state"] in ("1D", "2D", "bistable")
     # e'b' with the e' measured in LAMMPS: within 1 % of the closed form (docs/model.md §2)
     assert summary["eb"] == pytest.approx(params.inelasticity_times_height, rel=0.01)
-    assert f"{params.run_id}: <CM_y> = " in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert f"{params.run_id}: <CM_y> = " in out and "state of the second half: " in out
+    # the example sets the demo's dump interval: the solid structure is measured, not left out
+    assert params.dump_interval == 10.0 and summary["solid_fraction"] is not None
+    assert summary["structure_source"] == "dump"
+
+
+@pytest.mark.parametrize("name", __import__("lmpgran.analysis").analysis.__all__)
+def test_every_analysis_name_is_the_object_of_its_submodule(name):
+    import lmpgran.analysis
+
+    module = importlib.import_module(lmpgran.analysis._EXPORTS[name])
+    assert getattr(lmpgran.analysis, name) is getattr(module, name) and name in dir(lmpgran.analysis)
+
+
+def test_the_analysis_names_readme_shows_import_from_lmpgran_analysis():
+    names = re.findall(r"`(\w+)`", (REPOSITORY / "README.md").read_text().split("\n## From Python\n", 1)[1])
+    assert {"OrderParameter", "DimensionState", "PackingProfile"} <= set(names)
+    import lmpgran.analysis
+    assert {"OrderParameter", "DimensionState", "PackingProfile"} <= set(lmpgran.analysis.__all__)
 
 
 def test_example_files_parse():
@@ -79,7 +98,7 @@ def test_example_files_parse():
     sweep = Sweep.from_toml(REPOSITORY / "examples" / "sweep.toml")
     assert sweep.name == "example-narrow-wide"
     assert [(p.eta, p.width) for p in sweep.points] == [(0.38, 9.0), (0.38, 40.0), (1.0, 9.0), (1.0, 40.0)]
-    # the Fig. 5 sweeps of README "Where the solid structure appears": the widths of its table, b' = 20
+    # the Fig. 5 sweeps of docs/results.md §5: the widths of its table, b' = 20
     below = Sweep.from_toml(REPOSITORY / "examples" / "fig5-below.toml")
     above = Sweep.from_toml(REPOSITORY / "examples" / "fig5-above.toml")
     assert [p.width for p in below.points] == [13.0, 16.0, 19.0, 22.0, 26.0]

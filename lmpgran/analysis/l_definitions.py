@@ -2,7 +2,7 @@
 
 ``printed``: L = sum_i |x_i v_yi| / N as the paper prints it (positive terms: it cannot peak at
 0); ``net``: L = |sum_i x_i v_yi| / N, the strength of one convection roll, which vanishes
-without convection (README, "Which L").  Both are written in situ; every analysis, the per-run
+without convection (docs/analysis.md, "Which L").  Both are written in situ; every analysis, the per-run
 driver and the CLI use ``net`` unless told otherwise.
 """
 

@@ -57,7 +57,7 @@ class SimulationParams:
     width: float = _param(9.0, "d", "pipe width a (side-wall surfaces at x = +-a/2)", "float", min_excl=0.0)
     bed_height: float = _param(30.0, "d", "initial bed height b (rows of the lattice = round(b/d))", "float", min_excl=0.0)
     eta: float = _param(1.0, "1/tau", "dashpot coefficient on the full relative velocity", "float", min_incl=0.0)
-    k: float = _param(8000.0, "m/tau^2", "normal spring constant (8000: see README, Model)", "float", min_excl=0.0)
+    k: float = _param(8000.0, "m/tau^2", "normal spring constant (8000: docs/model.md §3)", "float", min_excl=0.0)
     diameter: float = _param(1.0, "d", "particle diameter d (mass is always 1)", "float", min_excl=0.0)
     bottom_velocity: float = _param(2.0, "d/tau", "V: vertical velocity a particle leaves the bottom with", "float", min_excl=0.0)
     gravity: float = _param(0.003, "d/tau^2", "g: gravitational acceleration, pointing to -y", "float", min_incl=0.0)

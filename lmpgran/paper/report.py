@@ -150,7 +150,7 @@ def _parameters_section(preset, results: pd.DataFrame) -> str:
                   f"tolerance {preset.calibration_tolerance:.0%} or 2 standard errors)"],
             ["points", f"{len(results)} ({(results['status'] == 'complete').sum()} complete, "
                        f"{(results['status'] == 'stopped').sum()} stopped by the search once decided)"],
-            ["L", "L_net = |Σ x v_y|/N (README, 'Which L')"]]
+            ["L", "L_net = |Σ x v_y|/N (docs/analysis.md, 'Which L')"]]
     return _table(["parameter", "value"], rows)
 
 
@@ -189,7 +189,7 @@ def _which_L_section(results: pd.DataFrame, preset) -> str:
     row = narrowest_point(results, b, max(preset.etas_for(b)), preset.narrow_width)
     text = ("The paper defines L = Σ|x_i v_yi|/N, a sum of positive terms: it cannot peak at L = 0, yet the paper's "
             "1D state is a peak at 0 (Fig. 2a). The analyses here use L_net = |Σ x_i v_yi|/N, the strength of one "
-            "convection roll, which vanishes without convection (README, 'Which L'). States, P(L) and α in this "
+            "convection roll, which vanishes without convection (docs/analysis.md, 'Which L'). States, P(L) and α in this "
             "report are of L_net.")
     if row is not None and row["status"] == "complete" and math.isfinite(row["discard_time"]):
         series = RunDirectory(row["run_path"]).series()

@@ -226,27 +226,18 @@ SMOKE_TRANSITION = TransitionSettings(
     rel_tolerance=1.0, max_points=4, per_round=2, calibration_times=(20.0, 80.0), calibration_tolerance=0.5, max_probes=2,
     min_flat_length=1.0)
 
-#: eta* search of the quick preset at b = 15 d, a = 9 d (135 disks, k = 8000, CM = 30 d).  Measured
-#: here (one core, shared): a calibration probe of 1000 + 2000 tau takes 16-20 s, a measured run of
-#: 1000 + 8000 tau 55-65 s, so a point (3-6 probes, then its run) costs 1.5-3 min.  eta = 3.5 has no
-#: flat region (e'b' = 1.25, solid fraction 0.08) and eta = 6 has one (e'b' = 2.09, h = 4.9 d): the
-#: start bracket.  Its log ratio ln(6/3.5) falls to ln(1.06) <= ln(1.1) in two rounds of two, so the
-#: search measures 6 points: 11 min on one worker of the shared machine (load ~9), ~6 min on 2 free
-#: cores.  It finds eta* in (5.32, 5.65] (h = 1.30 and 5.82 d, README); near eta* one run's h
-#: scatters (a bisection of the same bracket measured h = 2.5 d at 4.90), so the tolerance is not
-#: made smaller than ~5 % in eta.
-#: The averaged window is the 8000 tau of the b = 20, 30 d searches (README, "Where the solid
-#: structure appears"), not shortened: at eta = 6 the solid fraction rises from ~0.1 to ~0.5 only
-#: ~2500 tau into the run, nearer eta* it swings between 0.2 and 0.5 from one 1000 tau block to the
-#: next, and at b = 30 d the cluster took thousands of tau to form, so a 2000 tau window would call
-#: late formers "not flat" and bias eta* upwards.
+#: eta* search of the quick preset at b = 15 d, a = 9 d (135 disks, k = 8000, CM = 30 d): the start
+#: bracket has no flat region at its low end and one at its high end (docs/results.md §2); its log
+#: ratio falls below ln(1.1) in two rounds of two.  The averaged window is as long as the full
+#: preset's: the block takes thousands of tau to form, and a short window would call late formers
+#: "not flat" and bias eta* upwards.
 QUICK_TRANSITION = TransitionSettings(
     start_brackets=((15.0, 3.5, 6.0),), transient_time=1000.0, average_time=8000.0, dump_interval=10.0,
     rel_tolerance=0.1, max_points=8, per_round=2, calibration_times=(1000.0, 2000.0), calibration_tolerance=0.05,
     max_probes=8)
 
 #: eta* searches of the full preset, started around the brackets measured at b = 20, 30, 40 d
-#: (README: (2.63, 2.71], (1.12, 1.26], (0.674, 0.716]); 8000 tau averaged
+#: (docs/results.md §4); 8000 tau averaged
 FULL_TRANSITION = TransitionSettings(
     start_brackets=((20.0, 2.4, 3.0), (30.0, 1.0, 1.4), (40.0, 0.6, 0.85)), transient_time=1000.0,
     average_time=8000.0, dump_interval=10.0, rel_tolerance=0.1, max_points=10, per_round=2,

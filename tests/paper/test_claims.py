@@ -154,7 +154,7 @@ def test_eb_star_brackets_against_0282():
 
 
 def test_eb_star_is_size_independent_only_when_the_brackets_overlap():
-    b20 = (20.0, search(20.0, (2.55, 2.63, 2.71, 2.8), 2.67))              # the README's b = 20 d points
+    b20 = (20.0, search(20.0, (2.55, 2.63, 2.71, 2.8), 2.67))              # docs/results.md §4's b = 20 d points
     b30 = (B, search(B, (1.0, 1.26, 1.361, 1.6), 1.3))
     found = check("eb_star_size_independent", paper_like(), measured_of(b20, b30))
     assert found.verdict == "disagrees: the brackets of b' = 20 and 30 do not overlap"       # (1.27, 1.31] vs (0.93, 1.0]
