@@ -1,41 +1,8 @@
-"""The flat region of the 1D state, from the time-averaged solid structure against y - y_CM.
+"""The flat region of the 1D state, from the time-averaged solid structure against y - y_CM:
+the solid row fraction phi(u), the flat-region length h and the d x d plateau level, from
+snapshots or from the in-situ tables.
 
-Per snapshot (:func:`lmpgran.analysis.structure.frame_structure`) three profiles are taken
-on bins centred on multiples of ``bin_width`` of u = y - y_CM and summed over snapshots:
-
-- **solid density**: solid centres per bin / (bin_width a) [1/d^2];
-- **solid row fraction** phi(u): of the disks that cross the horizontal line at height u
-  (centre in (u - d/2, u + d/2]), the fraction that are solid, counts summed over snapshots
-  before dividing (Sum_t solid / Sum_t all).  Rows of a close-packed lattice are at most
-  sqrt(3) d / 2 apart, so every line through a block crosses its disks: phi = 1 throughout
-  a solid block, whatever its lattice, and phi = 0 in a gas;
-- **the paper's d x d profile**: centres per d x d cell (rows of cells from y = 0, their
-  count divided by a/d), read at u + y_CM.
-
-**Flat-region length.**  ``h = Integral clip(2 phi(u) - 1, 0, 1) du``: the mean, over the
-levels s in [1/2, 1], of the length where phi >= s.  A block that is solid in every frame
-gives its height (from the bottom of its lowest disk to the top of its highest) less what
-its few non-solid boundary disks remove; a region solid in a fraction f > 1/2 of the
-frames gives (2f - 1) times its length; phi <= 1/2 everywhere gives 0.  h is a continuous
-(Lipschitz) function of phi, and phi of the counts, so h -> 0 continuously as the solid
-disappears.  A sharp superlevel length (where phi >= 1/2) would not: a cluster present in
-a fraction f of the frames at a fixed u would jump from its full length to 0 as f crosses
-1/2.  The *plateau level* is the d x d profile averaged with the same weights
-clip(2 phi - 1, 0, 1), to compare with the close-packed level
-``close_packed_line_density(a, d) d^2 / a`` (10/9 = 1.111 at a = 9 d); it is undefined
-(NaN) when h = 0.  A run **has a flat region** when h >= ``MIN_FLAT_LENGTH`` (3 d, about
-three close-packed rows; see its note): the threshold only decides the yes/no flag, h itself
-is reported as is.
-
-**In situ.**  A run with ``structure_interval`` > 0 has the same test measured by LAMMPS
-(``structure.dat``, ``solid_profile.dat``: :mod:`lmpgran.io.insitu`); :func:`insitu_structure`
-makes the same summary from them without positions.  Per sample it has only each d x d row's
-centres and solid centres, so phi(u) there is, of the disks whose centre is in the row that
-holds height u + y_CM, the fraction that are solid: a d-wide window like the post-hoc one, but
-on the row lattice instead of centred on u.  Rows are shifted by the y_CM of the same sample
-(the series' cm_y) and averaged exactly over the bins, as the packing profile's rows are
-(:meth:`lmpgran.analysis.packing.PackingProfile.from_row_counts`).  h comes from phi by the
-same integral, :func:`flat_length`.
+The definitions and why h is a continuous function of phi: docs/analysis.md.
 
 Units: lengths [d], densities [1/d^2], fractions and cell counts [-].
 """

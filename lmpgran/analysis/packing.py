@@ -1,42 +1,10 @@
-"""Packing-fraction profile against y - y_CM, and the cluster length sigma (paper, Figs. 3-4).
+"""The paper's packing profile (centres per d x d cell, against y - y_CM; Figs. 3-4), the area
+profile, and the cluster length sigma between the inflection points, with bootstrap errors.
 
-**Cell profile** (the paper's definition).  The plane is divided into d x d cells, columns
-from x = -a/2, rows from y = 0 (``row_origin``).  The packing fraction of a cell is the
-number of particle centres in it; its average over the a/d cells of a row is the row's
-centre count divided by a/d.  In each frame this is a step function of y, constant over
-each row.  Time averaging: each frame's step function is shifted by that frame's y_CM (the
-mean y of all centres) and averaged *exactly* over frames on a grid of offsets
-``u = y - y_CM`` of spacing ``bin_width`` (bins centred on multiples of it, each holding the
-mean of the step function over the bin).  No row is rounded onto a grid: the only
-smearing is the d-wide jitter of the cell edges relative to y_CM, which the d x d lattice
-implies.  With ``bin_width = d`` this is linear-interpolation registration onto a d grid.
+The registration onto y - y_CM, the smoothing and the errors: docs/analysis.md.
 
-**Area profile** (frames only).  Each disk's area is shared among fine bins of y - y_CM by
-the exact area of the disk between the bin edges, ``A(t) = R^2 (asin(t/R) + (t/R)
-sqrt(1 - t^2/R^2)) + pi R^2 / 2`` below height t from its centre, divided by
-``a * bin_width``: the true area fraction (pi/4 for a square lattice, averaged over a row).
-
-**Flat region.**  Not judged from this profile's shape (a smooth peak has a "plateau" near
-its maximum by any tolerance): the flat region and its length h come from the solid
-structure of the snapshots, :mod:`lmpgran.analysis.flat_region`.
-
-**Cluster length sigma.**  The profile is smoothed with a Gaussian of standard deviation
-``smoothing`` (>= d: the cell profile aliases the hexagonal row spacing ~0.87 d, the area
-profile oscillates within rows; default 2 d, because at 1 d the noise of a few thousand
-frames of ~300 disks makes spurious inflection points on broad profiles).  sigma is the
-distance between the two inflection points nearest the smoothed maximum, counting only
-edges where |slope| is at least ``edge_fraction`` of the steepest on that side (ripples on
-a plateau are not edges).  A sharp edge is not moved by the smoothing; a Gaussian profile
-of standard deviation s shows its inflection points at +-sqrt(s^2 + smoothing^2 + d^2/6)
-in the cell profile (d^2/12 from the cells, d^2/12 from their jitter relative to y_CM when
-y_CM falls anywhere within a cell).
-
-Errors: moving-block bootstrap over frames, the block ``block_factor`` integrated
-autocorrelation times long, the time taken as the larger of those of y_CM and of the cell
-profile at u = 0.  Memory: every frame's profiles are kept, ~16 bytes per bin_width of the
-bed's height per frame.
-
-Units: lengths [d], packing fractions [-] (cell profile: centres per d^2 cell).
+Units: lengths [d]; the cell profile counts centres per d x d cell [-], which reaches the
+close-packed 10/9 in a 9 d pipe and is not an area fraction.
 """
 
 from __future__ import annotations

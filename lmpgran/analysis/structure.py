@@ -1,42 +1,8 @@
-"""Per-disk solid structure of one snapshot of the pipe, post hoc with freud.
+"""Per-disk solid structure of one snapshot of the pipe, post hoc with freud: contacts (walls
+and bottom included), the bond order psi_6 and psi_4, solid disks and their clusters.
 
-**Contacts.**  Disks i and j are in contact when r_ij < (1 + eps) d.  With k = 8000 the
-overlaps are tiny (a head-on impact at the driving speed V = 2 d/tau compresses by at most
-V / sqrt(2k) ~ 0.016 d; the weight of a 30 d column at g = 0.002 by ~1e-5 d), so touching
-disks sit at r in (0.98, 1] d.  eps = 0.1 (``CONTACT_TOLERANCE``) also admits the rattling
-gaps of a vibrating crystal and the 1.02 d cross-column bonds of the 10-column hexagonal
-packing of a 9 d pipe, while staying far below the next shells of the lattices (square
-diagonal sqrt(2) d, hexagonal second shell sqrt(3) d).  ``coordination`` counts real
-contacts plus walls: a side wall or the bottom is a contact when the disk's mirror image
-across it lies within (1 + eps) d, i.e. its centre within (1 + eps) d / 2 of it.
-
-**Bond order.**  psi_k(i) = mean over i's real contacts j of exp(i k theta_ij), theta_ij
-the angle of r_ij to the x axis (freud.order.Hexatic, k = 6 and 4: a 9 d pipe packs
-hexagonal or square).  Walls are left out of psi_k: a wall is flat and fixes no bond
-direction of the packing (the wall is a mirror line of the 9/8-row hexagonal packing but
-not of the 10-column one, where its own image would give a wall disk |psi_6| = 0.6).  A disk
-without contacts has psi_k = 0.
-
-**Solid.**  A contact i-j is *ordered* when the two disks agree on their bond order,
-Re(psi_k(i) psi_k(j)*) >= ``COHERENCE_THRESHOLD`` = 0.5 for k = 6 or for k = 4.  A disk is
-solid when it has at least ``MIN_ORDERED_CONTACTS`` = 3 ordered contacts.  Numbers behind
-the thresholds: on a perfect hexagonal (square) lattice psi_6 (psi_4) is the same unit
-number on every disk, so every contact is ordered with Re = 1, and every disk with >= 3
-contacts is solid (only corner disks of a block have fewer).  A test on |psi_k| of one
-disk alone does not separate order from disorder: of 4 non-overlapping contacts placed at
-random in the shell [d, 1.1 d], 45 % have max(|psi_6|, |psi_4|) >= 0.7 (Monte Carlo, 2e4
-shells); two such independent shells are coherent (Re >= 0.5) with probability 0.015 for
-k = 6 and 0.025 for k = 4, so three ordered contacts arise by chance in ~1e-3 of disordered
-dense disks, and in a dilute gas (packing fraction 0.1: 0.08 contacts per disk on average)
-almost never.
-
-**Walls in freud.**  freud's boxes are periodic.  The box is made wide and tall enough that
-no periodic image comes within a contact of a real disk (3a + 2d by 2 (y_max + a)), and for
-the Voronoi cells every disk is mirrored across x = -a/2, x = +a/2 and y = 0: a point beyond
-a wall is nearer to the mirror image of any real disk than to the disk, so real cells end
-exactly at the walls.  The free surface has no wall: cells of the topmost disks reach about
-a above the highest centre (where the box wraps onto the bottom's images), so their area
-fraction is a lower bound.
+The thresholds and the numbers behind them, and how the walls are put into freud's periodic
+boxes: docs/analysis.md.
 
 Units: lengths [d], areas [d^2], densities [1/d] (per length) or [1/d^2] (per area).
 """

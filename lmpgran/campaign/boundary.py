@@ -1,53 +1,8 @@
-"""The phase diagram by search: the transition width a* of each (b, eta), bracketed adaptively.
+"""The phase diagram by search: the transition width a* of each (b, eta) of a study, bracketed
+adaptively from the runs on disk (calibration, widths advanced in segments until decided, the
+narrow pipe, replicates), locally or in Slurm waves; resumable at any moment.
 
-The paper's a* is the widest pipe in which the 2D state is not observed.  Instead of a grid of
-widths, each **line** (b, eta) of a study is searched:
-
-1. **calibration** of g at the narrow width (CM = ``cm_ratio`` b), starting from
-   :func:`lmpgran.campaign.calibrate.gravity_guess` through the study's calibration table
-   (cached probes, the table's format), so that most lines need one or two probes;
-2. **the widths**: the first is the first guess of a* (``first_width``, by default 0.9 b',
-   the paper's a* ~ sigma with its Eq. (4)); then, while no 1D width (or no width that is not
-   1D) is known, the search steps down (up) by ``expand``; once both are known, each round
-   splits the bracket [widest 1D width, narrowest width not 1D) into ``per_round`` + 1 equal
-   parts, until it is no wider than ``resolution`` (max of the absolute and relative one).
-   A bistable width is not 1D: the bracket sits on the 1D/bistable edge, as the paper's does.
-   A width undecided at its cap (a marginal one, whose P(L) peak wanders on and off 0) counts
-   on neither side: the search goes on narrowing the gaps between it and its neighbours, and
-   the result lists it inside the bracket;
-3. **each width's run** is advanced in segments (``segment_time``) from ``transient_time`` +
-   ``min_time`` on and judged after each (:mod:`lmpgran.campaign.stopping`) until its state
-   is decided or its cap ``cap_time`` is reached (undecided: reported, never guessed);
-4. with ``narrow_runs``, **the narrow pipe** of each line (a = ``narrow_width`` at its g) is run
-   to ``cap_time`` as well: the run whose packing profile gives h and sigma (Figs. 3-4).  It is
-   never stopped early (the stopping rule judges L_net, not h or sigma) and takes no part in
-   the bracket (a search that reaches ``narrow_width`` runs that width apart, as any other);
-5. with ``replicates`` = n > 1, once a line is resolved **both ends of its bracket** are run
-   again with the seeds after the base seed (n - 1 more runs each), judged by the same rule.
-   They do not move the bracket (that is the first seed's search); the line says whether they
-   agree with it (1D at the low end, 2D or bistable at the high end), which measures whether
-   the bracket is narrower than the seed-to-seed scatter of a*, and gives the bracket over all
-   seeds by the paper's definition (a width where any seed is 2D or bistable is not 1D).
-
-A line's g is calibrated by the study unless ``given_gravity`` gives it (e.g. calibrated by
-``lmpgran reproduce`` before its search).
-
-The search is a pure function of the runs on disk: a replay reads the cached runs and
-collects what each line needs next (a probe, a segment of a run).  Locally ``workers``
-processes run those tasks and the search is replayed whenever one ends; on Slurm each **wave**
-is one job array of all pending tasks, waited for with ``sbatch --wait``, then a replay.  Interrupted at any moment, the same command resumes; a line's starting g
-is fixed in plan.json the first time it is computed, so a resumed search asks for the same runs.
-
-Layout of ``<root>/<study name>/``::
-
-    study.toml          the study file, copied
-    plan.json           the lines, their first g and the cost estimate
-    calibrations.csv    the calibrations (lmpgran calibrate's table)
-    runs/               every run (calibration probes under runs/calibration/, narrow pipes under runs/narrow/)
-    waves/<n>/          a Slurm wave's tasks.txt, submit.sbatch and logs
-    boundary.json       per line: g, e'b', the a* bracket, the state of every width (and replicate) with its verdict
-    points.csv          one row per measured width, narrow pipe and replicate
-    timing.json         per invocation: wall time, atom-steps per stage, tasks (and waves)
+How the search works, step by step, and the study directory's layout: docs/studies.md.
 
 Units: lengths [d], eta [1/tau], g [d/tau^2], times [tau].
 """

@@ -1,35 +1,7 @@
-"""When a run of a study has answered its question: its effective dimension, decided or not.
+"""When a run of a study has answered its question: its state (1D, 2D, bistable) decided from
+L_net(t) after each segment, or undecided at its cap.
 
-A run of the phase-diagram search (:mod:`lmpgran.campaign.boundary`) is advanced in segments
-and judged after each one on its series L_net(t) from ``transient_time`` on (the window).  Its
-state is **decided** when all of these hold:
-
-1. the window is at least ``min_time`` long;
-2. the state of the window (:func:`lmpgran.analysis.dimension_state.classify_state`: 1D, 2D
-   or bistable, by the position of the highest mode of P(L) and Hartigan's dip test on
-   thinned samples) is also the state of each of its two halves, so that it is no accident
-   of one stretch (a state that changes during the run, such as a solid still forming, fails
-   this);
-3. a bistable state holds at least ``min_dwells`` complete dwells in each of its two states,
-   so that the dwell times it reports are measured (the coexistence above (e'b')* switches
-   every few hundred tau);
-4. in a 1D or 2D state, the mean of L_net is known to ``rel_error`` (batch-means standard error
-   over mean, which accounts for the autocorrelation of the series); in a bistable one the
-   mean moves with the share of time in each state, and the dwell counts of 3 stand for it.
-
-**Bistable** is what classify_state calls bistable, or a run that **switches**: its P(L) has
-two modes, the hysteresis segmentation between them (classify_state's) gives at least
-``min_dwells`` complete dwells in each state, and the mean dwell of each state is at least
-``DWELL_FACTOR`` integrated autocorrelation times of the fluctuations within the states (L
-minus the mean of the state it is in).  The second route is needed because the dip test is
-given samples two autocorrelation times of the whole series apart, and in a switching series
-that time is set by the switching itself: 13000 tau of dwells of ~300 tau leave it ~40
-samples, too few to reject unimodality (p ~ 0.08 on such a synthetic series, tests), while
-noise that only wobbles across a spurious second mode dwells for about one correlation time.
-``lmpgran analyze`` uses classify_state alone.
-
-A run that reaches its cap (the run's ``run_time``) undecided is reported as **undecided**
-with the condition that failed, never as a guessed state.
+The rule, condition by condition, and why it has a second route to "bistable": docs/studies.md.
 
 Units: times [tau], L [d^2/tau].
 """

@@ -1,34 +1,8 @@
-"""Where the solid structure appears: the critical dissipation eta* and (e'b')* of the narrow pipe.
+"""Where the solid structure appears: the critical dissipation eta* and (e'b')* of the narrow pipe,
+by calibrated points (g to a target CM, runs with dumps, the solid structure's h) and a
+k-section in log eta.
 
-The paper (Fig. 3) finds a flat region (a solid structure) in the packing profile of the
-narrow pipe a = 9 d, b = 30 d for eta > eta* ~ 0.38 and none below.  This module locates eta*
-for any (b, k, a) the way the paper sets each point up:
-
-1. **one point** (:func:`measure_point`): g calibrated so that the narrow pipe's steady CM is
-   ``target_cm`` (the paper: 60 d at b = 30 d, i.e. CM = 2b), then one run of that pipe at that
-   g per seed (``seeds``, default 1) with a dump every ``dump_interval``, whose snapshots give
-   the solid structure
-   (:mod:`lmpgran.analysis.flat_region`): the mean solid fraction and the flat-region length h.
-   The solid grows slowly from the melted start bed: at a = 9 d, k = 8000 its fraction reaches
-   its plateau 2500-4000 tau into the run (b = 20-30 d, measured), so ``transient_time`` is only
-   the least time left out: the window starts where the MSER-5 rule ends the transient of the
-   per-snapshot solid fraction (:func:`lmpgran.analysis.timeseries.steady_mean`, at most half
-   the snapshots cut), and a point whose two window halves differ by more than 3 combined
-   errors is marked not stationary (a solid still growing, or switching on and off).  A point
-   Near eta* single runs disagree (at b = 30 d, k = 8000, eta = 1.26: h = 1.9, 9.3 and 6.0 d for
-   seeds 1-3), so with several seeds the kept snapshots of all of them are pooled into one
-   structure: h is that of the seeds' pooled solid row fraction.  A point
-   **has a flat region** when h >= MIN_FLAT_LENGTH
-   (:data:`lmpgran.analysis.flat_region.MIN_FLAT_LENGTH`, 3 d: about three close-packed rows);
-2. **the search** (:func:`locate_transition`): from a bracket [eta_low, eta_high] (widened by
-   factors of 2 until its ends differ), k-section in log eta: each round measures ``workers``
-   points splitting the bracket into equal parts in log eta, in parallel, and keeps the part
-   where the flat region appears, until eta_high / eta_low <= 1 + ``rel_tolerance``.
-
-(e'b')* is then bracketed by e'b' of the two ends, with e' measured in LAMMPS at the run's dt
-(:func:`lmpgran.engines.lammps.restitution.cached_inelasticity`).  A bracket whose flat and
-non-flat points interleave in eta is reported as not monotonic, and one with an end that is
-not stationary as not settled: a longer ``average_time`` would settle it.
+How a point is measured and the bracket searched: docs/studies.md.
 
 Units: eta [1/tau], g [d/tau^2], lengths [d].
 """
