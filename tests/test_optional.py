@@ -95,7 +95,7 @@ def test_figures_leave_the_backend_alone(tmp_path):
         import pandas as pd
         import lmpgran.paper.figures
         from lmpgran.analysis import plots
-        series = pd.DataFrame({"time": [0.0, 1.0], "L": [0.1, 0.2], "cm_y": [30.0, 31.0], "ke": [5.0, 4.0]})
+        series = pd.DataFrame({"time": [0.0, 1.0], "L": [0.1, 0.2], "L_net": [0.05, 0.1], "cm_y": [30.0, 31.0], "ke": [5.0, 4.0]})
         path = plots.plot_series(series, "series.png")
         print(matplotlib.get_backend(), "matplotlib.pyplot" in sys.modules, open(path, "rb").read(4))
         """, tmp_path)
