@@ -696,7 +696,12 @@ def _crosscheck(args) -> int:
                              "e_folding_steps": path.e_folding_steps, "passed": path.passed}}
     if args.seeds:
         from lmpgran.analysis import plots  # before the runs: a missing extra is said at once
+        from lmpgran.lifecycle import cost
 
+        rate, measured = cost.measured_throughput(out / "runs")
+        print(cost.plan_text(f"statistics: {args.seeds} runs per engine of {params.run_time:g} tau (the NumPy "
+                             "reference engine runs several times slower than LAMMPS)",
+                             2 * args.seeds * cost.atom_steps(params), 1, rate, measured), flush=True)
         stats = statistics.statistical_parity(params, tuple(range(1, args.seeds + 1)),
                                               tuple(range(101, 101 + args.seeds)), args.discard_time, out / "runs")
         for comparison in (stats.cm_y, stats.L):
