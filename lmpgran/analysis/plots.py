@@ -71,10 +71,11 @@ def draw_density_with_error(ax, centres, density, error, log: bool, **style) -> 
         ax.errorbar(centres, density, yerr=[np.minimum(error, density), error], fmt=".", ms=3, lw=0.6, **style)
         return
     shown = density > 0
-    barred = shown & (density - error > 0)
+    reaches_zero = shown & (density - error <= 0)         # False for an error not estimated (NaN): no bar either
+    barred = shown & ~reaches_zero
     bars = ax.errorbar(centres[barred], density[barred], yerr=error[barred], fmt=".", ms=3, lw=0.6, **style)
-    if (shown & ~barred).any():
-        ax.plot(centres[shown & ~barred], density[shown & ~barred], "x", ms=3, lw=0, color=bars.lines[0].get_color(),
+    if reaches_zero.any():
+        ax.plot(centres[reaches_zero], density[reaches_zero], "x", ms=3, lw=0, color=bars.lines[0].get_color(),
                 label="P(L) whose error reaches 0 (no bar)")
 
 

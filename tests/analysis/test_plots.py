@@ -154,3 +154,12 @@ def test_the_packing_profile_says_its_y_axis_counts_centres_per_cell(tmp_path, m
         path = plots.plot_solid_structure(structure, tmp_path / "solid_structure.png")
         check_written([path, path.with_suffix(".svg")])
         assert label_problems(kept[-1][0]) == []
+
+
+def test_P_of_L_without_error_estimates_is_not_said_to_reach_zero():
+    """Errors not estimated (NaN: too few samples for the bootstrap) leave the points without bars, and
+    without the mark of a bar reaching 0."""
+    _, ax = plots.subplots(figsize=(4, 3))
+    plots.draw_density_with_error(ax, [0.1, 0.2, 0.3], [5.0, 2.0, 0.0], [np.nan] * 3, log=True, label="P(L)")
+    assert [line.get_marker() for line in ax.get_lines()] == ["."]        # no "x": nothing reaches 0
+    np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), [5.0, 2.0])
