@@ -340,7 +340,7 @@ def run_sweep(sweep: Sweep, sweeps_root: str | Path = "sweeps", runs_root: str |
         rate, measured = cost.measured_throughput(runs_root)
         say(cost.plan_text(f"sweep {sweep.name}: {len(pending)} of {len(run_dirs)} points to run",
                            sum(cost.atom_steps(sweep.points[i]) for i in pending), min(workers, max(len(pending), 1)),
-                           rate, measured, bound=True))
+                           rate, measured))
     errors: dict[int, str] = {}
     if pending and engine != "reference":
         plugin.ensure_wheel_plugin()          # once here, not in every worker at the same time
