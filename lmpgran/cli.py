@@ -459,8 +459,8 @@ def _report(result, plot: bool) -> None:
     print(f"run directory: {run_dir.path}")
     print(f"  {manifest['n_atoms']} particles, {manifest.get('end_step', manifest['n_steps'])} steps, {manifest['wall_time_s']:.1f} s, "
           f"{manifest['atom_steps_per_s']:.3g} atom-steps/s")
-    print(f"  second half: <CM_y> = {series['cm_y'][late].mean():.2f} d, <L> = {series['L'][late].mean():.3f} "
-          f"d^2/tau, bottom resets = {int(series['resets'][-1])}")
+    print(f"  second half: <CM_y> = {series['cm_y'][late].mean():.2f} d, <L_net> = {series['L_net'][late].mean():.3f} "
+          f"d^2/tau (the L of the analyses), bottom resets = {int(series['resets'][-1])}")
     plotted = f" (plot: {figure})" if plot else ""
     print(f"  series: {run_dir / 'series.dat'}{plotted}")
     print(f"  deck: {run_dir / deck.DECK_NAME}; log: {run_dir / 'log.lammps'}")
