@@ -29,9 +29,8 @@ from lmpgran.errors import ParameterError
 from lmpgran.io.dumps import Frame
 
 #: least flat-region length that counts as a solid structure, about three close-packed rows [d]:
-#: measured at a = 9 d (b = 15-40 d, k = 62-8000), dense beds below eta* hold short-lived ordered
-#: patches with h up to 1.9 d, steady over 8000 tau and three seeds, while the floating block
-#: above eta* has h >= 4.2 d; 1 d (one row) fell inside the first group
+#: between the ordered patches of dense beds below eta* and the floating block above it
+#: (docs/results.md §4)
 MIN_FLAT_LENGTH = 3.0
 
 

@@ -216,11 +216,9 @@ class Preset:
         return sum(len(self.widths_for(b)) * len(self.etas_for(b)) for b in self.bed_heights)
 
 
-#: eta* search of the smoke preset: a pipeline check on 50 disks (a = 5 d, b = 10 d), runs of 400 tau.
-#: Its bed is held low (CM = 0.75 b, cm_ratio of the smoke preset): measured here, at CM = 2b no
-#: eta up to 40 gives a flat region in 600 tau, while at CM ~ 7 d eta = 10 does (h = 1.1 d).  Such
-#: short runs of such a small bed never grow a 3 d block (none at eta = 5-80 in 400 tau, nor at
-#: b = 15 d, eta = 10-40), so the pipeline check calls h >= 1 d flat; its eta* is no measurement.
+#: eta* search of the smoke preset: a pipeline check on 50 disks (a = 5 d, b = 10 d), runs of 400 tau,
+#: its eta* no measurement.  So small a bed in so short runs grows no 3 d block, so it calls h >= 1 d
+#: flat and holds its bed low (CM = 0.75 b, the smoke preset's cm_ratio; why: docs/results.md §10).
 SMOKE_TRANSITION = TransitionSettings(
     start_brackets=((10.0, 2.0, 10.0),), transient_time=100.0, average_time=300.0, dump_interval=5.0,
     rel_tolerance=1.0, max_points=4, per_round=2, calibration_times=(20.0, 80.0), calibration_tolerance=0.5, max_probes=2,
