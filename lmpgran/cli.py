@@ -71,6 +71,26 @@ def _refuse_overridden_flags(args: argparse.Namespace, command: str) -> None:
                                  f"no value: '{command}' sets it from {instead}")
 
 
+def _add_cm_rule_options(parser: argparse.ArgumentParser) -> None:
+    """--cm / --cm-ratio: the calibration rule (lmpgran.campaign.calibrate.CmRule); --target-cm is refused by name."""
+    rule = parser.add_mutually_exclusive_group()
+    rule.add_argument("--cm", type=float, default=None, metavar="d",
+                      help="calibrate g to this CM_y [d] at every b (default 60, the paper's rule)")
+    rule.add_argument("--cm-ratio", type=float, default=None, metavar="b",
+                      help="or to CM_y = this x b (e.g. 2: the rule of lmpgran's studies before the paper's)")
+    parser.add_argument("--target-cm", type=float, default=None, help=argparse.SUPPRESS)
+
+
+def _cm_rule(args: argparse.Namespace):
+    """The calibration rule of --cm / --cm-ratio, refusing the old spelling --target-cm by name."""
+    from lmpgran.campaign.calibrate import CmRule
+
+    if args.target_cm is not None:
+        raise ParameterError("--target-cm", args.target_cm, "the calibration rule's own name: --cm D (the CM "
+                             "in d at every b, the paper's 60) or --cm-ratio X (the CM in units of b)")
+    return CmRule(args.cm, args.cm_ratio)
+
+
 def _check_option(option: str, value, accepted: str, ok) -> None:
     """Refuse a command-line option, by its name, unless ``ok(value)``."""
     if not ok(value):
@@ -245,10 +265,11 @@ def build_parser() -> argparse.ArgumentParser:
     cal = commands.add_parser(
         "calibrate", help="find g giving a target CM_y in a narrow pipe",
         description="Find the gravity g for which the steady CM_y of a narrow pipe (a << b; default a = 9 d) "
-                    "matches a target (default 60 d), as the paper does for each (eta, b). Every probe starts "
+                    "matches the calibration rule (--cm, default 60 d at every b, as the paper does for each "
+                    "(eta, b); or --cm-ratio x b). Every probe starts "
                     "from the lattice bed at rest and is an ordinary run under --runs-root (reused when repeated).")
     cal.add_argument("params_file", nargs="?", type=Path, help="TOML file of parameters (name = value)")
-    cal.add_argument("--target-cm", type=float, default=60.0, metavar="d", help="target steady CM_y [d] (default 60)")
+    _add_cm_rule_options(cal)
     cal.add_argument("--g-start", type=float, default=None, metavar="d/tau^2",
                      help="first probe's g [d/tau^2] (default: the gravity parameter)")
     cal.add_argument("--transient-time", type=float, default=1000.0, metavar="tau",
@@ -267,14 +288,14 @@ def build_parser() -> argparse.ArgumentParser:
     tr = commands.add_parser(
         "transition", help="locate eta* and (e'b')* where the narrow pipe's solid structure appears",
         description="Bracket the critical dissipation eta* of a narrow pipe (default a = 9 d): at every eta, g "
-                    "is calibrated to the target CM (default 2b, the paper's 60 d at b = 30 d), the pipe is run "
+                    "is calibrated to the rule's CM (--cm, default the paper's 60 d; or --cm-ratio), the pipe is run "
                     "with dumps, and its solid structure gives the flat-region length h. The bracket [eta-low, "
                     "eta-high] is widened until its ends differ, then k-sected in log eta (--workers points "
                     "per round). Everything is cached: the same command again reuses every run.")
     tr.add_argument("params_file", nargs="?", type=Path, help="TOML file of parameters (name = value)")
     tr.add_argument("--eta-low", type=float, default=0.5, metavar="1/tau", help="lower end of the start (0.5)")
     tr.add_argument("--eta-high", type=float, default=4.0, metavar="1/tau", help="upper end of the start (4)")
-    tr.add_argument("--target-cm", type=float, default=None, metavar="d", help="calibrated CM [d] (default 2b)")
+    _add_cm_rule_options(tr)
     tr.add_argument("--rel-tolerance", type=float, default=0.1, metavar="FRACTION",
                     help="stop when eta_high / eta_low <= 1 + this (default 0.1)")
     tr.add_argument("--max-points", type=int, default=12, metavar="N", help="most etas measured (default 12)")
@@ -294,7 +315,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     bd = commands.add_parser(
         "boundary", help="the phase diagram by search: bracket a* of each (b, eta) of a study file",
-        description="For each (b, eta) line of a study file: calibrate g (CM = cm_ratio b, starting from a fit "
+        description="For each (b, eta) line of a study file: calibrate g (to the study's cm, default the paper's 60 d, or cm_ratio x b; from a fit "
                     "through the study's calibrations), then bisect the width between a 1D run and a 2D or "
                     "bistable one from a* ~ first_width b, each run advanced in segments only until its state "
                     "is decided (or its cap: undecided). Prints the plan and its cost first, one progress view "
@@ -556,20 +577,27 @@ def _calibrate(args) -> int:
     from lmpgran.lifecycle import cost
 
     _refuse_overridden_flags(args, "calibrate")
+    cm_rule = _cm_rule(args)
     base = _params_from_args(args)
+    cm_rule.check_for(base.bed_height)
+    target = cm_rule.target(base.bed_height)
     _check_directory_option("--runs-root", args.runs_root)
     print(f"calibrating g for eta = {base.eta}, b = {base.bed_height} d, k = {base.k}, V = {base.bottom_velocity}, "
-          f"a = {base.width} d: target CM_y = {args.target_cm} d")
-    rate, measured = cost.measured_throughput(args.runs_root)
-    print(cost.plan_text(f"up to {args.max_probes} probes of {args.transient_time + args.average_time:g} tau",
-                         calibrate.most_atom_steps(base, args.transient_time, args.average_time, args.max_probes),
-                         1, rate, measured, bound=True), flush=True)
+          f"a = {base.width} d: target CM_y = {target:g} d ({cm_rule.text()})")
+    try:
+        planned = calibrate.most_atom_steps(base, args.transient_time, args.average_time, args.max_probes)
+    except ParameterError:
+        planned = None                      # calibrate() below refuses the settings, naming them
+    if planned is not None:
+        rate, measured = cost.measured_throughput(args.runs_root)
+        print(cost.plan_text(f"up to {args.max_probes} probes of {args.transient_time + args.average_time:g} tau",
+                             planned, 1, rate, measured, bound=True), flush=True)
 
     def show(probe: calibrate.Probe) -> None:
         flag = "" if probe.steady else "  (halves disagree: not steady)"
         print(f"  g = {probe.gravity:.6g}: CM_y = {probe.cm:.2f} +- {probe.cm_error:.2f} d{flag}")
 
-    result = calibrate.calibrate(base, args.target_cm, args.g_start, args.transient_time, args.average_time,
+    result = calibrate.calibrate(base, target, args.g_start, args.transient_time, args.average_time,
                                  args.tolerance, args.max_probes, args.runs_root, args.table, progress=show)
     verdict = "converged" if result.converged else "NOT converged (best probe shown)"
     print(f"g = {result.gravity:.6g} d/tau^2: CM_y = {result.cm:.2f} +- {result.cm_error:.2f} d, {verdict}; "
@@ -629,19 +657,27 @@ def _transition(args) -> int:
     _refuse_overridden_flags(args, "transition")
     base = _params_from_args(args)
     _check_directory_option("--root", args.root)
-    target = 2.0 * base.bed_height if args.target_cm is None else args.target_cm
+    cm_rule = _cm_rule(args)
+    cm_rule.check_for(base.bed_height)
+    target = cm_rule.target(base.bed_height)
     label = (f"b{base.bed_height:g}-k{base.k:g}-a{base.width:g}-cm{target:g}-t{args.average_time:g}"
              + (f"-s{args.seeds}" if args.seeds > 1 else "")
              + (f"-h{args.min_flat_length:g}" if args.min_flat_length is not None else ""))
     print(f"locating eta* at a = {base.width:g} d, b = {base.bed_height:g} d, k = {base.k:g}, CM = {target:g} d "
           f"(flat region: h >= {MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length:g} d)")
 
+    transition.check_measurement(base, args.transient_time, args.average_time,
+                                 args.dump_interval or TRANSITION_DUMP_INTERVAL, seeds=args.seeds,
+                                 min_flat_length=MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length)
+    try:
+        planned = transition.most_atom_steps(base, args.eta_high, args.max_points, args.transient_time,
+                                             args.average_time, seeds=args.seeds)
+    except ParameterError as exc:
+        raise ParameterError("--eta-high", args.eta_high, f"an eta the model accepts ({exc})") from None
     rate, measured = cost.measured_throughput(args.root / "runs")
     print(cost.plan_text(f"up to {args.max_points} etas, each calibrated and run {args.seeds} time(s) for "
-                         f"{args.transient_time + args.average_time:g} tau",
-                         transition.most_atom_steps(base, args.eta_high, args.max_points, args.transient_time,
-                                                    args.average_time, seeds=args.seeds),
-                         args.workers, rate, measured, bound=True), flush=True)
+                         f"{args.transient_time + args.average_time:g} tau", planned, args.workers, rate, measured,
+                         bound=True), flush=True)
 
     def show(p: transition.TransitionPoint) -> None:
         print(f"  eta = {p.eta:.4g}: g = {p.gravity:.4g} (CM {p.cm:.1f} d{'' if p.calibrated else ', NOT calibrated'}), "
@@ -652,7 +688,7 @@ def _transition(args) -> int:
               + (f"; h by seed {', '.join(f'{h:.2f}' for h in p.h_by_seed)} d" if len(p.h_by_seed) > 1 else ""))
 
     search = transition.locate_transition(
-        base, args.eta_low, args.eta_high, target, args.rel_tolerance, args.max_points, args.workers,
+        base, args.eta_low, args.eta_high, cm_rule, args.rel_tolerance, args.max_points, args.workers,
         args.root / "runs", show, transient_time=args.transient_time, average_time=args.average_time,
         dump_interval=args.dump_interval or TRANSITION_DUMP_INTERVAL, seeds=args.seeds,
         min_flat_length=MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length)

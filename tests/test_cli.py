@@ -50,7 +50,7 @@ def test_transition_command_measures_calibrated_points_and_writes_its_bracket(tm
     from lmpgran.model import contact
     argv = ["transition", "--bed-height", "10", "--width", "5", "--gravity", "0.01", "--eta-low", "1",
             "--eta-high", "4", "--transient-time", "100", "--average-time", "200", "--max-points", "2",
-            "--root", str(tmp_path)]
+            "--cm-ratio", "2", "--root", str(tmp_path)]
     assert cli.main(argv) == 1
     out = capsys.readouterr().out
     assert out.count("no flat region") == 2 and "bracket wider than --rel-tolerance" in out

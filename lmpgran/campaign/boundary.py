@@ -45,8 +45,11 @@ class Study:
         The (bed height, dissipation) pairs whose a* is searched.
     base : dict
         SimulationParams fields common to every run (k, sample_interval, restart_interval, ...).
-    narrow_width, cm_ratio : float
-        Calibration pipe a [d] and its target CM in units of b [-].
+    narrow_width : float
+        Calibration pipe a [d].
+    cm, cm_ratio : float or None
+        The calibration rule (:class:`~lmpgran.campaign.calibrate.CmRule`): the target CM [d] at
+        every b, or in units of b [-]; neither given: the paper's cm = 60.
     calibration_times : (float, float)
         Transient and averaged time of every probe [tau].
     calibration_tolerance : float
@@ -81,7 +84,8 @@ class Study:
     lines: tuple[tuple[float, float], ...]
     base: dict = field(default_factory=dict)
     narrow_width: float = 9.0
-    cm_ratio: float = 2.0
+    cm: float | None = None
+    cm_ratio: float | None = None
     calibration_times: tuple[float, float] = (1000.0, 2000.0)
     calibration_tolerance: float = 0.05
     max_probes: int = 8
@@ -123,10 +127,11 @@ class Study:
                                                         for b, eta, g in self.given_gravity))
         check_setting("narrow_runs", self.narrow_runs, "true or false", lambda v: isinstance(v, bool))
         object.__setattr__(self, "calibration_times", tuple(float(t) for t in self.calibration_times))
+        rule = calibrate.CmRule(self.cm, self.cm_ratio)
+        object.__setattr__(self, "cm", rule.cm)
+        object.__setattr__(self, "cm_ratio", rule.cm_ratio)
         for name, accepted, ok in (
                 ("narrow_width", "a number > 0 [d]", lambda v: is_number(v) and v > 0),
-                ("cm_ratio", "a number > 0.5 (above the CM of the bed at rest, b/2) [b]",
-                 lambda v: is_number(v) and v > 0.5),
                 ("calibration_tolerance", "a fraction in (0, 1)", lambda v: is_number(v) and 0 < v < 1),
                 ("max_probes", "a whole number >= 2", whole(2)),
                 ("first_width", "a number > 0 [b]", lambda v: is_number(v) and v > 0),
@@ -146,6 +151,7 @@ class Study:
                              + " [tau]", lambda v: is_number(v) and v >= self.rule.transient_time + self.rule.min_time)):
             check_setting(name, getattr(self, name), accepted, ok)
         for b, eta in self.lines:                 # every run of the study must be a valid run
+            rule.check_for(b)
             if self.narrow_width >= b:
                 raise ParameterError("narrow_width", self.narrow_width, f"a width < b = {b:g} d (the calibration "
                                      "pipe is narrow: a << b)")
@@ -164,6 +170,7 @@ class Study:
         except (OSError, tomllib.TOMLDecodeError) as exc:
             raise LmpgranError(f"study file {path}: {exc}") from None
         rule = data.pop("rule", {})
+        calibrate.CmRule.from_mapping(data)                # another spelling of the calibration rule is named
         for table, kind in ((data, cls), (rule if isinstance(rule, dict) else {}, StoppingRule)):
             known = {f.name for f in fields(kind)} - {"rule"}
             unknown = sorted(set(table) - known)
@@ -183,6 +190,10 @@ class Study:
         """The narrow pipe of a line's calibration."""
         return SimulationParams.from_mapping({**self.base, "bed_height": b, "eta": eta, "gravity": gravity,
                                               "width": self.narrow_width, "dump_interval": 0.0})
+
+    @property
+    def cm_rule(self) -> calibrate.CmRule:
+        return calibrate.CmRule(self.cm, self.cm_ratio)
 
     def gravity_of(self, b: float, eta: float) -> float | None:
         """The given g of a line [d/tau^2], None if the study calibrates it."""
@@ -313,10 +324,10 @@ def line_gravity(study: Study, b: float, eta: float, g_start: float, runs_root: 
         _finished(params, runs_root / "calibration", None, "calibration")
         return calibrate.run_probe(params, transient, runs_root / "calibration")
 
-    gravity, best, converged, probes = calibrate.find_gravity(measure, study.cm_ratio * b, g_start,
+    gravity, best, converged, probes = calibrate.find_gravity(measure, study.cm_rule.target(b), g_start,
                                                               study.calibration_tolerance, study.max_probes)
     key = {name: getattr(base, name) for name in calibrate.KEY_FIELDS}
-    return calibrate.Calibration(key, study.cm_ratio * b, gravity, best.cm, best.cm_error, converged, probes)
+    return calibrate.Calibration(key, study.cm_rule.target(b), gravity, best.cm, best.cm_error, converged, probes)
 
 
 def bracket(known: dict[float, str]) -> tuple[float, float]:
@@ -474,7 +485,7 @@ def plan(study: Study, root: str | Path) -> dict:
         key = line_key(b, eta)
         g_start = study.gravity_of(b, eta) or stored["lines"].get(key, {}).get("g_start")
         if g_start is None:
-            g_start = calibrate.gravity_guess(table, study.calibration_base(b, eta, 1e-3), study.cm_ratio * b)
+            g_start = calibrate.gravity_guess(table, study.calibration_base(b, eta, 1e-3), study.cm_rule.target(b))
         probe = study.calibration_base(b, eta, g_start)
         a0 = study.snap(study.first_width * b)
         spread = a0 * (study.expand - 1) / max(study.resolution, study.rel_resolution * a0)
@@ -695,7 +706,7 @@ def study_toml(study: Study) -> str:
             return "[" + ", ".join(value(x) for x in v) + "]"
         return repr(float(v)) if isinstance(v, float) else str(v).lower() if isinstance(v, bool) else str(v)
 
-    data = asdict(study)
+    data = {k: v for k, v in asdict(study).items() if v is not None}      # the calibration rule's one name
     rule, base = data.pop("rule"), data.pop("base")
     text = "".join(f"{k} = {value(v)}\n" for k, v in data.items())
     text += "[base]\n" + "".join(f"{k} = {value(v)}\n" for k, v in base.items())

@@ -44,6 +44,66 @@ MIN_SAMPLES = 64
 MIN_LOG_BRACKET = 1e-3
 
 
+#: the paper's CM for every b (its "CM ~ 60d is realized for all cases of a << b") [d]
+PAPER_CM = 60.0
+#: spellings of the calibration rule that are not its names, and the name each means
+OTHER_SPELLINGS = {"target_cm": "cm", "target-cm": "cm", "cm-ratio": "cm_ratio", "cm_target": "cm", "target": "cm"}
+
+
+@dataclass(frozen=True)
+class CmRule:
+    """The CM_y a calibration aims at: ``cm`` [d] at every b (the paper's rule, 60 d), or ``cm_ratio`` x b.
+
+    Exactly one is given; with neither, the paper's ``cm = 60``.
+    """
+
+    cm: float | None = None
+    cm_ratio: float | None = None
+
+    def __post_init__(self):
+        if self.cm is None and self.cm_ratio is None:
+            object.__setattr__(self, "cm", PAPER_CM)
+        if self.cm is not None and self.cm_ratio is not None:
+            raise ParameterError("cm_ratio", self.cm_ratio, f"no value beside cm = {self.cm}: the calibration rule "
+                                 "is either cm (the CM in d at every b) or cm_ratio (the CM in units of b)")
+        name, value = self.name_and_value
+        check_setting(name, value, "a number > 0" + (" [d]" if name == "cm" else " [b] (CM = cm_ratio x b)"),
+                      lambda v: is_number(v) and math.isfinite(v) and v > 0)
+        object.__setattr__(self, name, float(value))
+
+    @classmethod
+    def from_mapping(cls, values: dict) -> "CmRule":
+        """The rule of a table that may hold ``cm`` or ``cm_ratio``; another spelling is refused by name."""
+        for other, name in OTHER_SPELLINGS.items():
+            if other in values:
+                raise ParameterError(other, values[other], f"the calibration rule's own name, '{name}' (the rule "
+                                     "is cm = <CM in d at every b>, the paper's 60, or cm_ratio = <CM in units of b>)")
+        return cls(values.get("cm"), values.get("cm_ratio"))
+
+    @property
+    def name_and_value(self) -> tuple[str, float]:
+        return ("cm", self.cm) if self.cm is not None else ("cm_ratio", self.cm_ratio)
+
+    def target(self, bed_height: float) -> float:
+        """The CM_y aimed at for a bed of height ``bed_height`` [d]."""
+        return self.cm if self.cm is not None else self.cm_ratio * bed_height
+
+    def check_for(self, bed_height: float) -> None:
+        """Refuse a target at or below the CM of the bed at rest, b/2, for a bed of ``bed_height`` [d]."""
+        if not self.target(bed_height) > 0.5 * bed_height:
+            name, value = self.name_and_value
+            raise ParameterError(name, value, f"a CM above b/2 = {0.5 * bed_height:g} d (the bed at rest) at "
+                                 f"b = {bed_height:g} d; it gives {self.target(bed_height):g} d")
+
+    def to_dict(self) -> dict:
+        name, value = self.name_and_value
+        return {name: value}
+
+    def text(self) -> str:
+        """'CM = 60 d' or 'CM = 2 b'."""
+        return f"CM = {self.cm:g} d" if self.cm is not None else f"CM = {self.cm_ratio:g} b"
+
+
 @dataclass(frozen=True)
 class Probe:
     """One probe: a run at gravity g and what its CM_y settled to."""

@@ -13,7 +13,8 @@ A sweep file (TOML) holds base parameters and a grid; every parameter may be swe
 
 ``gravity = "calibrated"`` (in [base] or among the grid values) takes each point's g from the
 calibration table of ``lmpgran calibrate`` (keyed by eta, b, k, V, d; any width), set by an
-optional ``[calibration]`` table: ``table = "runs/calibrations.csv"``, ``target_cm = 60.0``.
+optional ``[calibration]`` table: ``table = "runs/calibrations.csv"`` and the calibration rule,
+``cm = 60.0`` (the default) or ``cm_ratio = 2.0``.
 
 Point i is the i-th element of the product in the order the grid lists its names (the last
 name varies fastest).  Layout of ``<sweeps root>/<name>/``::
@@ -48,7 +49,7 @@ from typing import Any, Callable, Sequence
 import pandas as pd
 
 from lmpgran.analysis.summary import TABLE_COLUMNS, TABLE_UNITS, table_row
-from lmpgran.campaign.calibrate import lookup_gravity
+from lmpgran.campaign.calibrate import CmRule, lookup_gravity
 from lmpgran.engines.lammps import plugin, restitution
 from lmpgran.errors import MAX_VALUE_TEXT, CalibrationError, LmpgranError, ParameterError, SweepError, one_line
 from lmpgran.io import tables
@@ -75,7 +76,9 @@ WORKER_DIED = "the worker process running this point died (crash or kill); rerun
 #: the gravity value that asks for the calibrated g of each point's (eta, b, k, V, d)
 CALIBRATED = "calibrated"
 #: defaults of a sweep file's [calibration] table
-CALIBRATION_DEFAULTS = {"table": "runs/calibrations.csv", "target_cm": 60.0}
+CALIBRATION_DEFAULTS = {"table": "runs/calibrations.csv"}
+#: the names of the calibration rule in a [calibration] table (lmpgran.campaign.calibrate.CmRule)
+RULE_KEYS = ("cm", "cm_ratio")
 
 
 def max_points() -> int:
@@ -86,28 +89,31 @@ def max_points() -> int:
 def _calibration_settings(table, source: str) -> dict:
     if not isinstance(table, dict):
         raise SweepError(f"{source}: calibration = {table!r}: expected a table [calibration] with table = "
-                         "\"<CSV path>\" and target_cm = <number>")
-    unknown = set(table) - set(CALIBRATION_DEFAULTS)
+                         "\"<CSV path>\" and cm = <number> or cm_ratio = <number>")
+    try:
+        rule = CmRule.from_mapping(table)
+    except ParameterError as exc:
+        raise SweepError(f"{source}: [calibration] {exc}") from None
+    unknown = set(table) - set(CALIBRATION_DEFAULTS) - set(RULE_KEYS)
     if unknown:
-        raise SweepError(f"{source}: unknown [calibration] keys {sorted(unknown)}; expected table, target_cm")
+        raise SweepError(f"{source}: unknown [calibration] keys {sorted(unknown)}; expected table, cm or cm_ratio")
     settings = {**CALIBRATION_DEFAULTS, **table}
     if not isinstance(settings["table"], str) or not settings["table"]:
         raise SweepError(f"{source}: [calibration] table = {settings['table']!r}: expected the path of a "
                          "calibration CSV, as a string")
-    target = settings["target_cm"]
-    if isinstance(target, bool) or not isinstance(target, (int, float)) or not 0 < target < math.inf:
-        raise SweepError(f"{source}: [calibration] target_cm = {target!r}: expected a number > 0 [d]")
-    return settings
+    return {"table": settings["table"], **rule.to_dict()}
 
 
 def _calibrated_gravity(values: dict, calibration: dict) -> float:
     """g from the calibration table for the point's parameters (any width: calibrations use a narrow pipe)."""
     probe = SimulationParams.from_mapping({**values, "gravity": 0.0})
+    rule = CmRule.from_mapping(calibration)
     if not Path(calibration["table"]).exists():
+        name, value = rule.name_and_value
         raise CalibrationError(f"gravity = 'calibrated' but the calibration table {calibration['table']} does "
                                f"not exist: run lmpgran calibrate --eta {probe.eta} --bed-height {probe.bed_height} "
-                               f"--target-cm {calibration['target_cm']} first")
-    return lookup_gravity(calibration["table"], probe, calibration["target_cm"])
+                               f"--{name.replace('_', '-')} {value:g} --table {calibration['table']} first")
+    return lookup_gravity(calibration["table"], probe, rule.target(probe.bed_height))
 
 
 @dataclass(frozen=True)

@@ -288,7 +288,7 @@ def k_section(measure: Callable[[list[float], list[TransitionPoint]], list[Trans
     return points
 
 
-def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, target_cm: float | None = None,
+def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, cm_rule: calibrate.CmRule | None = None,
                       rel_tolerance: float = 0.1, max_points: int = 12, workers: int = 2,
                       runs_root: str | Path = "runs/transition", progress: Callable[[TransitionPoint], None] | None = None,
                       per_round: int | None = None, **settings) -> TransitionSearch:
@@ -298,7 +298,7 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, t
     ----------
     eta_low, eta_high : the starting bracket [1/tau]; widened by factors of 2 (at most
         MAX_WIDENINGS times) while both ends agree.
-    target_cm : calibrated CM of every point [d] (default 2b, the paper's 60 d at b = 30 d); above
+    cm_rule : the CM every point is calibrated to (default the paper's, 60 d at every b); above
         b/2, the CM of the bed at rest.
     rel_tolerance : stop when eta_high / eta_low <= 1 + rel_tolerance.
     max_points : most points measured in all.
@@ -309,16 +309,16 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, t
         ``calibration_times``, ``max_probes``, ``seeds``, ``min_flat_length`` of :func:`measure_point`.
     """
     check_base(base)
-    target_cm = 2.0 * base.bed_height if target_cm is None else target_cm
+    cm_rule = cm_rule or calibrate.CmRule()
+    cm_rule.check_for(base.bed_height)
+    target_cm = cm_rule.target(base.bed_height)
     for name, value, ok, accepted in (
             ("eta_low", eta_low, 0 < eta_low < eta_high, f"0 < eta_low < eta_high = {eta_high} [1/tau]"),
             ("rel_tolerance", rel_tolerance, 0 < rel_tolerance < 10, "a number in (0, 10)"),
             ("max_points", max_points, isinstance(max_points, int) and max_points >= 2, "a whole number >= 2"),
             ("workers", workers, isinstance(workers, int) and workers >= 1, "a whole number >= 1"),
             ("per_round", per_round, per_round is None or (isinstance(per_round, int) and per_round >= 1),
-             "None or a whole number >= 1"),
-            ("target_cm", target_cm, target_cm > 0.5 * base.bed_height,
-             f"a CM above that of the bed at rest, b/2 = {0.5 * base.bed_height} d")):
+             "None or a whole number >= 1")):
         if not ok:
             raise ParameterError(name, value, accepted)
     check_measurement(base, **settings)

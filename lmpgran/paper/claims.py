@@ -145,7 +145,7 @@ class ClaimContext:
         """The parameters of the searches, in words."""
         t = self.preset.transition
         return (f"a = {self.preset.narrow_width:g} d; b' = " + ", ".join(f"{b:g}" for b, _ in self.searched())
-                + f"; k = {self.preset.k:g}; CM = {self.preset.cm_ratio:g} b; {t.transient_time:g} τ transient + "
+                + f"; k = {self.preset.k:g}; {self.preset.cm_rule.text()}; {t.transient_time:g} τ transient + "
                   f"{t.average_time:g} τ averaged; dump every {t.dump_interval:g} τ; flat: h ≥ {t.min_flat_length:g} d")
 
     @property

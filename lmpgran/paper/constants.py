@@ -23,6 +23,9 @@ PAPER_ETA_STAR = 0.38
 PAPER_BED_HEIGHT = 30.0
 #: e' printed in the Fig. 6 caption for eta = 1.0 [-]
 PAPER_FIG6_INELASTICITY = 0.247
+#: the same as lmpgran reads it, a misprint of 0.0247 (a dropped zero): then the paper's eta*, (e'b')*
+#: and this e' agree with one another at k ~ 8000 (docs/model.md §9) [-]
+PAPER_FIG6_INELASTICITY_READ = 0.0247
 #: the widths of the paper's phase diagram (Fig. 7; the plan of docs/sweeps.md) plus Fig. 3's a = 9 d [d]
 PAPER_WIDTHS = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 9.0, 10.0, 12.0, 15.0, 20.0, 25.0, 30.0, 40.0, 50.0, 60.0,
                 80.0, 100.0, 120.0, 150.0, 200.0)

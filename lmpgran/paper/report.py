@@ -27,6 +27,7 @@ from lmpgran.paper.constants import (
     PAPER_BED_HEIGHT,
     PAPER_ETA_STAR,
     PAPER_FIG6_INELASTICITY,
+    PAPER_FIG6_INELASTICITY_READ,
     PAPER_PLATEAU_CRITICAL,
 )
 from lmpgran.paper.estimators import (
@@ -145,7 +146,7 @@ def _parameters_section(preset, results: pd.DataFrame) -> str:
             ["run time", f"{preset.run_time:g} τ (transient dropped by MSER-5, at least 10 %)"],
             ["sampling", f"series every {preset.sample_interval:g} τ, profile every {preset.profile_interval:g} τ, "
                          f"dump every {preset.dump_interval:g} τ"],
-            ["g", f"calibrated per (b, eta) at a = {preset.narrow_width:g} d to CM = {preset.cm_ratio:g} b "
+            ["g", f"calibrated per (b, eta) at a = {preset.narrow_width:g} d to {preset.cm_rule.text()} "
                   f"(probes: {preset.calibration_transient:g} τ transient + {preset.calibration_average:g} τ average, "
                   f"tolerance {preset.calibration_tolerance:.0%} or 2 standard errors)"],
             ["points", f"{len(results)} ({(results['status'] == 'complete').sum()} complete, "
@@ -169,6 +170,7 @@ def _restitution_section(results: pd.DataFrame, preset) -> str:
                      "; ".join(f"{closed * b:.3f}" for b in preset.bed_heights)])
     k_needed = k_for_inelasticity(PAPER_PLATEAU_CRITICAL / PAPER_BED_HEIGHT, PAPER_ETA_STAR)
     k_fig6 = k_for_inelasticity(PAPER_FIG6_INELASTICITY, 1.0)
+    k_fig6_read = k_for_inelasticity(PAPER_FIG6_INELASTICITY_READ, 1.0)
     return (
         "The paper prints e = exp(π η / (k − η²)^½). For two unit masses under its force law the overlap obeys "
         "δ'' + 2η δ' + 2k δ = 0, so e = exp(−π η / (2k − η²)^½) (docs/model.md §2): the printed form has lost its sign "
@@ -179,9 +181,11 @@ def _restitution_section(results: pd.DataFrame, preset) -> str:
         + "\n\n**Choice of k** " + _md(
         f"(docs/model.md §3; the paper states neither k nor dt). The paper's (e'b')* ≈ 0.282 at "
         f"eta* ≈ 0.38 with b' = 30 needs e' = 0.0094, i.e. 2k − η² = (π η / −ln(1 − e'))², k ≈ {k_needed:.0f}: "
-        f"hence k = {preset.k:g}. The Fig. 6 caption's e' ≈ 0.247 at η = 1.0 would need k ≈ {k_fig6:.0f}, which "
-        f"contradicts η* ≈ 0.38; at k = {preset.k:g}, e'(1.0) = {1 - contact.restitution(preset.k, 1.0):.4f} "
-        "(a dropped zero, probably). k = 8000 is an inference from the paper's numbers, not a stated value."))
+        f"hence k = {preset.k:g}. The Fig. 6 caption's e' ≈ {PAPER_FIG6_INELASTICITY:g} at η = 1.0, read literally, "
+        f"would need k ≈ {k_fig6:.0f}, which contradicts η* ≈ 0.38. lmpgran reads it as "
+        f"{PAPER_FIG6_INELASTICITY_READ:g}, a dropped zero (docs/model.md §9): that needs k ≈ {k_fig6_read:.0f}, and "
+        f"at k = {preset.k:g}, e'(1.0) = {1 - contact.restitution(preset.k, 1.0):.4f}, so the paper's three numbers "
+        "agree with one another. k = 8000 is an inference from the paper's numbers, not a stated value."))
 
 
 def _which_L_section(results: pd.DataFrame, preset) -> str:
@@ -245,8 +249,8 @@ def _solid_transition_section(preset, measured, found: list[dict]) -> str:
                    "yes" if r.search_flat else "no", f"`{r.run_id}`"]
                   for r in measured.points.sort_values(["bed_height", "eta"]).itertuples()]
     return (_md(f"Before the sweeps, eta* is bracketed at a = {preset.narrow_width:g} d "
-            "(`lmpgran.campaign.transition.locate_transition`): at every eta g is calibrated to CM = "
-            f"{preset.cm_ratio:g} b (probes of {t.calibration_times[0]:g} + {t.calibration_times[1]:g} τ, tolerance "
+            "(`lmpgran.campaign.transition.locate_transition`): at every eta g is calibrated to "
+            f"{preset.cm_rule.text()} (probes of {t.calibration_times[0]:g} + {t.calibration_times[1]:g} τ, tolerance "
             f"{t.calibration_tolerance:.0%}), the pipe runs {t.transient_time:g} τ + {t.average_time:g} τ with a dump "
             f"every {t.dump_interval:g} τ, and its solid structure over the averaged window (from where its solid "
             f"fraction stops growing, MSER-5) decides: a flat region is h ≥ {t.min_flat_length:g} d. The bracket (start " + "; ".join(

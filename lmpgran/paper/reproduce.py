@@ -34,7 +34,7 @@ import math
 import threading
 import time
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import pandas as pd
@@ -95,8 +95,8 @@ class Preset:
         b of Fig. 3 (paper: 30 d) and of Figs. 5-6 (paper: 20 d) [d].
     k : float
         Spring constant [m/tau^2].
-    cm_ratio : float
-        Steady CM_y of the calibrated narrow pipe, in units of b (2: the paper's 60 d at b = 30 d) [-].
+    cm_rule : CmRule
+        The steady CM_y the narrow pipe is calibrated to: the paper's 60 d at every b by default.
     max_width_ratio : float
         Widths above this many b are left out [-].
     sweep_etas : tuple of (b, etas)
@@ -127,14 +127,14 @@ class Preset:
     figure3_bed_height: float
     figure5_bed_height: float
     k: float = 8000.0
-    cm_ratio: float = 2.0
+    cm_rule: calibrate.CmRule = field(default_factory=calibrate.CmRule)
     max_width_ratio: float = math.inf
     sweep_etas: tuple[tuple[float, tuple[float, ...]], ...] = ()
     search: dict | None = None
 
     def target_cm_for(self, bed_height: float) -> float:
-        """Calibrated CM_y at ``bed_height`` [d]: ``cm_ratio`` b."""
-        return self.cm_ratio * bed_height
+        """Calibrated CM_y at ``bed_height`` [d], by the preset's calibration rule."""
+        return self.cm_rule.target(bed_height)
 
     def with_sweep_etas(self, searches: dict) -> Preset:
         """This preset with its sweep etas: ``eta_multiples`` x the eta* of each b's search (refused
@@ -194,7 +194,7 @@ class Preset:
         base = {"k": self.k, "sample_interval": self.sample_interval, "profile_interval": self.profile_interval,
                 "dump_interval": self.dump_interval, "restart_interval": self.restart_interval}
         return boundary.Study(name=SEARCH_NAME, lines=tuple(gravities), base=base, narrow_width=self.narrow_width,
-                              cm_ratio=self.cm_ratio, cap_time=self.run_time, narrow_runs=True,
+                              **self.cm_rule.to_dict(), cap_time=self.run_time, narrow_runs=True,
                               given_gravity=tuple((b, eta, g) for (b, eta), g in gravities.items()), **self.search)
 
     def planned_atom_steps(self) -> float:
@@ -254,7 +254,7 @@ PRESETS = {
     "smoke": Preset(
         name="smoke", description="pipeline check only (about a minute): tiny bed, two widths, short runs",
         bed_heights=(10.0,), eta_multiples=(0.5, 2.0), transition=SMOKE_TRANSITION, widths=(5.0, 12.0),
-        narrow_width=5.0, cm_ratio=0.75, calibration_transient=20.0, calibration_average=40.0, calibration_tolerance=0.5,
+        narrow_width=5.0, cm_rule=calibrate.CmRule(cm_ratio=0.75), calibration_transient=20.0, calibration_average=40.0, calibration_tolerance=0.5,
         max_probes=2, run_time=120.0, sample_interval=0.1, profile_interval=1.0, restart_interval=60.0,
         dump_interval=10.0, figure3_bed_height=10.0, figure5_bed_height=10.0),
     "quick": Preset(

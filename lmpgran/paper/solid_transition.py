@@ -1,7 +1,7 @@
 """The transition stage of a reproduction: eta* located at every b, and the sweep etas chosen from it.
 
 Before its sweeps, every preset brackets the critical dissipation eta* of the narrow pipe (its
-``narrow_width``, CM = ``cm_ratio`` b) at the bed heights of its :class:`TransitionSettings`
+``narrow_width``, g calibrated by its ``cm_rule``) at the bed heights of its :class:`TransitionSettings`
 with :func:`lmpgran.campaign.transition.locate_transition`, and its sweep etas are multiples of
 the measured eta* (:func:`sweep_etas`): the eta values come from our (e'b')*, not the paper's.
 Everything lives under ``<preset directory>/transition/``::
@@ -106,7 +106,7 @@ def search_base(preset, bed_height: float, eta: float) -> SimulationParams:
     (:func:`lmpgran.campaign.calibrate.gravity_guess`)."""
     base = SimulationParams(width=preset.narrow_width, bed_height=bed_height, eta=eta, k=preset.k,
                             sample_interval=preset.sample_interval, restart_interval=preset.restart_interval)
-    return base.replace(gravity=calibrate.gravity_guess(None, base, preset.cm_ratio * bed_height))
+    return base.replace(gravity=calibrate.gravity_guess(None, base, preset.target_cm_for(bed_height)))
 
 
 def most_atom_steps(preset) -> float:
@@ -124,7 +124,7 @@ def _stored_settings(preset) -> dict:
                             for k, v in preset.transition.measurement().items()},
             "rel_tolerance": preset.transition.rel_tolerance, "max_points": preset.transition.max_points,
             "per_round": preset.transition.per_round,
-            "width": preset.narrow_width, "k": preset.k, "cm_ratio": preset.cm_ratio}
+            "width": preset.narrow_width, "k": preset.k, "cm_rule": preset.cm_rule.to_dict()}
 
 
 def run_searches(preset, directory: str | Path, workers: int, progress=None) -> dict[float, transition.TransitionSearch]:
@@ -133,7 +133,7 @@ def run_searches(preset, directory: str | Path, workers: int, progress=None) -> 
     found = {}
     for b, eta_low, eta_high in settings.start_brackets:
         search = transition.locate_transition(
-            search_base(preset, b, math.sqrt(eta_low * eta_high)), eta_low, eta_high, preset.cm_ratio * b,
+            search_base(preset, b, math.sqrt(eta_low * eta_high)), eta_low, eta_high, preset.cm_rule,
             settings.rel_tolerance, settings.max_points, workers, stage_dir(directory) / "runs", progress,
             settings.per_round, **settings.measurement())
         path = transition.write_search(search, search_dir(directory, b))

@@ -100,7 +100,8 @@ def test_gravity_guess_fits_the_table_and_falls_back_on_the_measured_fit(tmp_pat
 @pytest.mark.parametrize("field, value", [("lines", []), ("lines", [[30.0, -1.0]]), ("lines", [[30.0]]),
                                           ("lines", "x"), ("expand", 1.0), ("expand", "1.5"), ("per_round", 0),
                                           ("per_round", 1.5), ("resolution", 0.5), ("narrow_width", 40.0),
-                                          ("cap_time", 100.0), ("cm_ratio", 0.4), ("calibration_tolerance", 2.0),
+                                          ("cap_time", 100.0), ("cm_ratio", 0.4), ("cm", 10.0), ("cm", -1.0),
+                                          ("calibration_tolerance", 2.0),
                                           ("calibration_times", [1000.0]), ("calibration_times", [1000.0, 1.0]),
                                           ("base", 3), ("name", "../up"), ("segment_time", float("nan")),
                                           ("given_gravity", [[30.0, 2.0, 0.001]]), ("given_gravity", [[30.0, 1.0]]),
@@ -122,6 +123,28 @@ def test_a_study_file_round_trips_and_unknown_names_are_refused(tmp_path):
         path.write_text(boundary.study_toml(study).replace(wrong, name))
         with pytest.raises(ParameterError, match=name):
             Study.from_toml(path)
+
+
+def test_the_calibration_rule_has_one_name_in_a_study_and_the_paper_s_by_default(tmp_path):
+    default = Study(name="rule", lines=((20.0, 2.8), (40.0, 1.0)))
+    # the paper: "g(eta, b) with which CM ~ 60d is realized for all cases of a << b"
+    assert (default.cm, default.cm_ratio) == (60.0, None)
+    assert default.cm_rule.target(20.0) == default.cm_rule.target(40.0) == 60.0
+    assert "cm = 60.0\n" in boundary.study_toml(default) and "cm_ratio" not in boundary.study_toml(default)
+    ratio = Study(name="rule", lines=((20.0, 2.8),), cm_ratio=2.0)
+    assert ratio.cm_rule.target(20.0) == 40.0 and Study.from_toml(_written(tmp_path, ratio)) == ratio
+    with pytest.raises(ParameterError, match="'cm_ratio' = 2.0 is refused: expected no value beside cm = 60"):
+        Study(name="rule", lines=((20.0, 2.8),), cm=60.0, cm_ratio=2.0)
+    path = tmp_path / "old.toml"
+    path.write_text('name = "rule"\nlines = [[20.0, 2.8]]\ntarget_cm = 60.0\n')
+    with pytest.raises(ParameterError, match="'target_cm' = 60.0 is refused: expected the calibration rule's own name"):
+        Study.from_toml(path)
+
+
+def _written(tmp_path, study: Study):
+    path = tmp_path / f"{study.name}.toml"
+    path.write_text(boundary.study_toml(study))
+    return path
 
 
 TINY = Study(name="tiny", lines=((6.0, 2.0),), base={"sample_interval": 0.1, "restart_interval": 10.0},

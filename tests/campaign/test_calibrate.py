@@ -72,3 +72,18 @@ def test_calibrated_gravity_reproduces_its_target(tmp_path):
     probe = calibrate.run_probe(check, 300.0, tmp_path / "check")
     allowed = 0.03 * 20.0 + 3.0 * np.hypot(probe.cm_error, result.cm_error)
     assert abs(probe.cm - 20.0) <= allowed
+
+
+def test_the_calibration_rule_is_one_of_two_names_and_the_paper_s_by_default():
+    # the paper: "we set V = 2.0 and g(eta, b) with which CM ~ 60d is realized for all cases of a << b"
+    assert calibrate.CmRule().target(20.0) == calibrate.CmRule().target(40.0) == calibrate.PAPER_CM == 60.0
+    assert calibrate.CmRule(cm_ratio=2.0).target(20.0) == 40.0
+    assert calibrate.CmRule.from_mapping({"cm_ratio": 2}).to_dict() == {"cm_ratio": 2.0}
+    assert calibrate.CmRule(cm=45.0).text() == "CM = 45 d" and calibrate.CmRule(cm_ratio=0.75).text() == "CM = 0.75 b"
+    for other in ("target_cm", "target-cm", "cm-ratio"):
+        with pytest.raises(ParameterError, match=f"'{other}' = 60 is refused: expected the calibration rule's own name"):
+            calibrate.CmRule.from_mapping({other: 60})
+    with pytest.raises(ParameterError, match="'cm_ratio'"):
+        calibrate.CmRule(cm=60.0, cm_ratio=2.0)
+    with pytest.raises(ParameterError, match="'cm' = 10.0 is refused: expected a CM above b/2 = 15 d"):
+        calibrate.CmRule(cm=10.0).check_for(30.0)

@@ -156,8 +156,8 @@ def test_a_sweep_built_from_its_parts_writes_the_file_it_is_read_back_from():
                           "[grid]\neta = [0.25, 1.0]\nseed = [1, 2]\n")
     assert Sweep.from_text(built.text) == built
     assert built.points == Sweep.from_text('name = "tiny"\n' + TINY + "[grid]\neta = [0.25, 1.0]\nseed = [1, 2]\n").points
-    calibrated = Sweep.from_grid("tiny", base, grid, calibration={"table": "t.csv", "target_cm": 30.0})
-    assert calibrated.text.endswith('[calibration]\ntable = "t.csv"\ntarget_cm = 30.0\n')
+    calibrated = Sweep.from_grid("tiny", base, grid, calibration={"table": "t.csv", "cm_ratio": 2.0})
+    assert calibrated.text.endswith('[calibration]\ntable = "t.csv"\ncm_ratio = 2.0\n')
     with pytest.raises(SweepError, match=r"grid point 0 \(etta=1.0\): parameter 'etta'"):    # checked like a file
         Sweep.from_grid("tiny", base, {"etta": [1.0]})
     with pytest.raises(SweepError, match=r"\[base\] eta = \(0.25, 1.0\) is a list"):

@@ -36,8 +36,10 @@ def test_the_point_limit_is_the_environment_variable(monkeypatch):
     ('grid = "x"\n', "grid = 'x': expected a table"),
     ("calibration = 5\n", "calibration = 5: expected a table"),
     ("[calibration]\ntable = 5\n", "table = 5: expected the path"),
-    ('[calibration]\ntarget_cm = "60"\n', "target_cm = '60': expected a number > 0"),
-    ("[calibration]\ntarget_cm = nan\n", "target_cm = nan"),
+    ('[calibration]\ncm = "60"\n', "'cm' = '60' is refused: expected a number > 0"),
+    ("[calibration]\ncm = nan\n", "'cm' = nan"),
+    ("[calibration]\ncm = 60\ncm_ratio = 2\n", "'cm_ratio' = 2 is refused: expected no value beside cm"),
+    ("[calibration]\ntarget_cm = 60\n", "'target_cm' = 60 is refused: expected the calibration rule's own name, 'cm'"),
     ('name = "x\\n"\n', r"name = 'x\\n'"),
     ('name = "a/b"\n', "name = 'a/b'"),
 ])

@@ -18,3 +18,21 @@ def test_plateau_law_is_eq3():
     assert plateau_law(PAPER_PLATEAU_CRITICAL + 1.0, 0.4) == pytest.approx(0.4)
     assert plateau_law(1.282, 2.0, critical=0.282, exponent=0.5) == pytest.approx(2.0)
     assert plateau_law(0.282 + 0.25, 1.0, exponent=0.5) == pytest.approx(0.5)     # 0.25^0.5
+
+
+def test_read_with_fig6_s_dropped_zero_the_paper_s_numbers_agree_at_k_near_8000():
+    """docs/model.md §9: e' = 1 - exp(-pi eta / sqrt(2k - eta^2)) solved for k by hand,
+    2k = (pi eta / -ln(1 - e'))^2 + eta^2, from (e'b')* = 0.282 at eta* = 0.38, b' = 30 and from
+    Fig. 6's e' at eta = 1 as printed (0.247) and as read (0.0247)."""
+    import math
+
+    from lmpgran.paper.constants import (PAPER_BED_HEIGHT, PAPER_ETA_STAR, PAPER_FIG6_INELASTICITY,
+                                         PAPER_FIG6_INELASTICITY_READ)
+
+    def k_of(inelasticity, eta):
+        return 0.5 * ((math.pi * eta / -math.log(1 - inelasticity)) ** 2 + eta ** 2)
+
+    k_star = k_of(PAPER_PLATEAU_CRITICAL / PAPER_BED_HEIGHT, PAPER_ETA_STAR)
+    assert k_star == pytest.approx(7989, abs=1)
+    assert k_of(PAPER_FIG6_INELASTICITY_READ, 1.0) == pytest.approx(k_star, rel=0.02)     # 7890: agrees
+    assert k_of(PAPER_FIG6_INELASTICITY, 1.0) == pytest.approx(62, abs=1)                 # literal: 1/130 of it

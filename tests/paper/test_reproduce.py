@@ -245,7 +245,10 @@ def test_a_preset_with_a_search_measures_its_widths_by_the_search(smoke, tmp_pat
 def test_presets_match_the_documented_plans():
     full = reproduce.PRESETS["full"]
     assert full.transition.bed_heights == full.bed_heights == (20.0, 30.0, 40.0)
-    assert full.transition.average_time == 8000.0 and full.narrow_width == 9.0 and full.cm_ratio == 2.0
+    assert full.transition.average_time == 8000.0 and full.narrow_width == 9.0
+    # the paper's protocol: "g(eta, b) with which CM ~ 60d is realized for all cases of a << b"
+    assert full.cm_rule.target(20.0) == full.cm_rule.target(40.0) == 60.0
+    assert reproduce.PRESETS["quick"].cm_rule.target(15.0) == 60.0
     # docs/sweeps.md: 18, 20 and 21 widths at b' = 20, 30, 40 (a' <= 5 b'), here plus the a = 9 d of Fig. 3
     assert [len(full.widths_for(b)) for b in full.bed_heights] == [19, 21, 22]
     resolved = replace(full, sweep_etas=tuple((b, (1.0, 2.0, 3.0, 4.0)) for b in full.bed_heights))
