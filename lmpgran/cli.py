@@ -685,6 +685,8 @@ def _transition(args) -> int:
               f"h = {p.h:.2f} d, d x d plateau {p.plateau_level:.3f} (close-packed {p.close_packed_level:.3f}) "
               f"from {p.window_start:.0f} tau: {'flat region' if p.flat else 'no flat region'}"
               + ("" if p.stationary else " (NOT stationary: the window's halves differ)")
+              + f"; CM of the averaged run {p.run_cm:.1f} d"
+              + ("" if p.cm_on_target else f" (OFF the target {target:g} d by more than the calibration tolerance)")
               + (f"; h by seed {', '.join(f'{h:.2f}' for h in p.h_by_seed)} d" if len(p.h_by_seed) > 1 else ""))
 
     search = transition.locate_transition(

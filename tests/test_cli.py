@@ -47,6 +47,7 @@ def test_transition_command_measures_calibrated_points_and_writes_its_bracket(tm
     import math
 
     from lmpgran import cli
+    from lmpgran.lifecycle.rundir import RunDirectory
     from lmpgran.model import contact
     argv = ["transition", "--bed-height", "10", "--width", "5", "--gravity", "0.01", "--eta-low", "1",
             "--eta-high", "4", "--transient-time", "100", "--average-time", "200", "--max-points", "2",
@@ -58,6 +59,11 @@ def test_transition_command_measures_calibrated_points_and_writes_its_bracket(tm
     assert [p["eta"] for p in result["points"]] == [1.0, 4.0] and result["eta_bracket"][1] == math.inf
     for p in result["points"]:
         assert 0.0 <= p["solid_fraction"] <= 1.0 and p["h"] < 1.0 and not p["flat"]
+        # the CM of the averaged window, recomputed from the run's own series.dat
+        series = RunDirectory(tmp_path / "runs" / p["run_id"]).series()
+        window = series[series["time"] >= p["window_start"]]
+        assert p["run_cm"] == pytest.approx(window["cm_y"].mean(), rel=1e-9)
+        assert p["cm_on_target"] == (abs(p["run_cm"] - 20.0) <= 0.05 * 20.0)
         # e'b' with e' measured in LAMMPS: within 1 % of the closed form (docs/model.md §2)
         assert p["eb"] == pytest.approx((1 - contact.restitution(8000.0, p["eta"])) * 10, rel=0.01)
 

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, check_min_flat_length
@@ -21,6 +22,7 @@ from lmpgran.campaign import calibrate
 from lmpgran.errors import CalibrationError, ParameterError
 from lmpgran.io.jsonfile import write_json
 from lmpgran.lifecycle import cost, runner
+from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.lifecycle.workers import worker_pool
 from lmpgran.model.params import SimulationParams
 
@@ -56,6 +58,8 @@ class TransitionPoint:
     stationary: bool              # in every seed the solid fraction of the window's halves agrees within 3 errors
     h_by_seed: tuple[float, ...]  # h of each seed's run alone [d]
     run_id: str                   # the measured run of the first seed
+    run_cm: float                 # mean CM_y of the measured runs over the averaged window [d]
+    cm_on_target: bool            # run_cm within the calibration tolerance of the target CM
 
 
 @dataclass(frozen=True)
@@ -153,6 +157,8 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
                                      if frame.step >= first_step]))
     structure, starts, stationary, h_by_seed = pooled_structure([frames for _, frames in runs], params.width,
                                                                 params.diameter, min_flat_length)
+    window_start = max(starts) * params.time_step
+    run_cm = averaged_cm([RunDirectory(runs_root / run_id) for run_id, _ in runs], window_start)
     inelasticity = cached_inelasticity(params)
     b = params.bed_height / params.diameter
     return TransitionPoint(
@@ -161,8 +167,19 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
         solid_fraction_error=structure.solid_fraction_error, h=structure.h,
         h_over_b2=structure.h / (params.diameter * b * b), plateau_level=structure.plateau_level,
         close_packed_level=structure.close_packed_level, profile_maximum=structure.profile_maximum,
-        flat=structure.flat_region, window_start=max(starts) * params.time_step, stationary=stationary,
-        h_by_seed=h_by_seed, run_id=runs[0][0])
+        flat=structure.flat_region, window_start=window_start, stationary=stationary,
+        h_by_seed=h_by_seed, run_id=runs[0][0], run_cm=run_cm,
+        cm_on_target=abs(run_cm - target_cm) <= tolerance * target_cm)
+
+
+def averaged_cm(run_dirs: list, window_start: float) -> float:
+    """Mean CM_y [d] of the runs' series from ``window_start`` [tau] on, the samples of all runs pooled.
+
+    The calibration probes fix g on their own window; this is the CM of the window the point
+    actually averages, which a solid block forming after the probes' window lowers."""
+    values = [series["cm_y"][series["time"] >= window_start]
+              for series in (run_dir.series_columns(cache=False) for run_dir in run_dirs)]
+    return float(np.concatenate(values).mean())
 
 
 def _frame_structures(frames: list, width: float, diameter: float) -> list:

@@ -245,6 +245,8 @@ def _solid_transition_section(preset, measured, found: list[dict]) -> str:
                      ("yes" if search["converged"] else "no") + ("" if search["monotonic"] else ", NOT monotonic"),
                      beta])
     point_rows = [[f"{r.bed_height:g}", f"{r.eta:.4g}", f"{r.gravity:.4g}", f"{r.search_eb:.3f}",
+                   _cm_against_target(r.search_run_cm if pd.notna(r.search_run_cm) else r.mean_cm_y, r.target_cm,
+                                      t.calibration_tolerance),
                    plus_minus(r.solid_fraction, r.solid_fraction_error), f"{r.search_h:.2f}",
                    "yes" if r.search_flat else "no", f"`{r.run_id}`"]
                   for r in measured.points.sort_values(["bed_height", "eta"]).itertuples()]
@@ -261,8 +263,18 @@ def _solid_transition_section(preset, measured, found: list[dict]) -> str:
               "free to the flat points above the bracket (the search's and the narrow sweep runs'), with a 95 % "
               "profile-likelihood interval on β.") + "\n\n"
             + _table(["b [d]", "eta* bracket [1/τ]", "(e'b')* bracket", "points", "converged", "β [95 % interval]"], rows)
-            + "\n\n" + _table(["b [d]", "eta [1/τ]", "g [d/τ²]", "e'b'", "solid fraction", "h [d]", "flat region",
-                                 "run"], point_rows))
+            + "\n\n" + _table(["b [d]", "eta [1/τ]", "g [d/τ²]", "e'b'", "CM averaged [d] (target)", "solid fraction",
+                                 "h [d]", "flat region", "run"], point_rows)
+            + "\n\nThe CM is that of the averaged window of the measured run, not of the calibration probe; "
+              "**off** marks a point whose CM misses its target by more than the calibration tolerance "
+              f"({t.calibration_tolerance:.0%}): there the calibrated g did not hold once the run was averaged.")
+
+
+def _cm_against_target(cm: float, target: float, tolerance: float) -> str:
+    """'58.3 (60)', with **off** where |cm - target| > tolerance x target."""
+    if pd.isna(cm):
+        return f"n/a ({target:g})"
+    return f"{cm:.1f} ({target:g})" + (" **off**" if abs(cm - target) > tolerance * target else "")
 
 
 def _points_section(results: pd.DataFrame) -> str:

@@ -185,7 +185,8 @@ def sweep_etas(search, multiples: tuple[float, ...]) -> tuple[float, ...]:
 
 def points_table(preset, directory: str | Path, searches: dict[float, dict], analyse: bool = True) -> pd.DataFrame:
     """One row per measured point of every search: b, eta, a, g, run_id, run_path, the search's flat verdict
-    and its h, and the analysis columns of :func:`lmpgran.analysis.summary.table_row` (the window after the
+    and its h, the target CM and the CM its averaged window had (NaN for searches stored before it was
+    recorded), and the analysis columns of :func:`lmpgran.analysis.summary.table_row` (the window after the
     search's transient); also ``transition_results.parquet``."""
     from lmpgran.analysis import run_analysis
     from lmpgran.analysis.summary import TABLE_UNITS, table_row
@@ -198,6 +199,7 @@ def points_table(preset, directory: str | Path, searches: dict[float, dict], ana
             row = {"bed_height": b, "eta": point["eta"], "width": preset.narrow_width, "gravity": point["gravity"],
                    "run_id": point["run_id"], "run_path": str(run_path.absolute()), "search_flat": point["flat"],
                    "search_h": point["h"], "search_h_over_b2": point["h_over_b2"], "search_eb": point["eb"],
+                   "target_cm": search["target_cm"], "search_run_cm": point.get("run_cm", math.nan),
                    "analysis_error": None}
             settings = run_analysis.AnalysisSettings(discard=preset.transition.transient_time,
                                                      inelasticity=point["inelasticity"])
@@ -210,7 +212,8 @@ def points_table(preset, directory: str | Path, searches: dict[float, dict], ana
             row.update(table_row(summary))
             rows.append(row)
     frame = pd.DataFrame(rows)
-    units = {**tables.parameter_units(), **TABLE_UNITS, "search_h": "d", "search_h_over_b2": "-", "search_eb": "-"}
+    units = {**tables.parameter_units(), **TABLE_UNITS, "search_h": "d", "search_h_over_b2": "-", "search_eb": "-",
+             "target_cm": "d", "search_run_cm": "d"}
     tables.write_parquet(frame, Path(directory) / POINTS_TABLE, units)
     return frame
 
