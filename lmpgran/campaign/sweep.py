@@ -231,10 +231,10 @@ class RunSummary:
 
 
 def second_half_statistics(run_dir: RunDirectory) -> tuple[float, float, float, float]:
-    """Mean and std of CM_y [d] and of L [d^2/tau] over samples at t >= run_time/2."""
+    """Mean and std of CM_y [d] and of L_net [d^2/tau], the L of the analyses, over samples at t >= run_time/2."""
     series = run_dir.series()
     late = series[series["time"] >= 0.5 * run_dir.params().run_time]
-    return late["cm_y"].mean(), late["cm_y"].std(), late["L"].mean(), late["L"].std()
+    return late["cm_y"].mean(), late["cm_y"].std(), late["L_net"].mean(), late["L_net"].std()
 
 
 #: what lmpgran analyze reports, as summary columns (lmpgran.analysis.summary)
@@ -256,7 +256,7 @@ def analysis_results(run_dir: RunDirectory) -> tuple:
 
 #: analyses that fill the summary table's result columns; append a RunSummary to add columns
 SUMMARIES: tuple[RunSummary, ...] = (
-    RunSummary(("cm_y_mean", "cm_y_std", "L_mean", "L_std"), second_half_statistics),
+    RunSummary(("cm_y_mean", "cm_y_std", "L_net_mean", "L_net_std"), second_half_statistics),
     RunSummary(ANALYSIS_COLUMNS + ("analysis_error",), analysis_results),
 )
 
@@ -283,7 +283,7 @@ def write_summary(frame: pd.DataFrame, directory: str | Path) -> Path:
     """Write the summary as sweep_summary.parquet and .csv in ``directory``; return the Parquet path."""
     directory = Path(directory)
     units = {**tables.parameter_units(), **TABLE_UNITS, "point": "-", "cm_y_mean": "d", "cm_y_std": "d",
-             "L_mean": "d^2/tau", "L_std": "d^2/tau"}
+             "L_net_mean": "d^2/tau", "L_net_std": "d^2/tau"}
     tables.write_parquet(frame, directory / SUMMARY_FILE, units)
     frame.to_csv(directory / SUMMARY_CSV, index=False)
     return directory / SUMMARY_FILE

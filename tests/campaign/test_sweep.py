@@ -59,12 +59,12 @@ def test_local_sweep_completes_and_a_rerun_does_nothing(tmp_path):
     summary = sweep.run_sweep(s, tmp_path, workers=2, progress=False)
     directory = tmp_path / "tiny"
     assert summary.columns.tolist() == ["point", "eta", "seed", "run_id", "status", "error",
-                                        "cm_y_mean", "cm_y_std", "L_mean", "L_std",
+                                        "cm_y_mean", "cm_y_std", "L_net_mean", "L_net_std",
                                         *sweep.ANALYSIS_COLUMNS, "analysis_error"]
     assert len(summary) == 4 and (summary["status"] == "complete").all() and summary["error"].isna().all()
     assert summary["run_id"].tolist() == [p.run_id for p in s.points]
     # 5 rows of disks resting at 0.5 .. 4.5 d: CM_y 2.5 d at rest, above that once driven
-    assert summary["cm_y_mean"].between(2.5, 20).all() and (summary["L_mean"] > 0).all()
+    assert summary["cm_y_mean"].between(2.5, 20).all() and (summary["L_net_mean"] > 0).all()
     pd.testing.assert_frame_equal(pd.read_parquet(directory / sweep.SUMMARY_FILE), summary)
     assert len(pd.read_csv(directory / sweep.SUMMARY_CSV)) == 4
     assert (directory / sweep.SWEEP_FILE).read_text() == s.text
@@ -84,7 +84,7 @@ def test_failing_point_is_recorded_and_the_others_complete(tmp_path):
     summary = sweep.run_sweep(s, tmp_path, workers=2, progress=False)
     assert summary["status"].tolist() == ["complete", "failed", "complete"]
     assert "Lost atoms" in summary.loc[1, "error"] and summary.loc[[0, 2], "error"].isna().all()
-    assert summary.loc[1, ["cm_y_mean", "L_mean"]].isna().all()
+    assert summary.loc[1, ["cm_y_mean", "L_net_mean"]].isna().all()
     assert summary.loc[[0, 2], "cm_y_mean"].notna().all()
 
 

@@ -75,11 +75,11 @@ def test_a_cache_written_without_units_is_written_again(tmp_path):
 
 def test_the_sweep_summary_has_parameter_and_summary_units(tmp_path):
     row = {"point": 0, "eta": 1.0, "width": 9.0, "run_id": "abc", "status": "complete", "error": None,
-           "cm_y_mean": 60.0, "cm_y_std": 1.0, "L_mean": 0.5, "L_std": 0.1, **table_row(None)}
+           "cm_y_mean": 60.0, "cm_y_std": 1.0, "L_net_mean": 0.5, "L_net_std": 0.1, **table_row(None)}
     sweep.write_summary(pd.DataFrame([row]), tmp_path)
     units = tables.read_units(tmp_path / sweep.SUMMARY_FILE)
     assert units["eta"] == "1/tau" and units["width"] == "d"                 # SimulationParams' units
-    assert units["L_mean"] == units["mean_L"] == FIELD["mean_L"].unit == "d^2/tau"
+    assert units["L_net_mean"] == units["mean_L"] == FIELD["mean_L"].unit == "d^2/tau"
     assert units["sigma"] == "d" and units["gamma0"] == "tau^2/d^4" and units["alpha_low"] == "-"
     assert "run_id" not in units and "state" not in units                    # texts have no unit
     assert set(units) >= {c for c in TABLE_COLUMNS if c not in ("analysis_dir", "state", "structure_source",
