@@ -354,16 +354,16 @@ def build_parser() -> argparse.ArgumentParser:
         description="""Reproduce Awazu's paper at one of three scales, into ROOT/<preset>/ (report.md, figures/).
 
 Every preset first locates eta* (where the narrow pipe's solid structure appears) at a = 9 d
-(smoke: 5 d), g calibrated to CM = 2b, then measures the widths at 0.5, 0.8, 1.25 and 2 x the
+(smoke: 5 d), g calibrated to the paper's CM = 60 d (smoke: 0.75 b), then measures the widths at 0.5, 0.8, 1.25 and 2 x the
 measured eta* (smoke: 0.5 and 2): a grid of widths (smoke, quick) or a search of a* (full).
 
   --smoke   pipeline check, under a minute: b' = 10, two eta, two widths, 120 tau runs
   --quick   about 25 minutes on 2 cores: b' = 15 (half the paper's bed): eta* searched with
-            1000 + 8000 tau runs, then 8 widths 5-40 d, 5000 tau runs, g calibrated to CM = 30 d
-  --full    the paper's study (b' = 20, 30, 40; eta* at each; four eta; CM = 2b; runs capped at
+            1000 + 8000 tau runs, then 8 widths 5-40 d, 5000 tau runs
+  --full    the paper's study (b' = 20, 30, 40; eta* at each; four eta; CM = 60 d; runs capped at
             1.1e4 tau).  Here (or with --slurm, in waves of job arrays) a* of each (b, eta) is
             searched to 1 d, each run stopped once its state is decided (lmpgran boundary):
-            about 3 h on 2 cores (docs/results.md §1).  Or the brute-force grid of
+            about 3 h on 2 cores under CM = 2b (docs/results.md §1).  Or the brute-force grid of
             22 widths up to 5b' (tens of core-hours), for a cluster:
               lmpgran reproduce --full --export DIR    locate eta* and calibrate g here, then
                                                        write one Slurm job array per (b, eta)

@@ -224,9 +224,9 @@ SMOKE_TRANSITION = TransitionSettings(
     rel_tolerance=1.0, max_points=4, per_round=2, calibration_times=(20.0, 80.0), calibration_tolerance=0.5, max_probes=2,
     min_flat_length=1.0)
 
-#: eta* search of the quick preset at b = 15 d, a = 9 d (135 disks, k = 8000, CM = 30 d): the start
-#: bracket has no flat region at its low end and one at its high end (docs/results.md §2); its log
-#: ratio falls below ln(1.1) in two rounds of two.  The averaged window is as long as the full
+#: eta* search of the quick preset at b = 15 d, a = 9 d (135 disks, k = 8000, CM = 60 d): the start
+#: bracket is the one measured under CM = 2b (docs/results.md §2), widened by the search while its
+#: ends agree; its log ratio falls below ln(1.1) in two rounds of two.  The averaged window is as long as the full
 #: preset's: the block takes thousands of tau to form, and a short window would call late formers
 #: "not flat" and bias eta* upwards.
 QUICK_TRANSITION = TransitionSettings(
@@ -234,8 +234,8 @@ QUICK_TRANSITION = TransitionSettings(
     rel_tolerance=0.1, max_points=8, per_round=2, calibration_times=(1000.0, 2000.0), calibration_tolerance=0.05,
     max_probes=8)
 
-#: eta* searches of the full preset, started around the brackets measured at b = 20, 30, 40 d
-#: (docs/results.md §4); 8000 tau averaged
+#: eta* searches of the full preset, started around the brackets measured at b = 20, 30, 40 d under
+#: CM = 2b (docs/results.md §4), widened by the search while their ends agree; 8000 tau averaged
 FULL_TRANSITION = TransitionSettings(
     start_brackets=((20.0, 2.4, 3.0), (30.0, 1.0, 1.4), (40.0, 0.6, 0.85)), transient_time=1000.0,
     average_time=8000.0, dump_interval=10.0, rel_tolerance=0.1, max_points=10, per_round=2,
