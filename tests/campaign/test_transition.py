@@ -22,7 +22,7 @@ def point(eta: float, flat: bool, gravity: float = 0.003) -> transition.Transiti
                                       eb=nan, solid_fraction=nan, solid_fraction_error=nan, h=2.0 if flat else 0.0,
                                       h_over_b2=nan, plateau_level=nan, close_packed_level=nan,
                                       profile_maximum=nan, flat=flat, window_start=1000.0, h_by_seed=(2.0 if flat else 0.0,),
-                                      stationary=True, run_id="x")
+                                      stationary=True, run_id="x", run_cm=60.0, cm_on_target=True)
 
 
 def step_at(eta_star: float, calls: list):
