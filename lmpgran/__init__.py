@@ -39,14 +39,20 @@ _EXPORTS = {
 __all__ = ["__version__", *_EXPORTS]
 
 
-def __getattr__(name: str):
-    """Import a public name's module on first access, and keep the name."""
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'lmpgran' has no attribute {name!r}")
-    value = getattr(importlib.import_module(_EXPORTS[name]), name)
-    globals()[name] = value
-    return value
+def _lazy_exports(namespace: dict, exports: dict[str, str]):
+    """``(__getattr__, __dir__)`` of a package whose public names (name -> defining module) are imported
+    on first access and then kept in ``namespace``, the package's globals()."""
+    def getattr_(name: str):
+        if name not in exports:
+            raise AttributeError(f"module {namespace['__name__']!r} has no attribute {name!r}")
+        value = getattr(importlib.import_module(exports[name]), name)
+        namespace[name] = value
+        return value
+
+    def dir_() -> list[str]:
+        return sorted(set(namespace) | set(exports))
+
+    return getattr_, dir_
 
 
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = _lazy_exports(globals(), _EXPORTS)

@@ -6,7 +6,7 @@ The analysis classes and functions below are imported from here on first use, so
     from lmpgran.analysis import OrderParameter, DimensionState, PackingProfile
 """
 
-import importlib
+from lmpgran import _lazy_exports
 
 #: public name -> submodule defining it
 _EXPORTS = {
@@ -24,14 +24,4 @@ _EXPORTS = {
 __all__ = list(_EXPORTS)
 
 
-def __getattr__(name: str):
-    """Import a public name's submodule on first access, and keep the name."""
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'lmpgran.analysis' has no attribute {name!r}")
-    value = getattr(importlib.import_module(_EXPORTS[name]), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = _lazy_exports(globals(), _EXPORTS)
