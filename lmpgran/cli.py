@@ -523,11 +523,11 @@ def _print_run_plan(run_dir, engine, until: float | None, params: SimulationPara
     from lmpgran.lifecycle import cost, runner
 
     params = params or run_dir.params()
-    status = run_dir.status()
-    reached = int(status.get("step", 0)) if status["state"] != "new" else 0
     end_step = runner.stop_step(params, until)
-    if status["state"] in ("complete", "stopped") and reached >= end_step:
+    done = runner.reached_step(run_dir)
+    if done is not None and done >= end_step:          # the run will do nothing
         return
+    reached = int(run_dir.status().get("step", 0))     # where it resumes, to within a restart interval
     rate, measured = cost.measured_throughput(run_dir.path.parent)
     ranks = getattr(engine, "n_procs", 1)
     print(cost.plan_text(f"run {run_dir.path.name}: {params.n_disks} disks, steps {reached}..{end_step} of "
