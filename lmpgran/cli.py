@@ -279,6 +279,10 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--tolerance", type=float, default=0.02, metavar="FRACTION",
                      help="accept |CM - target| <= tolerance * target, or within 2 standard errors (default 0.02)")
     cal.add_argument("--max-probes", type=int, default=12, metavar="N", help="most probes to run (default 12)")
+    cal.add_argument("--hold-time", type=float, default=None, metavar="tau",
+                     help="the g found must also give the target CM averaged from --transient-time to this time: "
+                          "the chosen probe is continued to it and g corrected on the continued runs (default: "
+                          "the probe window only)")
     cal.add_argument("--runs-root", type=Path, default=Path("runs/calibration"), metavar="DIR",
                      help="where the probe runs go (default runs/calibration)")
     cal.add_argument("--table", type=Path, default=Path("runs/calibrations.csv"), metavar="CSV",
@@ -303,8 +307,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--transient-time", type=float, default=1000.0, metavar="tau",
                     help="start of every run never averaged [tau] (default 1000)")
     tr.add_argument("--average-time", type=float, default=2000.0, metavar="tau",
-                    help="averaged part of every measured run [tau] (default 2000; calibration probes always "
-                         "run 1000 + 2000 tau)")
+                    help="averaged part of every measured run [tau] (default 2000); the calibration probes run "
+                         "1000 + 2000 tau, and the chosen one is continued over the measured run and g corrected "
+                         "until that run's CM is on target")
     tr.add_argument("--min-flat-length", type=float, default=None, metavar="d",
                     help="least h of a flat region [d] (default 3: about three close-packed rows)")
     tr.add_argument("--seeds", type=int, default=1, metavar="N",
@@ -585,7 +590,8 @@ def _calibrate(args) -> int:
     print(f"calibrating g for eta = {base.eta}, b = {base.bed_height} d, k = {base.k}, V = {base.bottom_velocity}, "
           f"a = {base.width} d: target CM_y = {target:g} d ({cm_rule.text()})")
     try:
-        planned = calibrate.most_atom_steps(base, args.transient_time, args.average_time, args.max_probes)
+        planned = calibrate.most_atom_steps(base, args.transient_time, args.average_time, args.max_probes,
+                                            args.hold_time)
     except ParameterError:
         planned = None                      # calibrate() below refuses the settings, naming them
     if planned is not None:
@@ -595,11 +601,19 @@ def _calibrate(args) -> int:
 
     def show(probe: calibrate.Probe) -> None:
         flag = "" if probe.steady else "  (halves disagree: not steady)"
-        print(f"  g = {probe.gravity:.6g}: CM_y = {probe.cm:.2f} +- {probe.cm_error:.2f} d{flag}")
+        window = f" to {args.hold_time:g} tau" if probe.held else ""
+        print(f"  g = {probe.gravity:.6g}: CM_y{window} = {probe.cm:.2f} +- {probe.cm_error:.2f} d{flag}")
 
     result = calibrate.calibrate(base, target, args.g_start, args.transient_time, args.average_time,
-                                 args.tolerance, args.max_probes, args.runs_root, args.table, progress=show)
-    verdict = "converged" if result.converged else "NOT converged (best probe shown)"
+                                 args.tolerance, args.max_probes, args.runs_root, args.table, progress=show,
+                                 hold_time=args.hold_time)
+    if result.converged:
+        verdict = "converged"
+    elif result.probes and not result.chosen.steady:
+        verdict = ("NOT converged: the chosen probe is not steady (the halves of its window disagree; "
+                   + ("a longer --hold-time" if result.hold_time else "--hold-time") + " averages past the drift)")
+    else:
+        verdict = "NOT converged (best probe shown)"
     print(f"g = {result.gravity:.6g} d/tau^2: CM_y = {result.cm:.2f} +- {result.cm_error:.2f} d, {verdict}; "
           f"{len(result.probes)} probes, {result.atom_steps:.3g} atom-steps, {result.wall_time:.0f} s; table {args.table}")
     return 0 if result.converged else 1

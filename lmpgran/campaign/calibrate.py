@@ -8,10 +8,14 @@ and a probe's transient lasts ~1000 tau (docs/model.md §6), so:
   included) at rest, and runs ``transient_time + average_time``; its first ``transient_time``
   is never averaged, and the MSER-5 rule may drop more;
 - the steady mean comes with a batch-means error, and a probe whose two halves disagree is
-  flagged as not steady;
+  not steady: a calibration ends converged only on a steady probe within the tolerance;
 - the search brackets the target by doubling or halving g, then narrows the bracket by
   regula falsi on (log g, log CM) with the Illinois modification, until CM is within
-  ``tolerance`` of the target or within two standard errors of it.
+  ``tolerance`` of the target or within two standard errors of it;
+- with a ``hold_time``, g must also give the target over the window a measurement averages:
+  every probe is a run to ``hold_time``, advanced only over the probe window during the search;
+  the chosen one is then continued to ``hold_time`` and g corrected by secant steps on the
+  held CMs (docs/studies.md, "Calibrating g").
 
 Probes are ordinary runs under ``runs_root``, so a repeated calibration reuses them.
 """
@@ -42,6 +46,12 @@ KEY_FIELDS = ("eta", "bed_height", "k", "bottom_velocity", "diameter", "width")
 MIN_SAMPLES = 64
 #: the search stops when the bracket is narrower than this in log g (0.1 % in g)
 MIN_LOG_BRACKET = 1e-3
+#: most held probes (probes continued to the hold time) of one calibration
+MAX_HELD_PROBES = 4
+#: d log CM / d log g assumed for the first correction of a held CM when the probes give none [-]
+DEFAULT_LOG_SLOPE = -1.0
+#: the largest correction of g in one secant step on held CMs, in log g (a factor of 2)
+MAX_LOG_STEP = math.log(2.0)
 
 
 #: the paper's CM for every b (its "CM ~ 60d is realized for all cases of a << b") [d]
@@ -113,8 +123,9 @@ class Probe:
     cm_error: float       # its standard error [d]
     steady: bool          # the two halves of the averaged window agree
     run_id: str
-    atom_steps: float
-    wall_time: float      # [s]
+    atom_steps: float     # of the run up to the end of the averaged window [-]
+    wall_time: float      # its share of the run's wall time [s]
+    held: bool = False    # averaged up to the calibration's hold time, not over the probe window only
 
 
 @dataclass(frozen=True)
@@ -128,47 +139,111 @@ class Calibration:
     cm_error: float
     converged: bool
     probes: list[Probe] = field(default_factory=list)
+    hold_time: float | None = None    # the run time g was held over [tau]; None: the probe window only
 
     @property
     def atom_steps(self) -> float:
-        return sum(p.atom_steps for p in self.probes)
+        """Atom-steps of the calibration's runs, each counted once however often it was continued [-]."""
+        return sum(max(p.atom_steps for p in self.probes if p.run_id == run_id) for run_id in self._run_ids())
 
     @property
     def wall_time(self) -> float:
-        return sum(p.wall_time for p in self.probes)
+        """Wall time of the calibration's runs [s]."""
+        return sum(max(p.wall_time for p in self.probes if p.run_id == run_id) for run_id in self._run_ids())
+
+    @property
+    def chosen(self) -> Probe:
+        """The probe whose g and CM the calibration reports."""
+        return next(p for p in reversed(self.probes) if p.gravity == self.gravity and p.cm == self.cm)
+
+    def _run_ids(self) -> set[str]:
+        return {p.run_id for p in self.probes}
 
 
-def probe_params(base: SimulationParams, gravity: float, transient_time: float, average_time: float) -> SimulationParams:
-    """The run of one probe: ``base`` at ``gravity``, long enough for its transient and average."""
-    return base.replace(gravity=gravity, run_time=transient_time + average_time, dump_interval=0.0,
-                        profile_interval=0.0)
+def probe_params(base: SimulationParams, gravity: float, transient_time: float, average_time: float,
+                 hold_time: float | None = None, keep_output: bool = False) -> SimulationParams:
+    """The run of one probe: ``base`` at ``gravity``, to ``transient_time + average_time`` or to
+    ``hold_time`` [tau] if that is longer; without ``keep_output``, with no dumps or profiles."""
+    run_time = max(transient_time + average_time, hold_time or 0.0)
+    if keep_output:
+        return base.replace(gravity=gravity, run_time=run_time)
+    return base.replace(gravity=gravity, run_time=run_time, dump_interval=0.0, profile_interval=0.0)
 
 
-def most_atom_steps(base: SimulationParams, transient_time: float, average_time: float, max_probes: int) -> float:
-    """Atom-steps of ``max_probes`` probes of ``base``: the most one calibration runs [-]."""
-    return max_probes * cost.atom_steps(probe_params(base, base.gravity, transient_time, average_time))
+def most_atom_steps(base: SimulationParams, transient_time: float, average_time: float, max_probes: int,
+                    hold_time: float | None = None, max_held: int = MAX_HELD_PROBES) -> float:
+    """Atom-steps of ``max_probes`` probes of ``base`` and, with a ``hold_time`` [tau] beyond the probe
+    window, ``max_held`` runs to it: the most one calibration runs [-]."""
+    probes = max_probes * cost.atom_steps(probe_params(base, base.gravity, transient_time, average_time))
+    if not holds(transient_time, average_time, hold_time):
+        return probes
+    return probes + max_held * cost.atom_steps(probe_params(base, base.gravity, transient_time, average_time, hold_time))
 
 
-def run_probe(params: SimulationParams, transient_time: float, runs_root: str | Path) -> Probe:
-    """Run (or reuse) a probe and measure its steady CM_y."""
-    result = runner.run(params, runs_root, progress=False)
-    series = result.run_dir.series()
+def holds(transient_time: float, average_time: float, hold_time: float | None) -> bool:
+    """Whether a calibration with these times [tau] continues its probes beyond the probe window."""
+    return hold_time is not None and hold_time > transient_time + average_time
+
+
+def run_probe(params: SimulationParams, transient_time: float, runs_root: str | Path,
+              window_end: float | None = None, held: bool = False) -> Probe:
+    """Run (or reuse) a probe up to ``window_end`` [tau] (None: its whole run) and measure its steady CM_y;
+    ``held``: the run is continued to the calibration's hold time."""
+    result = runner.run(params, runs_root, progress=False, until=window_end)
+    return probe_of(result.run_dir, params, transient_time, window_end, held)
+
+
+def probe_of(run_dir, params: SimulationParams, transient_time: float, window_end: float | None,
+             held: bool = False) -> Probe:
+    """The probe a run directory holds: its steady CM_y from ``transient_time`` to ``window_end`` [tau]
+    (None: the end of the run), which the run must have reached."""
+    series = run_dir.series()
+    if window_end is not None:
+        series = series[series["time"] <= window_end + 0.5 * params.sample_interval]
     skip = int((series["time"] < transient_time).sum())
     try:
         stats: SteadyMean = steady_mean(series["cm_y"].to_numpy(), min_truncation=skip)
     except ValueError as exc:
         raise CalibrationError(f"probe {params.run_id} at g = {params.gravity}: {exc}") from None
-    manifest = result.run_dir.manifest()
+    manifest = run_dir.manifest()
+    reached = int(run_dir.status()["step"])
+    steps = min(reached, params.n_steps if window_end is None else params.steps(window_end))
     return Probe(params.gravity, stats.mean, stats.error, stats.halves_agree, params.run_id,
-                 float(manifest["n_atoms"] * manifest["n_steps"]), float(manifest["wall_time_s"]))
+                 float(manifest["n_atoms"] * steps), float(manifest["wall_time_s"]) * steps / max(reached, 1), held)
 
 
 def find_gravity(measure: Callable[[float], Probe], target_cm: float, g_start: float,
-                 tolerance: float = 0.02, max_probes: int = 12) -> tuple[float, Probe, bool, list[Probe]]:
+                 tolerance: float = 0.02, max_probes: int = 12, hold: Callable[[float], Probe] | None = None,
+                 max_held: int = MAX_HELD_PROBES) -> tuple[float, Probe, bool, list[Probe]]:
     """Search g [d/tau^2] with CM(g) = ``target_cm`` [d]; ``measure(g)`` runs one probe.
 
-    Returns the best g, its probe, whether it converged, and all probes in order.
+    ``hold(g)``, if given, measures g over the whole window the calibration must hold for (the
+    probe at g continued): the probe search's g is then corrected by secant steps in (log g,
+    log CM) on held CMs, at most ``max_held`` of them, until one is on target.  The result is
+    converged only if the chosen probe is on target and steady.  Returns the chosen g, its
+    probe, whether it converged, and all probes in order (held ones last).
     """
+    probes = _probe_search(measure, target_cm, g_start, tolerance, max_probes)
+    best = _closest(probes, target_cm, tolerance)
+    if hold is not None:
+        held = _hold_search(hold, target_cm, best.gravity, tolerance, _log_slope(probes, best), max_held)
+        probes, best = probes + held, _closest(held, target_cm, tolerance)
+    return best.gravity, best, on_target(best, target_cm, tolerance) and best.steady, probes
+
+
+def on_target(probe: Probe, target_cm: float, tolerance: float) -> bool:
+    """The probe's CM is within ``tolerance`` (a fraction) of ``target_cm`` [d], or within two of its errors."""
+    return abs(probe.cm - target_cm) <= max(tolerance * target_cm, 2.0 * probe.cm_error)
+
+
+def _closest(probes: list[Probe], target_cm: float, tolerance: float) -> Probe:
+    """The steady on-target probe closest to the target, else the closest."""
+    return min(probes, key=lambda p: (not (p.steady and on_target(p, target_cm, tolerance)), abs(_misfit(p, target_cm))))
+
+
+def _probe_search(measure: Callable[[float], Probe], target_cm: float, g_start: float, tolerance: float,
+                  max_probes: int) -> list[Probe]:
+    """The probes of the bracketing and regula-falsi search, ending with the first on target."""
     probes: list[Probe] = []
 
     def probe(g: float) -> Probe:
@@ -178,26 +253,26 @@ def find_gravity(measure: Callable[[float], Probe], target_cm: float, g_start: f
         return probes[-1]
 
     def done(p: Probe) -> bool:
-        return abs(p.cm - target_cm) <= max(tolerance * target_cm, 2.0 * p.cm_error)
+        return on_target(p, target_cm, tolerance)
 
     try:
         first = probe(g_start)
         if done(first):
-            return first.gravity, first, True, probes
+            return probes
         # bracket: CM falls with g, so a CM above the target asks for more gravity
         factor = 2.0 if first.cm > target_cm else 0.5
         previous, current = first, probe(g_start * factor)
         while (current.cm > target_cm) == (previous.cm > target_cm) and not done(current):
             previous, current = current, probe(current.gravity * factor)
         if done(current):
-            return current.gravity, current, True, probes
+            return probes
         high, low = (previous, current) if previous.cm > target_cm else (current, previous)
         f_high, f_low, kept = _misfit(high, target_cm), _misfit(low, target_cm), None
         while abs(math.log(high.gravity / low.gravity)) > MIN_LOG_BRACKET:
             x_high, x_low = math.log(high.gravity), math.log(low.gravity)
             trial = probe(math.exp((x_high * f_low - x_low * f_high) / (f_low - f_high)))
             if done(trial):
-                return trial.gravity, trial, True, probes
+                return probes
             # Illinois: when the same end survives twice, halve its misfit so the next point moves it
             if trial.cm > target_cm:
                 high, f_high = trial, _misfit(trial, target_cm)
@@ -207,10 +282,9 @@ def find_gravity(measure: Callable[[float], Probe], target_cm: float, g_start: f
                 low, f_low = trial, _misfit(trial, target_cm)
                 f_high = f_high / 2.0 if kept == "high" else f_high
                 kept = "high"
-        raise _OutOfProbes
     except _OutOfProbes:
-        best = min(probes, key=lambda p: abs(p.cm - target_cm))
-        return best.gravity, best, False, probes
+        pass
+    return probes
 
 
 class _OutOfProbes(Exception):
@@ -221,13 +295,45 @@ def _misfit(p: Probe, target_cm: float) -> float:
     return math.log(p.cm / target_cm)
 
 
+def _log_slope(probes: list[Probe], best: Probe) -> float:
+    """d log CM / d log g between ``best`` and the probe nearest to it in log g, if CM falls there [-]."""
+    others = [p for p in probes if p.gravity != best.gravity and p.cm != best.cm]
+    if not others:
+        return DEFAULT_LOG_SLOPE
+    near = min(others, key=lambda p: abs(math.log(p.gravity / best.gravity)))
+    slope = math.log(near.cm / best.cm) / math.log(near.gravity / best.gravity)
+    return slope if slope < 0 else DEFAULT_LOG_SLOPE
+
+
+def _hold_search(hold: Callable[[float], Probe], target_cm: float, g: float, tolerance: float, slope: float,
+                 max_held: int) -> list[Probe]:
+    """Held probes from ``g`` on, each g a secant step (slope of the last two held CMs, else ``slope``)
+    of at most MAX_LOG_STEP, until one is on target or ``max_held`` are run."""
+    held = [hold(g)]
+    while not on_target(held[-1], target_cm, tolerance) and len(held) < max_held:
+        last = held[-1]
+        earlier = [p for p in held[:-1] if p.gravity != last.gravity and p.cm != last.cm]
+        if earlier:
+            measured = math.log(last.cm / earlier[-1].cm) / math.log(last.gravity / earlier[-1].gravity)
+            slope = measured if measured < 0 else slope
+        step = max(-MAX_LOG_STEP, min(MAX_LOG_STEP, -_misfit(last, target_cm) / slope))
+        held.append(hold(last.gravity * math.exp(step)))
+    return held
+
+
 def calibrate(base: SimulationParams, target_cm: float = 60.0, g_start: float | None = None,
               transient_time: float = 1000.0, average_time: float = 2000.0, tolerance: float = 0.02,
               max_probes: int = 12, runs_root: str | Path = "runs/calibration",
-              table: str | Path | None = None, progress: Callable[[Probe], None] | None = None) -> Calibration:
+              table: str | Path | None = None, progress: Callable[[Probe], None] | None = None,
+              hold_time: float | None = None, keep_output: bool = False,
+              max_held: int = MAX_HELD_PROBES) -> Calibration:
     """Find g for ``base`` (its eta, b, k, V, d and a narrow width) so that steady CM_y ~ ``target_cm``.
 
-    ``g_start`` defaults to ``base.gravity``.  The result is appended to ``table`` (CSV) if given.
+    ``g_start`` defaults to ``base.gravity``.  With ``hold_time`` [tau] beyond the probe window,
+    g must give the target CM from ``transient_time`` to ``hold_time`` too (module notes), with at
+    most ``max_held`` held probes; ``keep_output`` keeps ``base``'s dumps and profiles in the probes,
+    so that the chosen one is itself a measurement's run.  The result is appended to ``table``
+    (CSV) if given.
     """
     for name, value, ok, accepted in (
             ("target_cm", target_cm, lambda v: is_number(v) and v > 0, "a number > 0 [d]"),
@@ -236,10 +342,14 @@ def calibrate(base: SimulationParams, target_cm: float = 60.0, g_start: float | 
             ("average_time", average_time, lambda v: is_number(v) and v >= MIN_SAMPLES * base.sample_interval,
              f">= {MIN_SAMPLES} sample intervals = {MIN_SAMPLES * base.sample_interval:g} tau"),
             ("max_probes", max_probes, lambda v: isinstance(v, int) and v >= 2, "a whole number >= 2"),
-            ("g_start", g_start, lambda v: v is None or (is_number(v) and v > 0), "None or a number > 0 [d/tau^2]")):
+            ("g_start", g_start, lambda v: v is None or (is_number(v) and v > 0), "None or a number > 0 [d/tau^2]"),
+            ("hold_time", hold_time, lambda v: v is None or (is_number(v) and math.isfinite(v) and v > 0),
+             "None or a time > 0 [tau]"),
+            ("max_held", max_held, lambda v: isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 100,
+             "a whole number in [1, 100]")):
         check_setting(name, value, accepted, ok)
     try:
-        probe_params(base, g_start or base.gravity, transient_time, average_time)
+        probe_params(base, g_start or base.gravity, transient_time, average_time, hold_time, keep_output)
     except ParameterError as exc:
         raise ParameterError("transient_time + average_time", transient_time + average_time,
                              f"a probe length the parameters accept: {exc}") from None
@@ -249,16 +359,22 @@ def calibrate(base: SimulationParams, target_cm: float = 60.0, g_start: float | 
         raise CalibrationError(f"width = {base.width} d is not narrow: calibrate in a pipe with a << b "
                                f"(b = {base.bed_height} d; the paper uses a = 9 d)")
 
-    def measure(g: float) -> Probe:
-        found = run_probe(probe_params(base, g, transient_time, average_time), transient_time, runs_root)
+    held = holds(transient_time, average_time, hold_time)
+
+    def measure(g: float, whole: bool = False) -> Probe:
+        params = probe_params(base, g, transient_time, average_time, hold_time, keep_output)
+        window_end = None if whole or not held else transient_time + average_time
+        found = run_probe(params, transient_time, runs_root, window_end, held=whole)
         if progress:
             progress(found)
         return found
 
-    gravity, best, converged, probes = find_gravity(measure, target_cm, g_start or base.gravity,
-                                                    tolerance, max_probes)
+    gravity, best, converged, probes = find_gravity(
+        measure, target_cm, g_start or base.gravity, tolerance, max_probes,
+        hold=(lambda g: measure(g, whole=True)) if held else None, max_held=max_held)
     key = {name: getattr(base, name) for name in KEY_FIELDS}
-    result = Calibration(key, target_cm, gravity, best.cm, best.cm_error, converged, probes)
+    result = Calibration(key, target_cm, gravity, best.cm, best.cm_error, converged, probes,
+                         hold_time if held else None)
     if table is not None:
         append_to_table(result, table)
     return result
@@ -268,6 +384,7 @@ def append_to_table(result: Calibration, table: str | Path) -> None:
     """Add a calibration to the CSV table of calibrations (one row per key and target)."""
     row = {**result.key, "target_cm": result.target_cm, "gravity": result.gravity, "cm": result.cm,
            "cm_error": result.cm_error, "converged": result.converged, "n_probes": len(result.probes),
+           "hold_time": result.hold_time,
            "atom_steps": result.atom_steps, "wall_time_s": result.wall_time,
            "probes": json.dumps([asdict(p) for p in result.probes]), "date": time.strftime("%Y-%m-%d %H:%M")}
     path = Path(table)

@@ -119,7 +119,8 @@ def most_atom_steps(base: SimulationParams, eta_high: float, max_points: int, tr
     """
     at_eta = base.replace(eta=eta_high)
     run = cost.atom_steps(point_params(at_eta, base.gravity, transient_time + average_time, average_time))
-    return max_points * (calibrate.most_atom_steps(at_eta, *calibration_times, max_probes) + seeds * run)
+    calibration = calibrate.most_atom_steps(at_eta, *calibration_times, max_probes, transient_time + average_time)
+    return max_points * (calibration + seeds * run)
 
 
 def point_params(at_eta: SimulationParams, gravity: float, run_time: float, dump_interval: float) -> SimulationParams:
@@ -134,20 +135,22 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
                   min_flat_length: float = MIN_FLAT_LENGTH) -> TransitionPoint:
     """Calibrate g at ``eta`` for CM = ``target_cm``, run the pipe with dumps, measure its solid structure.
 
-    The calibration probes (with ``base.seed``, at most ``max_probes``) run ``calibration_times``
-    (transient, averaged) [tau] whatever the measured runs' ``transient_time`` + ``average_time``
-    [tau], so a longer measurement reuses them; the pipe is then run at the calibrated g with seeds
-    ``base.seed`` .. ``base.seed + seeds - 1`` and their snapshots pooled (module notes).  Probes go
-    to ``<runs_root>/calibration``, the measured runs to ``runs_root``; all are cached by run id.
-    A point is flat when its h >= ``min_flat_length`` d.
+    The calibration probes (with ``base.seed``, at most ``max_probes``) are the measured run of the
+    first seed at trial gs: each is advanced over ``calibration_times`` (transient, averaged) [tau]
+    during the search, and the chosen one continued to ``transient_time + average_time`` [tau] and g
+    corrected until the CM of that whole window is on target (calibrate's hold_time), so the first
+    seed's run is the held probe at the calibrated g.  The other seeds ``base.seed + 1`` ..
+    ``base.seed + seeds - 1`` run at that g, and the snapshots of all are pooled (module notes).
+    All runs go to ``runs_root``, cached by run id.  A point is flat when its h >= ``min_flat_length`` d.
     """
     from lmpgran.engines.lammps.restitution import cached_inelasticity
     from lmpgran.io.dumps import iter_frames
 
     runs_root = Path(runs_root)
     at_eta = base.replace(eta=eta)
-    found = calibrate.calibrate(at_eta, target_cm, g_start, *calibration_times, tolerance, max_probes,
-                                runs_root=runs_root / "calibration")
+    run_time = transient_time + average_time
+    found = calibrate.calibrate(at_eta.replace(dump_interval=dump_interval), target_cm, g_start, *calibration_times,
+                                tolerance, max_probes, runs_root=runs_root, hold_time=run_time, keep_output=True)
     runs = []
     for seed in range(base.seed, base.seed + seeds):
         params = point_params(at_eta.replace(seed=seed), found.gravity, transient_time + average_time, dump_interval)

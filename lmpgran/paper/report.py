@@ -213,14 +213,17 @@ def _calibration_section(directory: Path, preset) -> str:
     rows = []
     for r in frame.itertuples():
         if r.eta in preset.etas and r.bed_height in preset.bed_heights and r.width == preset.narrow_width:
+            hold_time = getattr(r, "hold_time", float("nan"))
             rows.append([f"{r.bed_height:g}", f"{r.eta:g}", f"{r.gravity:.5g}", f"{r.cm:.2f} ± {r.cm_error:.2f}",
-                         f"{r.target_cm:g}", "yes" if r.converged else "**no** (best probe used)", r.n_probes,
+                         f"{r.target_cm:g}", "probe window" if pd.isna(hold_time) else f"{hold_time:g}",
+                         "yes" if r.converged else "**no** (best probe used)", r.n_probes,
                          f"{r.atom_steps:.3g}", f"{r.wall_time_s:.0f}"])
     return (f"g per (b, eta), found by `lmpgran.campaign.calibrate` at a = {preset.narrow_width:g} d (keys: "
             f"{', '.join(KEY_FIELDS)}); the CM reached is the steady mean of the accepted probe with its batch-means "
-            "standard error, and the cost is that of all probes:\n\n"
-            + _table(["b [d]", "eta [1/τ]", "g [d/τ²]", "CM reached [d]", "target [d]", "converged", "probes",
-                      "atom-steps", "wall [s]"], rows))
+            "standard error, averaged from the transient to the time g was held to (the run time of the narrow "
+            "pipe, so that its averaged CM is the calibrated one), and the cost is that of all probes:\n\n"
+            + _table(["b [d]", "eta [1/τ]", "g [d/τ²]", "CM reached [d]", "target [d]", "held to [τ]", "converged",
+                      "probes", "atom-steps", "wall [s]"], rows))
 
 
 def _solid_transition_section(preset, measured, found: list[dict]) -> str:
@@ -252,7 +255,8 @@ def _solid_transition_section(preset, measured, found: list[dict]) -> str:
                   for r in measured.points.sort_values(["bed_height", "eta"]).itertuples()]
     return (_md(f"Before the sweeps, eta* is bracketed at a = {preset.narrow_width:g} d "
             "(`lmpgran.campaign.transition.locate_transition`): at every eta g is calibrated to "
-            f"{preset.cm_rule.text()} (probes of {t.calibration_times[0]:g} + {t.calibration_times[1]:g} τ, tolerance "
+            f"{preset.cm_rule.text()} (probes of {t.calibration_times[0]:g} + {t.calibration_times[1]:g} τ, the chosen "
+            f"one continued over the measured run and g corrected until that run's CM is on target, tolerance "
             f"{t.calibration_tolerance:.0%}), the pipe runs {t.transient_time:g} τ + {t.average_time:g} τ with a dump "
             f"every {t.dump_interval:g} τ, and its solid structure over the averaged window (from where its solid "
             f"fraction stops growing, MSER-5) decides: a flat region is h ≥ {t.min_flat_length:g} d. The bracket (start " + "; ".join(

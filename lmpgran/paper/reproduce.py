@@ -209,7 +209,8 @@ class Preset:
     def most_calibration_atom_steps(self) -> float:
         """Atom-steps of the calibrations of every (b, eta) if each ran its most probes [-]."""
         return sum(calibrate.most_atom_steps(self.calibration_base(b, eta), self.calibration_transient,
-                                             self.calibration_average, self.max_probes) for b, eta in self.sweep_keys())
+                                             self.calibration_average, self.max_probes, self.run_time)
+                   for b, eta in self.sweep_keys())
 
     def n_points(self) -> int:
         """Sweep points of the preset (calibration probes not included)."""
@@ -356,7 +357,7 @@ def _calibrate_one(preset: Preset, bed_height: float, eta: float, runs_root: str
 
     return calibrate.calibrate(base, preset.target_cm_for(bed_height), base.gravity, preset.calibration_transient,
                                preset.calibration_average, preset.calibration_tolerance, preset.max_probes,
-                               runs_root, table=None, progress=show)
+                               runs_root, table=None, progress=show, hold_time=preset.run_time)
 
 
 def run_calibrations(preset: Preset, root: str | Path, workers: int) -> dict[tuple[float, float], float]:
