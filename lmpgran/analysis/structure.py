@@ -15,18 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from lmpgran.errors import ParameterError
+from lmpgran.model.solid import BOND_SYMMETRIES, COHERENCE_THRESHOLD, CONTACT_TOLERANCE, MIN_ORDERED_CONTACTS
 from lmpgran.optional import require
 
-#: contacts are pairs closer than (1 + CONTACT_TOLERANCE) d
-CONTACT_TOLERANCE = 0.1
-#: a contact is ordered when Re(psi_k(i) psi_k(j)*) reaches this, for k = 6 or 4
-COHERENCE_THRESHOLD = 0.5
-#: a disk with at least this many ordered contacts is solid
-MIN_ORDERED_CONTACTS = 3
 #: freud's float32 neighbour search looks this much beyond the contact distance [d]
 CANDIDATE_MARGIN = 1e-3
-#: symmetries of the bond order parameters: hexagonal and square packings
-BOND_SYMMETRIES = (6, 4)
 
 
 def _finite_number(value) -> bool:

@@ -17,12 +17,12 @@ from hypothesis import strategies as st
 
 from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, StructureSeries, analyse_snapshots
 from lmpgran.analysis.structure import (
-    MIN_ORDERED_CONTACTS,
     SolidCriterion,
     close_packed_line_density,
     frame_structure,
     solid_density_profile,
 )
+from lmpgran.model.solid import MIN_ORDERED_CONTACTS
 from lmpgran.errors import ParameterError
 from lmpgran.io.dumps import Frame
 

@@ -15,14 +15,10 @@ from pathlib import Path
 import jinja2
 
 from lmpgran import __version__
-from lmpgran.analysis.structure import (
-    COHERENCE_THRESHOLD,
-    CONTACT_TOLERANCE,
-    MIN_ORDERED_CONTACTS,
-)
 from lmpgran.errors import ParameterError
 from lmpgran.model.bed import Bed, build_bed, write_data_file
 from lmpgran.model.params import DEFAULT_STEPS_PER_CONTACT, SimulationParams
+from lmpgran.model.solid import COHERENCE_THRESHOLD, CONTACT_TOLERANCE, MIN_ORDERED_CONTACTS
 
 DECK_NAME = "in.lammps"
 RESUME_DECK_NAME = "in.resume.lammps"
