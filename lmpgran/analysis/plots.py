@@ -38,13 +38,18 @@ def save(fig, path: str | Path, tight_layout: bool = True) -> list[Path]:
 
     The saved area is the drawing's bounding box, so a legend outside the axes is not cut off;
     ``tight_layout=False`` for a layout the tight-layout engine cannot fit (a colour bar shared by
-    several axes)."""
+    several axes).  The files carry no date and the SVG's ids a fixed salt, so the same data give
+    the same bytes."""
+    import matplotlib
+
     png = Path(path).with_suffix(".png")
     paths = [png, png.with_suffix(".svg")]
     if tight_layout:
         fig.tight_layout()
-    for target in paths:
-        fig.savefig(target, dpi=DPI, bbox_inches="tight")
+    with matplotlib.rc_context({"svg.hashsalt": "lmpgran"}):
+        for target in paths:
+            fig.savefig(target, dpi=DPI, bbox_inches="tight",
+                        metadata={"Date": None} if target.suffix == ".svg" else {"Software": "lmpgran"})
     return paths
 
 

@@ -163,3 +163,16 @@ def test_P_of_L_without_error_estimates_is_not_said_to_reach_zero():
     plots.draw_density_with_error(ax, [0.1, 0.2, 0.3], [5.0, 2.0, 0.0], [np.nan] * 3, log=True, label="P(L)")
     assert [line.get_marker() for line in ax.get_lines()] == ["."]        # no "x": nothing reaches 0
     np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), [5.0, 2.0])
+
+
+def test_the_same_figure_is_saved_as_the_same_bytes(tmp_path):
+    """No date in the files, a fixed salt for the SVG's ids: a report drawn twice from the same data
+    can be compared byte for byte."""
+    from lmpgran.analysis import plots
+
+    saved = []
+    for name in ("first", "second"):
+        fig, ax = plots.subplots(1, figsize=(3, 2))
+        ax.plot([0.0, 1.0], [1.0, 2.0], marker="o")
+        saved.append([p.read_bytes() for p in plots.save(fig, tmp_path / name)])
+    assert saved[0] == saved[1] and b"<dc:date>" not in saved[0][1]
