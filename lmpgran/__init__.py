@@ -9,7 +9,11 @@ The public names below are imported on first use (``import lmpgran`` alone loads
     summary = lmpgran.analyze_run(result.run_dir.path,              # needs the 'analysis' extra
                                   inelasticity=lmpgran.cached_inelasticity(params))
 
-The model and its LAMMPS mapping: docs/model.md.
+The model and its LAMMPS mapping: docs/model.md.  The sub-packages follow the flow of the work,
+each importing only from those before it (tests/test_layers.py): model (parameters, contact law,
+bed, what a solid disk is), io (file formats), engines (LAMMPS, the NumPy reference), lifecycle (a
+run and its directory), analysis (of a run), campaign (studies: planners, executors, Slurm),
+validation (LAMMPS against the reference), paper (the reproduction and its report), cli.
 """
 
 import importlib

@@ -71,6 +71,41 @@ def _refuse_overridden_flags(args: argparse.Namespace, command: str) -> None:
                                  f"no value: '{command}' sets it from {instead}")
 
 
+def _add_executor_options(parser) -> None:
+    """--workers, --slurm, --partition, --time: what runs a study's runs (:func:`_executor`)."""
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="runs at a time on this machine, one core each (default 2; inside a Slurm allocation "
+                             "every run is a job step, SLURM_NTASKS at a time)")
+    parser.add_argument("--slurm", action="store_true",
+                        help="run each round of runs as a Slurm job array (sbatch --wait) instead")
+    parser.add_argument("--partition", default=None, help="with --slurm: the partition (default: the cluster's)")
+    parser.add_argument("--time", dest="time_limit", default=None, metavar="HH:MM:SS",
+                        help="with --slurm: time limit of each array task (default: the partition's)")
+
+
+def _executor(args):
+    """The executor of --slurm (job arrays), of the Slurm allocation this runs in (job steps), or of
+    --workers local processes (lmpgran.campaign.executors)."""
+    from lmpgran.campaign import executors
+
+    if args.workers is not None:
+        _check_option("--workers", args.workers, "a whole number >= 1", lambda v: v >= 1)
+    if args.slurm:
+        if args.workers is not None:
+            raise ParameterError("--workers", args.workers, "no value with --slurm (the queue decides how many "
+                                 "array tasks run at once)")
+        return executors.SlurmWaves(_slurm_waves(args))
+    steps = executors.JobSteps.of_allocation()
+    if steps is None:
+        return executors.LocalWorkers(args.workers or 2)
+    if args.workers not in (None, steps.ntasks):
+        raise ParameterError("--workers", args.workers, f"no value inside a Slurm allocation, or its SLURM_NTASKS = "
+                             f"{steps.ntasks} (every run is a job step, as many at a time as the allocation has tasks)")
+    print(f"lmpgran: note: inside Slurm allocation {os.environ['SLURM_JOB_ID']}: every run is a job step (srun), "
+          f"{steps.ntasks} at a time", file=sys.stderr)
+    return steps
+
+
 def _add_cm_rule_options(parser: argparse.ArgumentParser) -> None:
     """--cm / --cm-ratio: the calibration rule (lmpgran.campaign.calibrate.CmRule); --target-cm is refused by name."""
     rule = parser.add_mutually_exclusive_group()
@@ -303,7 +338,6 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--rel-tolerance", type=float, default=0.1, metavar="FRACTION",
                     help="stop when eta_high / eta_low <= 1 + this (default 0.1)")
     tr.add_argument("--max-points", type=int, default=12, metavar="N", help="most etas measured (default 12)")
-    tr.add_argument("--workers", type=int, default=2, metavar="N", help="etas measured in parallel (default 2)")
     tr.add_argument("--transient-time", type=float, default=1000.0, metavar="tau",
                     help="start of every run never averaged [tau] (default 1000)")
     tr.add_argument("--average-time", type=float, default=2000.0, metavar="tau",
@@ -316,6 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="runs per eta, seeds --seed .. --seed + N - 1, their snapshots pooled (default 1)")
     tr.add_argument("--root", type=Path, default=Path("transition"), metavar="DIR",
                     help="runs under DIR/runs, results under DIR/<b, k, a, CM, averaged time> (default transition)")
+    _add_executor_options(tr)
     _add_param_options(tr)
 
     bd = commands.add_parser(
@@ -329,13 +364,8 @@ def build_parser() -> argparse.ArgumentParser:
     bd.add_argument("study_file", type=Path, help="TOML study file (lines = [[b, eta], ...], [base], [rule])")
     bd.add_argument("--root", type=Path, default=Path("studies"), metavar="DIR",
                     help="the study goes to DIR/<name>/ (default studies)")
-    bd.add_argument("--workers", type=int, default=2, metavar="N", help="runs at a time, one core each (default 2)")
     bd.add_argument("--plan", action="store_true", help="print the plan and its estimated cost, run nothing")
-    bd.add_argument("--slurm", action="store_true",
-                    help="run each wave as a Slurm job array (sbatch --wait) instead of local workers")
-    bd.add_argument("--partition", default=None, help="with --slurm: the partition (default: the cluster's)")
-    bd.add_argument("--time", dest="time_limit", default=None, metavar="HH:MM:SS",
-                    help="with --slurm: time limit of each array task (default: the partition's)")
+    _add_executor_options(bd)
 
     xc = commands.add_parser(
         "crosscheck", help="compare LAMMPS with the NumPy reference simulator",
@@ -390,11 +420,13 @@ running anything.""")
     action.add_argument("--export", type=Path, metavar="DIR", help="--full: calibrate, then write the job arrays to DIR")
     action.add_argument("--collect", type=Path, metavar="DIR", help="--full: collect DIR's outputs, analyse, report")
     action.add_argument("--slurm", action="store_true",
-                        help="--full: run the search's tasks as Slurm job arrays, one wave at a time")
+                        help="--full: run the runs of the eta*, calibration and search stages as Slurm job arrays, "
+                             "one wave at a time (this machine only plans and analyses)")
     rep.add_argument("--root", type=Path, default=Path("reproduce"), metavar="DIR",
                      help="directory of the preset directories (default reproduce)")
-    rep.add_argument("--workers", type=int, default=2, metavar="N",
-                     help="processes at a time (calibrations, sweep points), one core each (default 2)")
+    rep.add_argument("--workers", type=int, default=None, metavar="N",
+                     help="runs at a time on this machine, one core each (default 2; inside a Slurm allocation "
+                          "every run of the eta*, calibration and search stages is a job step, SLURM_NTASKS at a time)")
     rep.add_argument("--lmp", default="lmp", metavar="COMMAND", help="--export: LAMMPS executable on the cluster")
     rep.add_argument("--mpi", dest="srun_mpi", default="pmi2", metavar="TYPE",
                      help="--export: srun --mpi type (default pmi2, for MPICH; pmix for Open MPI)")
@@ -620,10 +652,7 @@ def _calibrate(args) -> int:
 
 
 def _slurm_waves(args):
-    """With --slurm: the run_wave of a search (its waves as job arrays, --partition and --time
-    checked first); else None."""
-    if not args.slurm:
-        return None
+    """The run_wave of --slurm (each wave a job array), --partition and --time checked first."""
     import functools
 
     from lmpgran.campaign import slurm
@@ -639,19 +668,19 @@ def _boundary(args) -> int:
     from lmpgran.campaign import boundary
 
     _check_directory_option("--root", args.root)
-    _check_option("--workers", args.workers, "a whole number >= 1", lambda v: v >= 1)
+    executor = _executor(args)
     study = boundary.Study.from_toml(args.study_file)
     if args.plan:
         record = boundary.plan(study, args.root)
         rate = boundary.measured_throughput(boundary.study_dir(study, args.root))
+        cores = executor.cores or 2
         print(json.dumps(record, indent=2))
-        print(f"~{record['estimated_atom_steps'] / rate / args.workers / 3600:.2f} h on {args.workers} cores at "
+        print(f"~{record['estimated_atom_steps'] / rate / cores / 3600:.2f} h on {cores} cores at "
               f"{rate:.3g} atom-steps/s each; on any number of cores (Slurm) >= ~"
               f"{record['critical_path_atom_steps'] / rate / 3600:.2f} h, the slowest line's critical path "
               "(per_round > 1 shortens it)")
         return 0
-    run_wave = _slurm_waves(args)
-    lines = boundary.run_study(study, args.root, args.workers, run_wave,
+    lines = boundary.run_study(study, args.root, executor,
                                say=lambda text: print(f"[{time.strftime('%H:%M:%S')}] {text}", flush=True))
     directory = boundary.study_dir(study, args.root)
     from lmpgran.paper.figures import boundary_phase_diagram     # matplotlib: the analysis extra, required above
@@ -671,6 +700,7 @@ def _transition(args) -> int:
     _refuse_overridden_flags(args, "transition")
     base = _params_from_args(args)
     _check_directory_option("--root", args.root)
+    executor = _executor(args)
     cm_rule = _cm_rule(args)
     cm_rule.check_for(base.bed_height)
     target = cm_rule.target(base.bed_height)
@@ -690,8 +720,8 @@ def _transition(args) -> int:
         raise ParameterError("--eta-high", args.eta_high, f"an eta the model accepts ({exc})") from None
     rate, measured = cost.measured_throughput(args.root / "runs")
     print(cost.plan_text(f"up to {args.max_points} etas, each calibrated and run {args.seeds} time(s) for "
-                         f"{args.transient_time + args.average_time:g} tau", planned, args.workers, rate, measured,
-                         bound=True), flush=True)
+                         f"{args.transient_time + args.average_time:g} tau", planned, executor.cores or 2, rate,
+                         measured, bound=True), flush=True)
 
     def show(p: transition.TransitionPoint) -> None:
         print(f"  eta = {p.eta:.4g}: g = {p.gravity:.4g} (CM {p.cm:.1f} d{'' if p.calibrated else ', NOT calibrated'}), "
@@ -704,7 +734,7 @@ def _transition(args) -> int:
               + (f"; h by seed {', '.join(f'{h:.2f}' for h in p.h_by_seed)} d" if len(p.h_by_seed) > 1 else ""))
 
     search = transition.locate_transition(
-        base, args.eta_low, args.eta_high, cm_rule, args.rel_tolerance, args.max_points, args.workers,
+        base, args.eta_low, args.eta_high, cm_rule, args.rel_tolerance, args.max_points, executor,
         args.root / "runs", show, transient_time=args.transient_time, average_time=args.average_time,
         dump_interval=args.dump_interval or TRANSITION_DUMP_INTERVAL, seeds=args.seeds,
         min_flat_length=MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length)
@@ -806,11 +836,11 @@ def _reproduce(args) -> int:
 
     if (args.export or args.collect or args.slurm) and args.preset != "full":
         raise LmpgranError("--export, --collect and --slurm go with --full (the smaller presets run here)")
-    run_wave = _slurm_waves(args)
+    executor = _executor(args)
     mode = "report" if args.report_only else "export" if args.export else "collect" if args.collect else "run"
-    reproduce.reproduce(reproduce.PRESETS[args.preset], args.root, args.workers, mode, args.export or args.collect,
+    reproduce.reproduce(reproduce.PRESETS[args.preset], args.root, executor, mode, args.export or args.collect,
                         args.lmp, args.srun_mpi, args.partition, args.time_limit,
-                        progress=False if args.no_progress else None, run_wave=run_wave)
+                        progress=False if args.no_progress else None)
     return 0
 
 

@@ -9,13 +9,11 @@ Units: lengths [d], eta [1/tau], g [d/tau^2], times [tau].
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
 import time
 import tomllib
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
@@ -23,11 +21,12 @@ from lmpgran.analysis.base import check_setting, is_number
 from lmpgran.campaign import calibrate
 from lmpgran.campaign.stopping import UNDECIDED, StoppingRule, Verdict, judge
 from lmpgran.campaign.sweep import NAME
+from lmpgran.campaign.executors import Executor, LocalWorkers
+from lmpgran.campaign.tasks import Pending, Task, advanced, planned
 from lmpgran.errors import LmpgranError, ParameterError
 from lmpgran.io.jsonfile import write_json
 from lmpgran.lifecycle import cost, runner
 from lmpgran.lifecycle.rundir import RunDirectory
-from lmpgran.lifecycle.workers import run_task, worker_pool
 from lmpgran.model.params import SimulationParams
 
 STUDY_FILE, PLAN_FILE, RESULT_FILE, POINTS_FILE = "study.toml", "plan.json", "boundary.json", "points.csv"
@@ -207,33 +206,6 @@ class Study:
 # ----- one line: a deterministic replay of the search over what is on disk -------------------
 
 @dataclass(frozen=True)
-class Task:
-    """A run to advance: its parameters, where it lives, and the time to stop at (None: its end)."""
-
-    params: SimulationParams
-    runs_root: str
-    until: float | None
-    kind: str                  # "calibration", "width" or "narrow"
-
-
-class _Pending(Exception):
-    """Raised inside a replay when a run it needs has not reached the step asked for."""
-
-    def __init__(self, task: Task):
-        self.task = task
-
-
-def _finished(params: SimulationParams, runs_root: Path, until: float | None, kind: str) -> tuple[RunDirectory, int]:
-    """The run directory of ``params`` and the step it has reached, if that is ``until``, else raise
-    _Pending with its task."""
-    run_dir = RunDirectory(runs_root / params.run_id)
-    reached = runner.reached_step(run_dir)
-    if reached is None or reached < runner.stop_step(params, until):
-        raise _Pending(Task(params, str(runs_root), until, kind))
-    return run_dir, reached
-
-
-@dataclass(frozen=True)
 class WidthResult:
     """One width of a line: its run and the verdict on it."""
 
@@ -287,47 +259,38 @@ def _judged(study: Study, params: SimulationParams, run_dir: RunDirectory, reach
     pending as ``task``, not judged."""
     series = run_dir.series()
     if runner.reached_step(run_dir) != reached:
-        raise _Pending(task)
+        raise Pending(task)
     verdict: Verdict = judge(series["time"].to_numpy(), series["L_net"].to_numpy(), study.rule)
     return WidthResult(params.width, params.run_id, verdict.state, reached * params.time_step, verdict.to_dict(),
                        float(run_dir.manifest()["n_atoms"]) * reached, params.seed)
 
 
 def judge_width(study: Study, params: SimulationParams, runs_root: Path) -> WidthResult:
-    """The verdict on a width's run at the step it has reached; raise _Pending while undecided below its cap.
+    """The verdict on a width's run at the step it has reached; raise Pending while undecided below its cap.
 
     A run is first advanced to the rule's transient_time + min_time, then by segment_time at a
     time; each judgement is of its whole series so far.
     """
     first = min(study.rule.transient_time + study.rule.min_time, study.cap_time)
-    run_dir, reached = _finished(params, runs_root, first, "width")
+    run_dir, reached = advanced(params, runs_root, first, "width")
     result = _judged(study, params, run_dir, reached, Task(params, str(runs_root), first, "width"))
     if result.verdict["decided"] or reached >= params.n_steps:
         return result
-    raise _Pending(Task(params, str(runs_root), result.run_time + study.segment_time, "width"))
+    raise Pending(Task(params, str(runs_root), result.run_time + study.segment_time, "width"))
 
 
 def narrow_result(study: Study, params: SimulationParams, runs_root: Path) -> WidthResult:
     """The narrow pipe's run once it has reached its cap, with the rule's verdict on its whole
-    series; raise _Pending before."""
-    run_dir, reached = _finished(params, runs_root / "narrow", None, "narrow")
+    series; raise Pending before."""
+    run_dir, reached = advanced(params, runs_root / "narrow", None, "narrow")
     return _judged(study, params, run_dir, reached, Task(params, str(runs_root / "narrow"), None, "narrow"))
 
 
 def line_gravity(study: Study, b: float, eta: float, g_start: float, runs_root: Path) -> calibrate.Calibration:
-    """The line's calibration, replayed over its cached probes; raise _Pending for the next probe."""
-    transient, average = study.calibration_times
-    base = study.calibration_base(b, eta, g_start)
-
-    def measure(g: float) -> calibrate.Probe:
-        params = calibrate.probe_params(base, g, transient, average)
-        _finished(params, runs_root / "calibration", None, "calibration")
-        return calibrate.run_probe(params, transient, runs_root / "calibration")
-
-    gravity, best, converged, probes = calibrate.find_gravity(measure, study.cm_rule.target(b), g_start,
-                                                              study.calibration_tolerance, study.max_probes)
-    key = {name: getattr(base, name) for name in calibrate.KEY_FIELDS}
-    return calibrate.Calibration(key, study.cm_rule.target(b), gravity, best.cm, best.cm_error, converged, probes)
+    """The line's calibration, replayed over its cached probes; raise Pending for the next probe."""
+    return calibrate.calibrate(study.calibration_base(b, eta, g_start), study.cm_rule.target(b), g_start,
+                               *study.calibration_times, study.calibration_tolerance, study.max_probes,
+                               runs_root / "calibration", advance=planned("calibration"))
 
 
 def bracket(known: dict[float, str]) -> tuple[float, float]:
@@ -377,16 +340,16 @@ def search_line(study: Study, b: float, eta: float, g_start: float, runs_root: P
     if gravity is None:
         try:
             found = line_gravity(study, b, eta, g_start, runs_root)
-        except _Pending as pending:
-            return LineResult(b, eta, None, False, (), (0.0, math.inf), False, "calibrating", (pending.task,))
+        except Pending as pending:
+            return LineResult(b, eta, None, False, (), (0.0, math.inf), False, "calibrating", pending.tasks)
         gravity = found.gravity
     pending: list[Task] = []
     narrow = None
     if study.narrow_runs:
         try:
             narrow = narrow_result(study, study.point_params(b, eta, gravity, study.narrow_width), runs_root)
-        except _Pending as waiting:
-            pending.append(waiting.task)
+        except Pending as waiting:
+            pending.extend(waiting.tasks)
     widths: dict[float, WidthResult] = {}
     measuring: list[Task] = []
     while not measuring:
@@ -396,8 +359,8 @@ def search_line(study: Study, b: float, eta: float, g_start: float, runs_root: P
         for a in todo:
             try:
                 widths[a] = judge_width(study, study.point_params(b, eta, gravity, a), runs_root)
-            except _Pending as waiting:
-                measuring.append(waiting.task)
+            except Pending as waiting:
+                measuring.extend(waiting.tasks)
         note = "measuring " + ", ".join(f"{t.params.width:g}" for t in measuring) + " d" if measuring else note
     a_star = bracket({a: w.state for a, w in widths.items()})
     replicates: list[WidthResult] = []
@@ -422,8 +385,8 @@ def replicate_ends(study: Study, b: float, eta: float, gravity: float, a_star: t
         for seed in range(first.seed + 1, first.seed + study.replicates):
             try:
                 results.append(judge_width(study, first.replace(seed=seed), runs_root))
-            except _Pending as pending:
-                waiting.append(pending.task)
+            except Pending as pending:
+                waiting.extend(pending.tasks)
     return results, waiting
 
 
@@ -588,15 +551,13 @@ def _record_calibrations(lines: list[LineResult], directory: Path) -> None:
             calibrate.append_to_table(line.calibration, table)
 
 
-def run_study(study: Study, root: str | Path = "studies", workers: int = 2,
-              run_wave: Callable[[list[Task], Path, int], object] | None = None,
+def run_study(study: Study, root: str | Path = "studies", executor: Executor = LocalWorkers(2),
               say: Callable[[str], None] = print) -> list[LineResult]:
     """Run the study until every line is done; returns the lines (also boundary.json).
 
-    Locally (``run_wave`` None) ``workers`` processes run the tasks, and after every task that
-    ends the search is replayed and what became pending is submitted, so no core waits for a
-    slow run of another line.  With ``run_wave(tasks, wave_dir, wave)`` (e.g.
-    :func:`lmpgran.campaign.slurm.run_wave`) the study goes in waves: all pending tasks at
+    ``executor`` (:mod:`lmpgran.campaign.executors`) runs the tasks; local workers and job steps
+    are given the next task as soon as one is free (the search replayed after every task that
+    ends, so no core waits for a slow run of another line), Slurm waves all pending tasks at
     once, then a replay.  The progress view is printed whenever a line changes; timing.json
     gets one record per invocation (wall time, atom-steps per stage, tasks, waves).
     """
@@ -604,15 +565,16 @@ def run_study(study: Study, root: str | Path = "studies", workers: int = 2,
     directory.mkdir(parents=True, exist_ok=True)
     (directory / STUDY_FILE).write_text(study_toml(study))
     record = plan(study, root)
-    throughput = measured_throughput(directory)
+    throughput, cores = measured_throughput(directory), executor.cores
     say(f"study {study.name}: {len(study.lines)} lines, ~{record['estimated_atom_steps']:.3g} atom-steps, "
-        f"~{record['estimated_atom_steps'] / throughput / workers / 3600:.2f} h on {workers} cores at "
-        f"{throughput:.3g} atom-steps/s each; on any number of cores >= ~"
+        + (f"~{record['estimated_atom_steps'] / throughput / cores / 3600:.2f} h on {cores} cores at "
+           f"{throughput:.3g} atom-steps/s each; " if cores else f"at {throughput:.3g} atom-steps/s per core ")
+        + "on any number of cores >= ~"
         f"{record['critical_path_atom_steps'] / throughput / 3600:.2f} h (the slowest line's critical path)")
     for key, line in record["lines"].items():
         say(f"  {key}: first g {line['g_start']:.4g}, first width {line['first_width']:g} d, "
             f"~{line['estimated_widths']} widths in ~{line['estimated_rounds']} rounds")
-    timing = _Timing(directory, "slurm" if run_wave else "local", workers)
+    timing = _Timing(directory, executor.mode, cores)
     shown = None
 
     def look(running: set[str]) -> list[Task]:
@@ -629,52 +591,25 @@ def run_study(study: Study, root: str | Path = "studies", workers: int = 2,
         look.lines = lines
         return [task for line in lines for task in line.pending if task.params.run_id not in running]
 
-    if run_wave is None:
-        _run_continuously(look, workers, timing)
-    else:
-        for wave in itertools.count(timing.waves_before):
-            tasks = look(set())
-            if not tasks:
-                break
-            run_wave(tasks, directory / "waves" / str(wave), wave)
-            timing.add(tasks, wave=wave)
+    def done(task: Task, error: str | None) -> None:
+        if error:
+            raise LmpgranError(f"run {task.params.run_id} ({task.kind}, a = {task.params.width:g} d, eta = "
+                               f"{task.params.eta:g}) failed: {error}; fix it and run the study again to resume")
+        timing.add([task])
+
+    executor.run(look, done, directory, say)
     timing.add([])
     return look.lines
-
-
-def _run_continuously(look: Callable[[set[str]], list[Task]], workers: int, timing: _Timing) -> None:
-    """Keep ``workers`` processes busy with the tasks ``look`` finds, replaying after each one ends."""
-    with worker_pool(workers) as pool:
-        running: dict[str, tuple[Task, Future]] = {}
-        while True:
-            for task in look(set(running)):
-                running[task.params.run_id] = (task, pool.submit(run_task, task.params.to_dict(), task.runs_root,
-                                                                 task.until))
-            if not running:
-                return
-            done, _ = wait([future for _, future in running.values()], return_when=FIRST_COMPLETED)
-            for run_id, (task, future) in list(running.items()):
-                if future in done:
-                    del running[run_id]
-                    try:
-                        error = future.result()
-                    except Exception as exc:          # the pool broke: its worker died
-                        error = f"{type(exc).__name__}: {exc}"
-                    if error:
-                        raise LmpgranError(f"run {run_id} ({task.kind}, a = {task.params.width:g} d, eta = "
-                                           f"{task.params.eta:g}) failed: {error}; fix it and run the study again "
-                                           "to resume")
-                    timing.add([task])
 
 
 class _Timing:
     """timing.json: per invocation its wall time, atom-steps by stage (calibration, narrow pipes, widths), tasks
     and waves."""
 
-    def __init__(self, directory: Path, mode: str, workers: int):
+    def __init__(self, directory: Path, mode: str, workers: int | None):
         self.directory, self.path = directory, directory / TIMING_FILE
         self.history = json.loads(self.path.read_text()) if self.path.exists() else {"invocations": []}
-        self.waves_before = sum(i.get("waves", 0) for i in self.history["invocations"])
+        self.waves_before = self._waves()
         self.started, self.before = time.perf_counter(), self._spent()
         self.record = {"started": time.strftime("%Y-%m-%d %H:%M:%S"), "mode": mode, "workers": workers,
                        "tasks": {"calibration": 0, "narrow": 0, "width": 0}, "waves": 0}
@@ -685,10 +620,15 @@ class _Timing:
         spent = {kind: spent_atom_steps(runs / kind) for kind in ("calibration", "narrow")}
         return {**spent, "width": spent_atom_steps(runs) - sum(spent.values())}
 
-    def add(self, tasks: list[Task], wave: int | None = None) -> None:
+    def _waves(self) -> int:
+        """Slurm waves in the study directory (SlurmWaves numbers them on from these)."""
+        waves = self.directory / "waves"
+        return sum(1 for p in waves.iterdir() if p.name.isdigit()) if waves.is_dir() else 0
+
+    def add(self, tasks: list[Task]) -> None:
         for task in tasks:
             self.record["tasks"][task.kind] += 1
-        self.record["waves"] += wave is not None
+        self.record["waves"] = self._waves() - self.waves_before
         spent = self._spent()
         self.record["wall_time_s"] = round(time.perf_counter() - self.started, 1)
         self.record["atom_steps"] = {kind: spent[kind] - self.before[kind] for kind in spent}

@@ -38,6 +38,7 @@ from lmpgran.analysis.base import check_setting, is_number
 from lmpgran.analysis.timeseries import SteadyMean, steady_mean
 from lmpgran.errors import CalibrationError, ParameterError
 from lmpgran.lifecycle import cost, runner
+from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
 
 #: the parameters a calibrated g depends on (its key in the calibration table)
@@ -185,15 +186,25 @@ def holds(transient_time: float, average_time: float, hold_time: float | None) -
     return hold_time is not None and hold_time > transient_time + average_time
 
 
+#: how a calibration gets a probe's run to a time: ``advance(params, runs_root, until)`` returns its
+#: RunDirectory once the run has reached ``until`` [tau] (None: its end); :func:`run_now` runs it
+#: here, :func:`lmpgran.campaign.tasks.advanced` raises Pending for a planner instead
+Advance = Callable[[SimulationParams, Path, "float | None"], RunDirectory]
+
+
+def run_now(params: SimulationParams, runs_root: str | Path, until: float | None) -> RunDirectory:
+    """Run (or reuse) the run of ``params`` under ``runs_root`` up to ``until`` [tau] in this process."""
+    return runner.run(params, runs_root, progress=False, until=until).run_dir
+
+
 def run_probe(params: SimulationParams, transient_time: float, runs_root: str | Path,
-              window_end: float | None = None, held: bool = False) -> Probe:
-    """Run (or reuse) a probe up to ``window_end`` [tau] (None: its whole run) and measure its steady CM_y;
+              window_end: float | None = None, held: bool = False, advance: Advance = run_now) -> Probe:
+    """Advance a probe up to ``window_end`` [tau] (None: its whole run) and measure its steady CM_y;
     ``held``: the run is continued to the calibration's hold time."""
-    result = runner.run(params, runs_root, progress=False, until=window_end)
-    return probe_of(result.run_dir, params, transient_time, window_end, held)
+    return probe_of(advance(params, Path(runs_root), window_end), params, transient_time, window_end, held)
 
 
-def probe_of(run_dir, params: SimulationParams, transient_time: float, window_end: float | None,
+def probe_of(run_dir: RunDirectory, params: SimulationParams, transient_time: float, window_end: float | None,
              held: bool = False) -> Probe:
     """The probe a run directory holds: its steady CM_y from ``transient_time`` to ``window_end`` [tau]
     (None: the end of the run), which the run must have reached."""
@@ -326,14 +337,15 @@ def calibrate(base: SimulationParams, target_cm: float = 60.0, g_start: float | 
               max_probes: int = 12, runs_root: str | Path = "runs/calibration",
               table: str | Path | None = None, progress: Callable[[Probe], None] | None = None,
               hold_time: float | None = None, keep_output: bool = False,
-              max_held: int = MAX_HELD_PROBES) -> Calibration:
+              max_held: int = MAX_HELD_PROBES, advance: Advance = run_now) -> Calibration:
     """Find g for ``base`` (its eta, b, k, V, d and a narrow width) so that steady CM_y ~ ``target_cm``.
 
     ``g_start`` defaults to ``base.gravity``.  With ``hold_time`` [tau] beyond the probe window,
     g must give the target CM from ``transient_time`` to ``hold_time`` too (module notes), with at
     most ``max_held`` held probes; ``keep_output`` keeps ``base``'s dumps and profiles in the probes,
-    so that the chosen one is itself a measurement's run.  The result is appended to ``table``
-    (CSV) if given.
+    so that the chosen one is itself a measurement's run.  ``advance`` gets each probe's run
+    (:data:`Advance`: run here, or raise Pending for a planner).  The result is appended to
+    ``table`` (CSV) if given.
     """
     for name, value, ok, accepted in (
             ("target_cm", target_cm, lambda v: is_number(v) and v > 0, "a number > 0 [d]"),
@@ -364,7 +376,7 @@ def calibrate(base: SimulationParams, target_cm: float = 60.0, g_start: float | 
     def measure(g: float, whole: bool = False) -> Probe:
         params = probe_params(base, g, transient_time, average_time, hold_time, keep_output)
         window_end = None if whole or not held else transient_time + average_time
-        found = run_probe(params, transient_time, runs_root, window_end, held=whole)
+        found = run_probe(params, transient_time, runs_root, window_end, held=whole, advance=advance)
         if progress:
             progress(found)
         return found

@@ -40,8 +40,6 @@ import numbers
 import os
 import re
 import tomllib
-from concurrent.futures import as_completed
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -50,13 +48,14 @@ import pandas as pd
 
 from lmpgran.analysis.summary import TABLE_COLUMNS, TABLE_UNITS, table_row
 from lmpgran.campaign.calibrate import CmRule, lookup_gravity
+from lmpgran.campaign.executors import LocalWorkers
+from lmpgran.campaign.tasks import Task
 from lmpgran.engines.lammps import plugin, restitution
 from lmpgran.errors import MAX_VALUE_TEXT, CalibrationError, LmpgranError, ParameterError, SweepError, one_line
 from lmpgran.io import tables
 from lmpgran.lifecycle import cost, runner
 from lmpgran.lifecycle.progress import ProgressView
 from lmpgran.lifecycle.rundir import RunDirectory
-from lmpgran.lifecycle.workers import run_task, worker_pool
 from lmpgran.model.params import SimulationParams, limit_from_environment, read_input_text
 
 SWEEP_FILE = "sweep.toml"
@@ -70,7 +69,6 @@ DEFAULT_MAX_POINTS = 10_000
 #: environment variable overriding DEFAULT_MAX_POINTS
 MAX_POINTS_VARIABLE = "LMPGRAN_MAX_SWEEP_POINTS"
 #: error recorded for a point whose worker process died (crash, out of memory, kill)
-WORKER_DIED = "the worker process running this point died (crash or kill); rerun the sweep to resume it"
 
 
 #: the gravity value that asks for the calibrated g of each point's (eta, b, k, V, d)
@@ -350,41 +348,24 @@ def run_sweep(sweep: Sweep, sweeps_root: str | Path = "sweeps", runs_root: str |
     errors: dict[int, str] = {}
     if pending and engine != "reference":
         plugin.ensure_wheel_plugin()          # once here, not in every worker at the same time
+    tasks = {sweep.points[i].run_id: (i, Task(sweep.points[i], str(runs_root), None, "point", engine)) for i in pending}
     with ProgressView(len(run_dirs), len(run_dirs) - len(pending), "point", f"sweep {sweep.name}", progress) as bar:
-        while pending:
-            unstarted = _run_pool(sweep, pending, runs_root, engine, min(workers, len(pending)), errors, bar)
-            if unstarted == pending:          # the pool broke before any point started: give up on them
-                errors.update({i: WORKER_DIED for i in unstarted})
-                break
-            pending = unstarted
+        def look(running: set[str]) -> list[Task]:
+            return [task for run_id, (i, task) in tasks.items() if run_id not in running and i not in ended]
+
+        def done(task: Task, error: str | None) -> None:
+            index = tasks[task.params.run_id][0]
+            ended.add(index)
+            if error:
+                errors[index] = error
+            bar.update()
+
+        ended: set[int] = set()          # points that ended, complete or failed: not given out again
+        LocalWorkers(min(workers, max(len(pending), 1))).run(look, done, directory)
     states = [_local_state(run_dir, errors.get(i)) for i, run_dir in enumerate(run_dirs)]
     frame = summary_table(sweep, run_dirs, states)
     write_summary(frame, directory)
     return frame
-
-
-def _run_pool(sweep: Sweep, indices: list[int], runs_root: Path, engine: str, workers: int,
-              errors: dict[int, str], bar: ProgressView) -> list[int]:
-    """Run points in one process pool; return those that never started because the pool broke."""
-    status_files = {i: RunDirectory.for_params(sweep.points[i], runs_root, reference=engine == "reference")
-                    / "status.json" for i in indices}
-    before = {i: _mtime(path) for i, path in status_files.items()}      # runner.run rewrites it on starting
-    unstarted = []
-    with worker_pool(workers) as pool:
-        futures = {pool.submit(run_task, sweep.points[i].to_dict(), str(runs_root), None, engine): i for i in indices}
-        for future in as_completed(futures):
-            index = futures[future]
-            try:
-                error = future.result()
-            except BrokenProcessPool:
-                if _mtime(status_files[index]) == before[index]:
-                    unstarted.append(index)
-                    continue
-                error = WORKER_DIED
-            if error:
-                errors[index] = error
-            bar.update()
-    return sorted(unstarted)
 
 
 def _local_state(run_dir: RunDirectory, worker_error: str | None) -> tuple[str, str | None]:
@@ -392,10 +373,6 @@ def _local_state(run_dir: RunDirectory, worker_error: str | None) -> tuple[str, 
     if worker_error is None:
         return status["state"], status.get("error")
     return "failed", worker_error
-
-
-def _mtime(path: Path) -> int | None:
-    return path.stat().st_mtime_ns if path.exists() else None
 
 
 def sweep_file_text(name: str, base: dict[str, Any], grid: dict[str, Sequence],

@@ -19,11 +19,12 @@ import pandas as pd
 
 from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, check_min_flat_length
 from lmpgran.campaign import calibrate
-from lmpgran.errors import CalibrationError, ParameterError
+from lmpgran.errors import CalibrationError, LmpgranError, ParameterError
 from lmpgran.io.jsonfile import write_json
-from lmpgran.lifecycle import cost, runner
+from lmpgran.campaign.executors import Executor, LocalWorkers
+from lmpgran.campaign.tasks import Pending, Task, planned
+from lmpgran.lifecycle import cost
 from lmpgran.lifecycle.rundir import RunDirectory
-from lmpgran.lifecycle.workers import worker_pool
 from lmpgran.model.params import SimulationParams
 
 #: transient and averaged time of every calibration probe [tau] (calibrate's defaults)
@@ -131,8 +132,8 @@ def point_params(at_eta: SimulationParams, gravity: float, run_time: float, dump
 def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start: float, runs_root: str | Path,
                   transient_time: float = 1000.0, average_time: float = 2000.0, dump_interval: float = 10.0,
                   tolerance: float = 0.05, calibration_times: tuple[float, float] = CALIBRATION_TIMES,
-                  max_probes: int = MAX_PROBES, seeds: int = 1,
-                  min_flat_length: float = MIN_FLAT_LENGTH) -> TransitionPoint:
+                  max_probes: int = MAX_PROBES, seeds: int = 1, min_flat_length: float = MIN_FLAT_LENGTH,
+                  advance: calibrate.Advance = calibrate.run_now) -> TransitionPoint:
     """Calibrate g at ``eta`` for CM = ``target_cm``, run the pipe with dumps, measure its solid structure.
 
     The calibration probes (with ``base.seed``, at most ``max_probes``) are the measured run of the
@@ -142,6 +143,8 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
     seed's run is the held probe at the calibrated g.  The other seeds ``base.seed + 1`` ..
     ``base.seed + seeds - 1`` run at that g, and the snapshots of all are pooled (module notes).
     All runs go to ``runs_root``, cached by run id.  A point is flat when its h >= ``min_flat_length`` d.
+    ``advance`` gets each run (calibrate.Advance: run here, or raise Pending for a planner; the
+    other seeds' runs are then pending together).
     """
     from lmpgran.engines.lammps.restitution import cached_inelasticity
     from lmpgran.io.dumps import iter_frames
@@ -150,14 +153,20 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
     at_eta = base.replace(eta=eta)
     run_time = transient_time + average_time
     found = calibrate.calibrate(at_eta.replace(dump_interval=dump_interval), target_cm, g_start, *calibration_times,
-                                tolerance, max_probes, runs_root=runs_root, hold_time=run_time, keep_output=True)
-    runs = []
+                                tolerance, max_probes, runs_root=runs_root, hold_time=run_time, keep_output=True,
+                                advance=advance)
+    run_dirs, waiting = [], []
     for seed in range(base.seed, base.seed + seeds):
         params = point_params(at_eta.replace(seed=seed), found.gravity, transient_time + average_time, dump_interval)
-        run_dir = runner.run(params, runs_root, progress=False).run_dir
-        first_step = params.steps(transient_time)
-        runs.append((params.run_id, [frame for frame in iter_frames(run_dir / "dump.lammpstrj")
-                                     if frame.step >= first_step]))
+        try:
+            run_dirs.append(advance(params, runs_root, None))
+        except Pending as pending:
+            waiting.extend(pending.tasks)
+    if waiting:
+        raise Pending(*waiting)
+    first_step = params.steps(transient_time)
+    runs = [(run_dir.path.name, [frame for frame in iter_frames(run_dir / "dump.lammpstrj") if frame.step >= first_step])
+            for run_dir in run_dirs]
     structure, starts, stationary, h_by_seed = pooled_structure([frames for _, frames in runs], params.width,
                                                                 params.diameter, min_flat_length)
     window_start = max(starts) * params.time_step
@@ -249,11 +258,6 @@ def pooled_structure(runs: list[list], width: float, diameter: float = 1.0, min_
     return pooled, starts, stationary, tuple(h_by_run)
 
 
-def _measure(args) -> TransitionPoint:           # a worker process: one point
-    values, eta, target_cm, g_start, runs_root, settings = args
-    return measure_point(SimulationParams.from_mapping(values), eta, target_cm, g_start, runs_root, **settings)
-
-
 def first_gravity(points: list[TransitionPoint], eta: float, default: float) -> float:
     """g to start a calibration at ``eta`` from: log-log inter- (or extra-)polation of the measured points."""
     known = sorted((p.eta, p.gravity) for p in points)
@@ -309,9 +313,9 @@ def k_section(measure: Callable[[list[float], list[TransitionPoint]], list[Trans
 
 
 def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, cm_rule: calibrate.CmRule | None = None,
-                      rel_tolerance: float = 0.1, max_points: int = 12, workers: int = 2,
+                      rel_tolerance: float = 0.1, max_points: int = 12, executor: Executor = LocalWorkers(2),
                       runs_root: str | Path = "runs/transition", progress: Callable[[TransitionPoint], None] | None = None,
-                      per_round: int | None = None, **settings) -> TransitionSearch:
+                      per_round: int | None = None, say: Callable[[str], None] = print, **settings) -> TransitionSearch:
     """Bracket eta* of the narrow pipe ``base`` (its b, k, a, V, d) by k-section in log eta.
 
     Parameters
@@ -322,9 +326,10 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, c
         b/2, the CM of the bed at rest.
     rel_tolerance : stop when eta_high / eta_low <= 1 + rel_tolerance.
     max_points : most points measured in all.
-    workers : points measured in parallel (one core each).
-    per_round : etas per round of the k-section (default ``workers``); fixing it makes the etas
-        measured, and so the cached runs, independent of ``workers``.
+    executor : what runs the runs (:mod:`lmpgran.campaign.executors`); the points of a round are
+        measured side by side, each run given out as soon as a core is free.
+    per_round : etas per round of the k-section (default the executor's cores, 2 for Slurm
+        waves); fixing it makes the etas measured, and so the cached runs, independent of them.
     settings : ``transient_time``, ``average_time``, ``dump_interval``, ``tolerance``,
         ``calibration_times``, ``max_probes``, ``seeds``, ``min_flat_length`` of :func:`measure_point`.
     """
@@ -336,24 +341,51 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, c
             ("eta_low", eta_low, 0 < eta_low < eta_high, f"0 < eta_low < eta_high = {eta_high} [1/tau]"),
             ("rel_tolerance", rel_tolerance, 0 < rel_tolerance < 10, "a number in (0, 10)"),
             ("max_points", max_points, isinstance(max_points, int) and max_points >= 2, "a whole number >= 2"),
-            ("workers", workers, isinstance(workers, int) and workers >= 1, "a whole number >= 1"),
             ("per_round", per_round, per_round is None or (isinstance(per_round, int) and per_round >= 1),
              "None or a whole number >= 1")):
         if not ok:
             raise ParameterError(name, value, accepted)
     check_measurement(base, **settings)
-    with worker_pool(workers) as pool:
-        def measure(etas: list[float], known: list[TransitionPoint]) -> list[TransitionPoint]:
-            jobs = [(base.to_dict(), e, target_cm, first_gravity(known, e, base.gravity), str(runs_root), settings)
-                    for e in etas]
-            found = []
-            for point in pool.map(_measure, jobs):
-                found.append(point)
-                if progress:
-                    progress(point)
-            return found
+    shown: set[float] = set()
 
-        points = k_section(measure, eta_low, eta_high, rel_tolerance, max_points, per_round or workers)
+    def measure(etas: list[float], known: list[TransitionPoint]) -> list[TransitionPoint]:
+        """The round's points, each replayed over its runs (remembered once measured); Pending with
+        the runs all of them still need."""
+        found, waiting = [], []
+        for eta in etas:
+            if eta not in measured:
+                try:
+                    measured[eta] = measure_point(base, eta, target_cm, first_gravity(known, eta, base.gravity),
+                                                  runs_root, **settings, advance=planned("point"))
+                except Pending as pending:
+                    waiting.extend(pending.tasks)
+                    continue
+            found.append(measured[eta])
+        if waiting:
+            raise Pending(*waiting)
+        for point in found:
+            if progress and point.eta not in shown:
+                progress(point)
+                shown.add(point.eta)
+        return found
+
+    def look(running: set[str]) -> list[Task]:
+        try:
+            result.append(k_section(measure, eta_low, eta_high, rel_tolerance, max_points,
+                                    per_round or executor.cores or 2))
+        except Pending as pending:
+            return [task for task in pending.tasks if task.params.run_id not in running]
+        return []
+
+    def done(task: Task, error: str | None) -> None:
+        if error:
+            raise LmpgranError(f"run {task.params.run_id} (eta = {task.params.eta:g}, g = {task.params.gravity:.4g}) "
+                               f"failed: {error}; fix it and run the same command again to resume")
+
+    measured: dict[float, TransitionPoint] = {}
+    result: list[list[TransitionPoint]] = []
+    executor.run(look, done, Path(runs_root), say)
+    points = result[-1]
     (low, high), monotonic = bracket_of(points)
     by_eta = {p.eta: p for p in points}
     eb = (by_eta[low].eb if low in by_eta else 0.0, by_eta[high].eb if high in by_eta else math.inf)

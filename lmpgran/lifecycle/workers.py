@@ -10,6 +10,7 @@ an orphan.
 from __future__ import annotations
 
 import multiprocessing
+import os
 from concurrent.futures import ProcessPoolExecutor
 
 from lmpgran import notes
@@ -38,18 +39,21 @@ def run_task(values: dict, runs_root: str, until: float | None = None, engine: s
 
 
 def _start_worker() -> None:
-    """A worker's first act: die with the parent, and show notes as the parent does."""
+    """A worker's first act: die with the parent, show notes as the parent does, and leave the
+    parent's process group (a terminal's Ctrl-C then reaches the parent alone, which decides what
+    it stops: :func:`lmpgran.campaign.tasks.run_tasks`)."""
     die_with_parent()
     notes.install_if_asked()
+    os.setpgrp()
 
 
-def worker_pool(workers: int, max_tasks_per_child: int | None = 1) -> ProcessPoolExecutor:
-    """A pool of ``workers`` spawned processes that die with this one.
+def worker_pool(workers: int) -> ProcessPoolExecutor:
+    """A pool of ``workers`` spawned processes that die with this one, a fresh process per task
+    (LAMMPS instances and MPI start clean).
 
-    ``max_tasks_per_child`` = 1 (default) gives every task a fresh process (LAMMPS instances
-    and MPI start clean); None keeps processes for many tasks.  The workers get
-    :func:`one_core_environment` and show notes as this process does (:mod:`lmpgran.notes`).
+    The workers get :func:`one_core_environment` and show notes as this process does
+    (:mod:`lmpgran.notes`).
     """
     one_core_environment()
     return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                               max_tasks_per_child=max_tasks_per_child, initializer=_start_worker)
+                               max_tasks_per_child=1, initializer=_start_worker)

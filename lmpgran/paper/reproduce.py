@@ -42,13 +42,14 @@ import pandas as pd
 from lmpgran.analysis import run_analysis
 from lmpgran.analysis.summary import TABLE_UNITS, table_row
 from lmpgran.campaign import boundary, calibrate, slurm, sweep
+from lmpgran.campaign.executors import Executor, LocalWorkers
+from lmpgran.campaign.tasks import Pending, Task, planned
 from lmpgran.engines.lammps import restitution
 from lmpgran.errors import LmpgranError
 from lmpgran.io import tables
 from lmpgran.io.jsonfile import write_json
 from lmpgran.lifecycle import cost
 from lmpgran.lifecycle.rundir import RunDirectory
-from lmpgran.lifecycle.workers import worker_pool
 from lmpgran.model.params import SimulationParams
 from lmpgran.paper import report, solid_transition
 from lmpgran.paper.constants import PAPER_WIDTHS
@@ -347,35 +348,52 @@ def _say(message: str) -> None:
 
 # ----- calibrations ------------------------------------------------------------------------
 
-def _calibrate_one(preset: Preset, bed_height: float, eta: float, runs_root: str) -> calibrate.Calibration:
-    """Worker: calibrate g for one (b, eta), printing every probe."""
+def calibration_of(preset: Preset, bed_height: float, eta: float, runs_root: str | Path,
+                   advance: calibrate.Advance = calibrate.run_now) -> calibrate.Calibration:
+    """The calibration of g for one (b, eta) of the preset, held to its run time (``advance``: run
+    here, or raise Pending for a planner)."""
     base = preset.calibration_base(bed_height, eta)
-
-    def show(probe: calibrate.Probe) -> None:
-        _say(f"  calibration b = {bed_height:g} d, eta = {eta:g}: g = {probe.gravity:.5g} -> CM_y = "
-             f"{probe.cm:.2f} +- {probe.cm_error:.2f} d{'' if probe.steady else ' (not steady)'}")
-
     return calibrate.calibrate(base, preset.target_cm_for(bed_height), base.gravity, preset.calibration_transient,
                                preset.calibration_average, preset.calibration_tolerance, preset.max_probes,
-                               runs_root, table=None, progress=show, hold_time=preset.run_time)
+                               runs_root, table=None, hold_time=preset.run_time, advance=advance)
 
 
-def run_calibrations(preset: Preset, root: str | Path, workers: int) -> dict[tuple[float, float], float]:
-    """Calibrate g for every (b, eta) of the preset, ``workers`` at a time; returns g [d/tau^2] per (b, eta).
+def run_calibrations(preset: Preset, root: str | Path, executor: Executor) -> dict[tuple[float, float], float]:
+    """Calibrate g for every (b, eta) of the preset, its runs given to ``executor``; returns g [d/tau^2] per (b, eta).
 
     Probes are cached runs, so a repeated call only reads them.  Results go to calibrations.csv.
     """
     directory = preset_dir(preset, root)
-    keys = preset.sweep_keys()
-    with worker_pool(min(workers, len(keys)), max_tasks_per_child=None) as pool:
-        futures = {key: pool.submit(_calibrate_one, preset, *key, str(directory / "calibration")) for key in keys}
-        results = {key: future.result() for key, future in futures.items()}
-    for (b, eta), result in results.items():
+    runs_root = directory / "calibration"
+    results: dict[tuple[float, float], calibrate.Calibration] = {}
+
+    def look(running: set[str]) -> list[Task]:
+        waiting = []
+        for key in preset.sweep_keys():
+            if key not in results:
+                try:
+                    results[key] = calibration_of(preset, *key, runs_root, planned("calibration"))
+                except Pending as pending:
+                    waiting.extend(task for task in pending.tasks if task.params.run_id not in running)
+        return waiting
+
+    def done(task: Task, error: str | None) -> None:
+        p = task.params
+        if error:
+            raise LmpgranError(f"calibration probe {p.run_id} (b = {p.bed_height:g} d, eta = {p.eta:g}) failed: {error}")
+        probe = calibrate.probe_of(task.run_dir, p, preset.calibration_transient, task.until, task.until is None)
+        _say(f"  calibration b = {p.bed_height:g} d, eta = {p.eta:g}: g = {p.gravity:.5g} -> CM_y"
+             f"{f' to {preset.run_time:g} tau' if probe.held else ''} = {probe.cm:.2f} +- {probe.cm_error:.2f} d"
+             f"{'' if probe.steady else ' (not steady)'}")
+
+    executor.run(look, done, runs_root, _say)
+    for b, eta in preset.sweep_keys():
+        result = results[b, eta]
         calibrate.append_to_table(result, directory / TABLE_FILE)
         _say(f"g(b = {b:g} d, eta = {eta:g}) = {result.gravity:.5g} d/tau^2: CM_y = {result.cm:.2f} +- "
              f"{result.cm_error:.2f} d ({'converged' if result.converged else 'NOT converged: best probe used'}, "
              f"{len(result.probes)} probes)")
-    return {key: result.gravity for key, result in results.items()}
+    return {key: results[key].gravity for key in preset.sweep_keys()}
 
 
 def stored_gravities(preset: Preset, root: str | Path) -> dict[tuple[float, float], float]:
@@ -415,13 +433,12 @@ def run_sweeps(preset: Preset, root: str | Path, gravities: dict, workers: int, 
 
 # ----- the search of a* --------------------------------------------------------------------
 
-def run_search(preset: Preset, root: str | Path, gravities: dict, workers: int,
-               run_wave=None) -> list[boundary.LineResult]:
-    """Search a* of every (b, eta) at its g [d/tau^2] (:func:`lmpgran.campaign.boundary.run_study`):
-    locally on ``workers`` cores, or in Slurm waves with ``run_wave``."""
+def run_search(preset: Preset, root: str | Path, gravities: dict, executor: Executor) -> list[boundary.LineResult]:
+    """Search a* of every (b, eta) at its g [d/tau^2] (:func:`lmpgran.campaign.boundary.run_study`),
+    its runs given to ``executor``."""
     directory = preset_dir(preset, root)
     _write_json(directory / LAYOUT_FILE, {"mode": "search"})
-    return boundary.run_study(preset.search_study(gravities), directory, workers, run_wave, say=_say)
+    return boundary.run_study(preset.search_study(gravities), directory, executor, say=_say)
 
 
 def _layout(preset: Preset, root: str | Path) -> dict:
@@ -549,23 +566,23 @@ def collect_results(preset: Preset, root: str | Path, analyse: bool = True) -> p
 
 # ----- the whole pipeline ------------------------------------------------------------------
 
-def run_transition_stage(preset: Preset, root: str | Path, workers: int) -> None:
+def run_transition_stage(preset: Preset, root: str | Path, executor: Executor) -> None:
     """Locate eta* at every b of the preset's transition settings (cached runs: a repeat only reads them)."""
     def show(point) -> None:
         _say(f"  transition: eta = {point.eta:.4g}: g = {point.gravity:.4g}, e'b' = {point.eb:.3f}, solid fraction "
              f"{point.solid_fraction:.3f} +- {point.solid_fraction_error:.3f}, h = {point.h:.2f} d: "
              f"{'flat region' if point.flat else 'no flat region'}")
 
-    for b, search in solid_transition.run_searches(preset, preset_dir(preset, root), workers, show).items():
+    for b, search in solid_transition.run_searches(preset, preset_dir(preset, root), executor, show, _say).items():
         (low, high), (eb_low, eb_high) = search.eta_bracket, search.eb_bracket
         _say(f"eta*(b = {b:g} d) in ({low:.4g}, {high:.4g}], (e'b')* in ({eb_low:.4g}, {eb_high:.4g}]"
              + ("" if search.monotonic else " (NOT monotonic)") + ("" if search.converged else " (not converged)"))
 
 
-def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, mode: str = "run",
+def reproduce(preset: Preset, root: str | Path = "reproduce", executor: Executor = LocalWorkers(2), mode: str = "run",
               cluster_dir: str | Path | None = None, lmp_command: str = "lmp", srun_mpi: str | None = "pmi2",
               partition: str | None = None, time_limit: str | None = "04:00:00",
-              progress: bool | None = None, run_wave=None) -> Path:
+              progress: bool | None = None) -> Path:
     """Run one preset's stages and write its report; returns the report's path (or the export directory).
 
     Parameters
@@ -576,19 +593,19 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
         figures and report from stored results only (nothing is run or analysed).  "export":
         locate eta* and calibrate here, then write the Slurm job arrays to ``cluster_dir``.
         "collect": read ``cluster_dir``'s outputs back, analyse, draw, report.
-    workers : int
-        Processes at a time (transition points, calibrations, sweep points), one core each.
+    executor : Executor
+        What runs the runs of the transition, calibration and search stages
+        (:mod:`lmpgran.campaign.executors`: local workers, job steps inside a Slurm allocation,
+        Slurm waves); a grid's sweeps run on its cores here (2 for Slurm waves).
     lmp_command, srun_mpi, partition, time_limit
         For "export": as for ``lmpgran sweep export``.
     progress : bool, optional
         Progress bars of the sweeps (default: only on a terminal).
-    run_wave : callable, optional
-        For "run" with a search: run its tasks in waves through this
-        (:func:`lmpgran.campaign.slurm.run_wave`) instead of on ``workers`` local cores.
     """
     directory = preset_dir(preset, root)
     directory.mkdir(parents=True, exist_ok=True)
-    timer = StageTimer(directory, mode, workers)
+    workers = executor.cores or 2
+    timer = StageTimer(directory, mode, executor.cores)
     if mode in ("run", "export"):
         _say(f"preset {preset.name}: locating eta* at b = " + ", ".join(f"{b:g}" for b in preset.transition.bed_heights)
              + f" d, a = {preset.narrow_width:g} d")
@@ -596,7 +613,7 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
         _say(cost.plan_text(f"eta* searches, up to {preset.transition.max_points} etas per b, probes included",
                             solid_transition.most_atom_steps(preset), workers, rate, measured, bound=True))
         with timer.stage("transition"):
-            run_transition_stage(preset, root, workers)
+            run_transition_stage(preset, root, executor)
     preset = preset.with_sweep_etas(solid_transition.stored_searches(preset, directory))
     _write_json(directory / "preset.json", asdict(preset))
     if mode in ("run", "export"):
@@ -612,7 +629,7 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
             _say(cost.plan_text(f"sweeps, {preset.n_points()} points", preset.planned_atom_steps(), workers, rate,
                                 measured))
         with timer.stage("calibrations"):
-            gravities = run_calibrations(preset, root, workers)
+            gravities = run_calibrations(preset, root, executor)
         if mode == "export":
             path = export_full(preset, root, cluster_dir, gravities, lmp_command, srun_mpi, partition, time_limit)
             _say(f"wrote {path}: copy it to the cluster, run {path / 'submit_all.sh'}, copy it back, then "
@@ -620,7 +637,7 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", workers: int = 2, 
             return path
         if searched:
             with timer.stage("search"):
-                run_search(preset, root, gravities, workers, run_wave)
+                run_search(preset, root, gravities, executor)
         else:
             with timer.stage("sweeps"):
                 run_sweeps(preset, root, gravities, workers, progress)

@@ -127,15 +127,16 @@ def _stored_settings(preset) -> dict:
             "width": preset.narrow_width, "k": preset.k, "cm_rule": preset.cm_rule.to_dict()}
 
 
-def run_searches(preset, directory: str | Path, workers: int, progress=None) -> dict[float, transition.TransitionSearch]:
-    """Locate eta* at every b of ``preset.transition``, one b after another, ``workers`` etas at a time."""
+def run_searches(preset, directory: str | Path, executor, progress=None, say=print) -> dict[float, transition.TransitionSearch]:
+    """Locate eta* at every b of ``preset.transition``, one b after another, its runs given to
+    ``executor`` (:mod:`lmpgran.campaign.executors`)."""
     settings = preset.transition
     found = {}
     for b, eta_low, eta_high in settings.start_brackets:
         search = transition.locate_transition(
             search_base(preset, b, math.sqrt(eta_low * eta_high)), eta_low, eta_high, preset.cm_rule,
-            settings.rel_tolerance, settings.max_points, workers, stage_dir(directory) / "runs", progress,
-            settings.per_round, **settings.measurement())
+            settings.rel_tolerance, settings.max_points, executor, stage_dir(directory) / "runs", progress,
+            settings.per_round, say, **settings.measurement())
         path = transition.write_search(search, search_dir(directory, b))
         record = json.loads(path.read_text())
         record["settings"] = _stored_settings(preset)

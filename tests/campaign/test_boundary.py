@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from lmpgran.campaign import boundary, calibrate
 from lmpgran.campaign.boundary import Study, bracket, next_widths
 from lmpgran.campaign.stopping import UNDECIDED, StoppingRule
+from lmpgran.campaign.tasks import Pending, Task
 from lmpgran.errors import ParameterError
 from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.rundir import RunDirectory
@@ -159,7 +160,7 @@ def test_a_tiny_study_runs_in_waves_records_its_cost_and_a_rerun_runs_nothing(tm
     at its cap, the bracket is that of the states, the calibration is in the table, timing.json counts
     the waves' atom-steps as the manifests do, and the same command again replays without running."""
     said = []
-    lines = boundary.run_study(TINY, tmp_path, workers=2, say=said.append)
+    lines = boundary.run_study(TINY, tmp_path, say=said.append)
     directory = tmp_path / "tiny"
     (line,) = lines
     assert line.done and line.gravity is not None and line.widths
@@ -179,7 +180,7 @@ def test_a_tiny_study_runs_in_waves_records_its_cost_and_a_rerun_runs_nothing(tm
     assert result["a_star"][0] == line.a_star[0] and len(result["widths"]) == len(line.widths)
     assert len(pd.read_csv(directory / "points.csv")) == len(line.widths)
     assert any(text.startswith("study tiny: 1 lines") for text in said)
-    again = boundary.run_study(TINY, tmp_path, workers=2, say=lambda text: None)
+    again = boundary.run_study(TINY, tmp_path, say=lambda text: None)
     assert again[0].a_star == line.a_star
     second = json.loads((directory / "timing.json").read_text())["invocations"][1]
     assert second["tasks"] == {"calibration": 0, "narrow": 0, "width": 0} and sum(second["atom_steps"].values()) == 0
@@ -226,7 +227,7 @@ def test_a_line_at_a_given_g_is_not_calibrated_and_its_narrow_pipe_runs_to_its_c
     (3 d) runs to cap_time whatever its state, is listed apart from the widths (not in the bracket),
     and its atom-steps are the timing's narrow stage."""
     study = replace(TINY, name="given", given_gravity=((6.0, 2.0, 0.02),), narrow_runs=True, min_width=4.0)
-    (line,) = boundary.run_study(study, tmp_path, workers=2, say=lambda text: None)
+    (line,) = boundary.run_study(study, tmp_path, say=lambda text: None)
     directory = tmp_path / "given"
     assert line.done and line.gravity == 0.02 and line.calibration is None
     assert not (directory / "runs" / "calibration").exists() and not (directory / "calibrations.csv").exists()
@@ -277,17 +278,17 @@ def test_a_width_run_that_a_worker_starts_to_continue_while_it_is_judged_is_pend
 
     def turns_running(run_dir):
         calls.append(run_dir)
-        return real(run_dir) if len(calls) < 2 else None        # _finished, then running
+        return real(run_dir) if len(calls) < 2 else None        # tasks.advanced, then running
 
     monkeypatch.setattr(boundary.runner, "reached_step", turns_running)
-    with pytest.raises(boundary._Pending) as pending:
+    with pytest.raises(Pending) as pending:
         boundary.judge_width(TINY, params, tmp_path)
-    assert pending.value.task.params == params and len(calls) == 2
+    assert pending.value.tasks[0].params == params and len(calls) == 2
     monkeypatch.setattr(boundary.runner, "reached_step", real)      # settled again: judged
     try:
         result = boundary.judge_width(TINY, params, tmp_path)
-    except boundary._Pending as later:                               # undecided: its next segment
-        assert later.task.until >= first + TINY.segment_time
+    except Pending as later:                               # undecided: its next segment
+        assert later.tasks[0].until >= first + TINY.segment_time
     else:
         assert result.verdict["decided"] and result.run_time >= first
 
@@ -303,7 +304,7 @@ def test_replicates_rerun_the_bracket_ends_with_other_seeds_and_say_whether_they
     def oracle(study_, params, runs_root):
         state = states.get((params.width, params.seed), "1D" if params.width <= 20.0 else "2D")
         if state is None:
-            raise boundary._Pending(boundary.Task(params, str(runs_root), 3000.0, "width"))
+            raise Pending(Task(params, str(runs_root), 3000.0, "width"))
         return boundary.WidthResult(params.width, params.run_id, state, 3000.0, {}, 0.0, params.seed)
 
     monkeypatch.setattr(boundary, "judge_width", oracle)
@@ -335,7 +336,7 @@ def test_a_tiny_study_with_replicates_runs_its_bracket_ends_with_the_next_seed(t
     again with seed + 1, listed in boundary.json and points.csv, and counted in the timing as widths.
     The plumbing is checked, not the bracket's value."""
     study = replace(TINY, name="reps", given_gravity=((6.0, 2.0, 0.02),), narrow_width=2.0, replicates=2)
-    (line,) = boundary.run_study(study, tmp_path, workers=2, say=lambda text: None)
+    (line,) = boundary.run_study(study, tmp_path, say=lambda text: None)
     low, high = line.a_star
     seed = study.point_params(6.0, 2.0, 0.02, low).seed
     assert line.done and line.note.startswith("resolved") and 0 < low < high < math.inf

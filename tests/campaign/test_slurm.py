@@ -212,17 +212,48 @@ def test_an_adaptive_study_runs_its_waves_as_job_arrays(tmp_path, slurm_cluster)
     from test_boundary import TINY
 
     from lmpgran.campaign import boundary
+    from lmpgran.campaign.executors import SlurmWaves
 
     def run_wave(tasks, wave_dir, wave):
         codes = slurm.run_wave(tasks, wave_dir, wave)
         assert codes == {i: 0 for i in range(len(tasks))}, codes
         assert (wave_dir / slurm.WAVE_TASKS).read_text().count("\n") == len(tasks)
 
-    on_slurm = boundary.run_study(TINY, tmp_path / "slurm", run_wave=run_wave, say=lambda text: None)
-    local = boundary.run_study(TINY, tmp_path / "local", workers=2, say=lambda text: None)
+    on_slurm = boundary.run_study(TINY, tmp_path / "slurm", SlurmWaves(run_wave), say=lambda text: None)
+    local = boundary.run_study(TINY, tmp_path / "local", say=lambda text: None)
     assert [(w.width, w.run_id, w.state, w.run_time) for w in on_slurm[0].widths] == \
         [(w.width, w.run_id, w.state, w.run_time) for w in local[0].widths]
     assert on_slurm[0].a_star == local[0].a_star and on_slurm[0].done
     waves = sorted((tmp_path / "slurm" / "tiny" / "waves").iterdir(), key=lambda p: int(p.name))
     (invocation,) = json.loads((tmp_path / "slurm" / "tiny" / "timing.json").read_text())["invocations"]
     assert invocation["mode"] == "slurm" and len(waves) == invocation["waves"] > 0
+
+
+def test_a_study_runs_as_job_steps_inside_one_allocation(tmp_path, slurm_cluster):
+    """The tiny study of test_boundary as one batch job of 2 tasks that runs `lmpgran boundary`: every
+    run is a job step (each run that ran has its steps/<run id>.out), the job's own process runs
+    none, and the lines are those the same study gets from local workers."""
+    from test_boundary import TINY
+
+    from lmpgran.campaign import boundary
+
+    study_file = tmp_path / "tiny.toml"
+    study_file.write_text(boundary.study_toml(TINY))
+    script = tmp_path / "pilot.sbatch"
+    script.write_text(f"#!/bin/bash\n#SBATCH --ntasks=2\n#SBATCH --cpus-per-task=1\n#SBATCH --output={tmp_path}/pilot.out\n"
+                      f"exec {LMPGRAN} boundary {study_file} --root {tmp_path / 'pilot'}\n")
+    job = subprocess.run(["sbatch", "--wait", str(script)], cwd=tmp_path, capture_output=True, text=True,
+                         timeout=JOB_TIMEOUT * 3)
+    log = (tmp_path / "pilot.out").read_text() if (tmp_path / "pilot.out").exists() else ""
+    directory = tmp_path / "pilot" / "tiny"
+    assert (directory / boundary.RESULT_FILE).exists(), job.stderr + log[-3000:]
+    assert "every run is a job step (srun), 2 at a time" in log
+    local = boundary.run_study(TINY, tmp_path / "local", say=lambda text: None)
+    (line,) = json.loads((directory / boundary.RESULT_FILE).read_text())["lines"]
+    assert [(w["width"], w["run_id"], w["state"]) for w in line["widths"]] == \
+        [(w.width, w.run_id, w.state) for w in local[0].widths]
+    (invocation,) = json.loads((directory / "timing.json").read_text())["invocations"]
+    assert invocation["mode"] == "job steps" and invocation["workers"] == 2
+    ran = {p.parent.name for p in (directory / "runs").rglob("manifest.json")}
+    stepped = {p.stem for p in (directory / "steps").glob("*.out")}
+    assert ran and ran <= stepped, (ran, stepped)

@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from lmpgran.campaign import sweep
+from lmpgran.campaign import executors, sweep
 from lmpgran.campaign.sweep import Sweep, SweepError
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
@@ -121,7 +121,7 @@ def test_crashed_worker_fails_its_point_only_and_a_rerun_resumes_it(tmp_path):
     thread.join(120)
     summary = result["summary"]
     assert summary["status"].tolist() == ["failed", "complete"]
-    assert summary.loc[0, "error"] == sweep.WORKER_DIED
+    assert summary.loc[0, "error"] == executors.WORKER_DIED
 
     summary = sweep.run_sweep(s, tmp_path, workers=1, progress=False)
     assert summary["status"].tolist() == ["complete", "complete"]

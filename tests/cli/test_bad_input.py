@@ -235,7 +235,7 @@ CASES = [
     ("transition-transient-nan", ["transition", "--transient-time", "nan"], {}, {},
      "parameter 'transient_time' = nan"),
     ("transition-dump-too-sparse", ["transition", "--dump-interval", "1e6"], {}, {}, "parameter 'dump_interval'"),
-    ("transition-workers-0", ["transition", "--workers", "0"], {}, {}, "parameter 'workers' = 0"),
+    ("transition-workers-0", ["transition", "--workers", "0"], {}, {}, "parameter '--workers' = 0"),
     ("transition-seeds-0", ["transition", "--seeds", "0"], {}, {}, "parameter 'seeds' = 0"),
     ("transition-flat-length-0", ["transition", "--min-flat-length", "0"], {}, {}, "parameter 'min_flat_length' = 0.0"),
     ("transition-flat-length-nan", ["transition", "--min-flat-length", "nan"], {}, {}, "parameter 'min_flat_length' = nan"),

@@ -209,7 +209,7 @@ def test_a_preset_with_a_search_measures_its_widths_by_the_search(smoke, tmp_pat
     for name in ("transition", "calibration", reproduce.TABLE_FILE):
         copy = shutil.copytree if (smoke[0] / name).is_dir() else shutil.copy
         copy(smoke[0] / name, directory / name)
-    reproduce.reproduce(SMOKE_SEARCH, tmp_path, workers=2, progress=False)
+    reproduce.reproduce(SMOKE_SEARCH, tmp_path, progress=False)
     results = pd.read_parquet(directory / reproduce.RESULTS_FILE)
     record = json.loads((directory / "search" / "boundary.json").read_text())
     assert len(record["lines"]) == 2                    # 0.5 and 2 x eta*
@@ -238,7 +238,7 @@ def test_a_preset_with_a_search_measures_its_widths_by_the_search(smoke, tmp_pat
     assert all(drawn.paths[0].stat().st_size > 0 for drawn in uneven.values())
     assert "![Fig. 7 by search: the a* bracket of each (b, eta)](figures/fig7_search.png)" in text
     before = _status_mtimes(directory)
-    reproduce.reproduce(SMOKE_SEARCH, tmp_path, workers=2, progress=False)
+    reproduce.reproduce(SMOKE_SEARCH, tmp_path, progress=False)
     assert _status_mtimes(directory) == before
 
 
