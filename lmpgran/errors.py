@@ -62,6 +62,11 @@ class RunDirectoryError(LmpgranError, RuntimeError):
     """A run directory is in a state that forbids the requested action."""
 
 
+class RunOutputError(LmpgranError, RuntimeError):
+    """A run's output stops short of its end step or is missing: a write failed (disk full, the file
+    size limit) or the engine ended without writing it.  The run is marked failed."""
+
+
 class SweepError(LmpgranError, ValueError):
     """A sweep file is malformed or one of its points is refused; the message names the point and field."""
 

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from lmpgran.errors import DumpFormatError, ParameterError
+from lmpgran.io import insitu
 from lmpgran.model.params import SimulationParams
 from lmpgran.optional import require
 
@@ -91,6 +92,15 @@ def truncate_dump(path: Path, before_step: int) -> None:
                     fh.truncate(start)
                     return
 
+
+
+def last_frame_step(path: str | Path) -> int | None:
+    """Timestep of the last whole frame of a text dump (its atom lines all there), None when it holds
+    none; reads only the file's tail."""
+    def measure(lines: list[bytes], i: int) -> tuple[int, int]:
+        return int(lines[i + 1]), 9 + int(lines[i + 3])        # 9 header lines, then one per atom
+
+    return insitu.last_block_step(path, lambda line: line.strip() == b"ITEM: TIMESTEP", measure)
 
 # ----- readers ---------------------------------------------------------------
 #: bytes read from a dump at a time; a reader holds about this plus one frame

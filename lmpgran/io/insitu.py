@@ -146,22 +146,67 @@ def read_series(path: str | Path, time_step: float) -> pd.DataFrame:
     return pd.DataFrame(series_columns(path, time_step))
 
 
-def last_sample_step(path: str | Path, default: int = 0) -> int:
-    """Step of the last complete line of series.dat, reading only the file's tail (cheap while a run writes)."""
+#: bytes of a file's end read first when looking for its last whole sample (doubled until one is found)
+TAIL_BYTES = 4096
+
+
+def _tail_lines(path: str | Path, size: int) -> tuple[list[bytes], bool]:
+    """The whole lines among the last ``size`` bytes of ``path`` (a torn last line left out) and
+    whether they reach back to the file's start."""
+    with open(path, "rb") as fh:
+        start = max(0, fh.seek(0, 2) - size)
+        fh.seek(start)
+        lines = fh.read().split(b"\n")[:-1]            # the last piece is torn or empty
+    return (lines if start == 0 else lines[1:]), start == 0     # the first may be the end of a line
+
+
+def last_block_step(path: str | Path, is_header, measure) -> int | None:
+    """Step of the last whole block of a file of blocks, reading only as much of its end as that takes;
+    None when it holds no whole block.
+
+    A block is a line for which ``is_header(line)`` holds and the lines after it;
+    ``measure(lines, i)`` gives (step, number of lines) of the block starting at ``lines[i]`` and
+    raises ValueError or IndexError for one it cannot read (which is passed over).
+    """
+    size = TAIL_BYTES
+    while True:
+        lines, at_start = _tail_lines(path, size)
+        starts = [i for i, line in enumerate(lines) if is_header(line)]
+        for i, end in zip(reversed(starts), [len(lines), *reversed(starts[1:])]):
+            try:
+                step, length = measure(lines, i)
+            except (ValueError, IndexError):
+                continue
+            if end - i >= length:
+                return step
+        if at_start:
+            return None
+        size *= 2
+
+
+def _is_sample_line(line: bytes) -> bool:
+    """Whether ``line`` is a sample (or, in a chunk file, a sample's header): not blank, a comment or a row."""
+    return bool(line.strip()) and not line[:1].isspace() and not line.startswith(b"#")
+
+
+def last_sample_step(path: str | Path, default: int | None = 0) -> int | None:
+    """Step of the last complete line of a one-line-per-sample file (series.dat, structure.dat), reading
+    only the file's tail (cheap while a run writes); ``default`` when it holds none or cannot be read."""
     try:
-        with open(path, "rb") as fh:
-            fh.seek(0, 2)
-            fh.seek(max(0, fh.tell() - 4096))
-            lines = fh.read().split(b"\n")[:-1]            # the last piece is incomplete or empty
+        step = last_block_step(path, _is_sample_line, lambda lines, i: (int(lines[i].split()[0]), 1))
     except OSError:
         return default
-    for line in reversed(lines):
-        if line.strip() and not line.startswith(b"#"):
-            try:
-                return int(line.split()[0])
-            except ValueError:
-                continue
-    return default
+    return default if step is None else step
+
+
+def last_chunk_sample_step(path: str | Path) -> int | None:
+    """Step of the last sample of a fix ave/chunk file (profile.dat, solid_profile.dat) whose rows are all
+    there, None when it holds none; reads only the file's tail."""
+    def measure(lines: list[bytes], i: int) -> tuple[int, int]:
+        step, n_rows = lines[i].split()[:2]
+        return int(step), 1 + int(n_rows)
+
+    return last_block_step(path, _is_sample_line, measure)
 
 
 def format_series_row(step: int, L: float, L_net: float, cm_y: float, ke: float, resets: int) -> str:

@@ -35,13 +35,14 @@ import fcntl
 import json
 import os
 import re
+import resource
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lmpgran.errors import ParameterError, RunDirectoryError
+from lmpgran.errors import ParameterError, RunDirectoryError, RunOutputError
 from lmpgran.io import dumps, insitu, tables
 from lmpgran.io.jsonfile import write_json
 from lmpgran.model.params import SimulationParams
@@ -55,6 +56,9 @@ _RESTART = re.compile(r"restart\.(\d+)\.(bin|npz)")
 
 #: the in-situ text files a resume cuts back and appends to
 INSITU_TEXT_FILES = ("series.dat", "profile.dat", "structure.dat", "solid_profile.dat")
+
+#: free space below which a file system counts as full when an output stops short [bytes]
+FULL_DISK_BYTES = 1 << 20
 
 #: the in-situ tables cached as <name>.parquet by their first reader
 CACHED_TABLES = ("series", "profile", "structure", "solid_profile")
@@ -114,6 +118,18 @@ def _read_json_object(path: Path, what_to_do: str) -> dict:
     if not isinstance(data, dict):
         raise RunDirectoryError(f"{path}: holds a {type(data).__name__}, not a JSON object; {what_to_do}")
     return data
+
+
+def _why_short(path: Path) -> str:
+    """Why an output file stops short, as far as can be told, and what to do."""
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    size = path.stat().st_size if path.exists() else 0
+    if limit != resource.RLIM_INFINITY and size >= limit:
+        return f"it has reached the file size limit of {limit} bytes (ulimit -f); raise the limit"
+    disk = os.statvfs(path.parent)
+    if disk.f_bavail * disk.f_frsize < FULL_DISK_BYTES or disk.f_favail == 0:
+        return f"the file system holding it is full ({disk.f_bavail * disk.f_frsize} bytes free); free space"
+    return "the engine ended without writing it (its log in the run directory may say why); fix the cause"
 
 
 class RunDirectory:
@@ -255,6 +271,38 @@ class RunDirectory:
                                             "run directory to start afresh") from None
         if (self / "dump.lammpstrj").exists():
             dumps.truncate_dump(self / "dump.lammpstrj", before_step)
+
+    def short_output(self, params: SimulationParams, step: int) -> tuple[Path, int | None, int] | None:
+        """The first of the series, profile, structure and dump that lacks a sample due at or before
+        ``step`` (its last one there is missing: a write failed, or the engine ended without writing
+        it), as (path, step of its last whole sample or None, step due); None when all hold theirs."""
+        def last_line(path: Path) -> int | None:
+            return insitu.last_sample_step(path, default=None)
+
+        last_chunk = insitu.last_chunk_sample_step
+        outputs = [("series.dat", params.sample_every, last_line), ("profile.dat", params.profile_every, last_chunk),
+                   ("structure.dat", params.structure_every, last_line),
+                   ("solid_profile.dat", params.structure_every, last_chunk),
+                   ("dump.lammpstrj", params.dump_every, dumps.last_frame_step)]
+        for name, every, last_step in outputs:
+            if not every:
+                continue
+            path, due = self / name, step - step % every
+            reached = last_step(path) if path.exists() else None
+            if reached is None or reached < due:
+                return path, reached, due
+        return None
+
+    def check_outputs(self, params: SimulationParams, end_step: int) -> None:
+        """Refuse with :class:`RunOutputError` a run whose outputs stop short of ``end_step``
+        (:meth:`short_output`), whatever its engine said of itself."""
+        short = self.short_output(params, end_step)
+        if short is not None:
+            path, reached, due = short
+            found = "not written" if reached is None else f"its last whole sample is at step {reached}"
+            raise RunOutputError(f"{path}: {found}, short of the run's end step {end_step} (a sample was due at "
+                                 f"step {due}): {_why_short(path)}, then run the same command again to resume "
+                                 "the run")
 
     # ----- results ---------------------------------------------------------
     def series(self) -> pd.DataFrame:

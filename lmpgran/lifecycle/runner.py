@@ -8,14 +8,18 @@ does with an exported point).  Both then:
 2. take the directory's lock (a second process is refused; the lock passes to LAMMPS child
    processes, so it stays held while any of them lives);
 3. write params.json once (a directory holding other parameters is refused);
-4. resume from the latest readable checkpoint (an unreadable one, e.g. cut short by a crash, is
-   renamed ``*.unreadable``), dropping series and profile samples and dump frames from its step
-   on; without one, start afresh and remove the outputs of any earlier attempt;
+4. resume from the latest readable checkpoint before which the outputs lack no sample (an
+   unreadable one, e.g. cut short by a crash, is renamed ``*.unreadable``), dropping series and
+   profile samples and dump frames from its step on; without one, start afresh and remove the
+   outputs of any earlier attempt;
 5. let the engine advance to ``n_steps`` (or, asked to stop ``until`` a time, to the checkpoint
    at or after it: :func:`stop_step`), with a progress bar, status.json updated as steps
    complete and only the latest KEPT_RESTARTS checkpoints kept;
-6. on Ctrl-C, SIGTERM or SIGHUP mark the run interrupted, on an error failed (with the message);
-7. at the end keep the latest checkpoint, write the manifest (:mod:`lmpgran.lifecycle.manifest`)
+6. on Ctrl-C, SIGTERM or SIGHUP mark the run interrupted, on an error (also of step 7) failed, with
+   the message;
+7. check that the in-situ files and the dump reach ``end_step`` (a write that failed, e.g. on a full
+   disk or past the file size limit, or an engine that wrote nothing, fails the run);
+8. at the end keep the latest checkpoint, write the manifest (:mod:`lmpgran.lifecycle.manifest`)
    and mark the run complete, or **stopped** at its step when it was asked to stop before
    ``n_steps``.  The Parquet tables are left to the first reader (:mod:`lmpgran.lifecycle.rundir`).
 
@@ -144,6 +148,7 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
             with _stop_signals_interrupt(), _Progress(run_dir, params, n_atoms, start_step, status,
                                                       progress) as report:
                 facts = engine.advance(run_dir.path, params, start_step, end_step, report, hold_fds=(lock_fd,))
+            run_dir.check_outputs(params, end_step)
         except KeyboardInterrupt:
             run_dir.set_status("interrupted", step=insitu.last_sample_step(run_dir / "series.dat"), **status)
             raise
@@ -163,10 +168,11 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
 
 
 def _resume_point(run_dir: RunDirectory, params: SimulationParams, engine: Engine) -> tuple[int, Path | None]:
-    """The latest readable checkpoint and its step (outputs cut back to it), else (0, None) (outputs removed)."""
+    """The latest readable checkpoint before which every output is whole, and its step (outputs cut
+    back to it), else (0, None) (outputs removed)."""
     for step, checkpoint in run_dir.restart_files():
-        if checkpoint.suffix != engine.checkpoint_suffix:
-            continue
+        if checkpoint.suffix != engine.checkpoint_suffix or run_dir.short_output(params, step - 1) is not None:
+            continue        # resumed there, the outputs would miss the samples they lost before it
         if not engine.checkpoint_readable(checkpoint, params):
             checkpoint.rename(checkpoint.with_name(checkpoint.name + ".unreadable"))
             continue

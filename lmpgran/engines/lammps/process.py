@@ -4,7 +4,7 @@ The child starts a session of its own (so a terminal's Ctrl-C reaches lmpgran, w
 the group) with the kernel's parent-death signal set to SIGTERM (Linux ``prctl``): if lmpgran
 is killed outright (SIGKILL), the child gets SIGTERM, and ``mpirun``/``srun`` pass it on to their
 ranks.  Leaving the ``with`` block for any reason but the child's own exit sends SIGTERM to the
-whole group, then SIGKILL after ``grace`` seconds.
+whole group, then SIGKILL after ``grace`` seconds.  The child ignores SIGXFSZ, as lmpgran itself does.
 
 Also the environment of a process that is one core (:func:`one_core_environment`).
 """
@@ -42,6 +42,14 @@ def die_with_parent() -> None:
     libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
 
 
+def _child_setup() -> None:
+    """In the child between fork and exec: die with lmpgran, and ignore SIGXFSZ as Python does, so
+    that a write past the file size limit (``ulimit -f``) fails with EFBIG instead of killing the
+    child: its output then stops short, which the run's check of its outputs names."""
+    die_with_parent()
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+
+
 class ProcessGroup:
     """``with ProcessGroup(command, ...) as group``: a child in a process group of its own.
 
@@ -63,7 +71,7 @@ class ProcessGroup:
     def __enter__(self) -> "ProcessGroup":
         self.proc = subprocess.Popen(self.command, cwd=self.cwd, env=self.env, stdout=self.output,
                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True,
-                                     pass_fds=self.hold_fds, preexec_fn=die_with_parent)
+                                     pass_fds=self.hold_fds, preexec_fn=_child_setup)
         return self
 
     def poll(self) -> int | None:

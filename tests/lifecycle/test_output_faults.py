@@ -1,0 +1,86 @@
+"""Writes of a run's output that fail: a file past the size limit (``ulimit -f``), a torn or missing
+output.  Such a run is failed with the reason named, never complete, and resumes without a gap."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from lmpgran.errors import RunOutputError
+from lmpgran.io import dumps, insitu
+from lmpgran.lifecycle.rundir import RunDirectory
+from lmpgran.model.params import SimulationParams
+
+#: a small bed sampled every step for 150 tau: a series of ~6 MB, beyond the limit below
+FLAGS = ["--width", "3", "--bed-height", "6", "--k", "500", "--gravity", "0.05", "--run-time", "150",
+         "--restart-interval", "5", "--sample-interval", "0.002", "--profile-interval", "0"]
+#: the file size limit of the faulty run [KiB]; MPI's start-up needs a 4 MiB shared-memory file
+FILE_SIZE_LIMIT_KIB = 4400
+
+
+@pytest.mark.lammps
+@pytest.mark.parametrize("engine", ["python", "lmp"])
+def test_a_series_cut_by_the_file_size_limit_fails_the_run_which_then_resumes_without_a_gap(tmp_path, engine):
+    """Under ``ulimit -f`` the series stops short: the run is failed, one error line names the limit,
+    and the same command without the limit completes it with every sample from 0 to the end step."""
+    command = " ".join([sys.executable, "-m", "lmpgran.cli", "run", "--no-progress", "--engine", engine, *FLAGS])
+    limited = subprocess.run(["bash", "-c", f"ulimit -f {FILE_SIZE_LIMIT_KIB}; exec {command}"], cwd=tmp_path,
+                             capture_output=True, text=True, timeout=120)
+    assert limited.returncode == 2, limited.stderr
+    lines = limited.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("lmpgran: error: "), limited.stderr
+    assert "series.dat: its last whole sample is at step" in lines[0] and "file size limit" in lines[0]
+    run_dir = RunDirectory(next((tmp_path / "runs").iterdir()))
+    status = run_dir.status()
+    assert status["state"] == "failed" and "file size limit" in status["error"]
+    assert not (run_dir / "manifest.json").exists()
+
+    again = subprocess.run(command.split(), cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert again.returncode == 0, again.stderr
+    assert run_dir.status()["state"] == "complete"
+    steps = run_dir.series_columns(cache=False)["step"]
+    np.testing.assert_array_equal(steps, np.arange(run_dir.params().n_steps + 1))
+
+
+def _params(**changes) -> SimulationParams:
+    return SimulationParams(width=3.0, bed_height=6.0, k=500.0, gravity=0.05, run_time=1.0,
+                            sample_interval=0.1, **changes)
+
+
+def test_a_profile_sample_cut_short_is_a_short_output_though_the_series_is_whole(tmp_path):
+    """The check looks at every output: a profile whose last sample lacks rows stops at the sample before."""
+    params = _params(profile_interval=0.1)
+    every, end = params.sample_every, params.n_steps
+    steps = range(0, end + 1, every)
+    (tmp_path / "series.dat").write_text("".join(insitu.format_series_row(s, 1, 1, 1, 1, 0) for s in steps))
+    profile = "".join(f"{s} 2 18\n  1 1 0.5 9 0.1\n  2 2 1.5 9 0.1\n" for s in steps)
+    (tmp_path / "profile.dat").write_text(profile.removesuffix("  2 2 1.5 9 0.1\n"))
+    run_dir = RunDirectory(tmp_path)
+    last_whole = steps[-2]
+    assert run_dir.short_output(params, end) == (tmp_path / "profile.dat", last_whole, steps[-1])
+    assert run_dir.short_output(params, steps[-1] - 1) is None        # whole up to the sample before
+    with pytest.raises(RunOutputError, match=rf"profile.dat: its last whole sample is at step {last_whole}, "
+                                             rf"short of the run's end step {end}"):
+        run_dir.check_outputs(params, end)
+
+
+def test_a_missing_series_is_not_written(tmp_path):
+    """An engine that ends without writing a series (a launcher that is not LAMMPS) fails the check."""
+    with pytest.raises(RunOutputError, match="series.dat: not written, short of the run's end step"):
+        RunDirectory(tmp_path).check_outputs(_params(), _params().n_steps)
+
+
+def test_the_last_whole_frame_of_a_dump_is_found_beyond_the_first_tail_read(tmp_path):
+    """A frame longer than insitu.TAIL_BYTES is found whole; torn, the frame before it is the last."""
+    params = _params()
+    n_atoms = insitu.TAIL_BYTES // 20          # atom lines of > 20 bytes each: a frame past the first read
+    positions, velocities = np.full((n_atoms, 2), 1.5), np.full((n_atoms, 2), 0.25)
+    path = tmp_path / "dump.lammpstrj"
+    for step in (0, 100):
+        dumps.append_frame(path, step, positions, velocities, params)
+    assert dumps.last_frame_step(path) == 100
+    with open(path, "r+b") as fh:
+        fh.truncate(os.path.getsize(path) - 10)
+    assert dumps.last_frame_step(path) == 0
