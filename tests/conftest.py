@@ -47,6 +47,17 @@ def run_in_process(directory: Path, params: SimulationParams, bed: Bed, plugin_f
     return lmp
 
 
+def file_tree(root) -> dict:
+    """Every file and directory under ``root``: relative path -> (size, None for a directory; mtime [ns])."""
+    found = {}
+    for directory, subdirectories, files in os.walk(root):
+        for name in subdirectories + files:
+            path = os.path.join(directory, name)
+            info = os.stat(path)
+            found[os.path.relpath(path, root)] = (info.st_size if name in files else None, info.st_mtime_ns)
+    return found
+
+
 def read_text_dump(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Minimal reader for tests: (steps, frames) with frames[f, atom, (id x y z vx vy vz)], ids sorted.
 

@@ -6,13 +6,13 @@ default output paths (runs/, sweeps/, runs/crosscheck) would show up in it if an
 """
 
 import json
-import os
 import shutil
 import subprocess
 import sys
 import time
 
 import pytest
+from conftest import file_tree
 
 from lmpgran import cli
 from lmpgran.campaign.sweep import MAX_POINTS_VARIABLE
@@ -301,17 +301,6 @@ def finished_run(tmp_path_factory):
     return run_dir.path, toml
 
 
-def _tree(root) -> dict:
-    """Every file and directory under ``root``: relative path -> (size, mtime in ns)."""
-    found = {}
-    for directory, subdirectories, files in os.walk(root):
-        for name in subdirectories + files:
-            path = os.path.join(directory, name)
-            info = os.stat(path)
-            found[os.path.relpath(path, root)] = (info.st_size if name in files else None, info.st_mtime_ns)
-    return found
-
-
 def _prepare(tmp_path, monkeypatch, finished_run, files, env):
     shutil.copytree(finished_run[0], tmp_path / "run")       # files of the case under run/ replace its own
     for name, data in {**FILES, **files}.items():
@@ -331,7 +320,7 @@ def _prepare(tmp_path, monkeypatch, finished_run, files, env):
 def test_bad_input_is_refused_in_one_line_and_writes_nothing(tmp_path, monkeypatch, capsys, finished_run,
                                                              argv, files, env, expected):
     _prepare(tmp_path, monkeypatch, finished_run, files, env)
-    before = _tree(tmp_path)
+    before = file_tree(tmp_path)
     started = time.perf_counter()
     code = cli.main(argv)
     elapsed = time.perf_counter() - started
@@ -340,7 +329,7 @@ def test_bad_input_is_refused_in_one_line_and_writes_nothing(tmp_path, monkeypat
     lines = err.splitlines()
     assert len(lines) == 1 and lines[0].startswith("lmpgran: error: "), err
     assert expected in lines[0]
-    assert _tree(tmp_path) == before
+    assert file_tree(tmp_path) == before
     assert elapsed < 10.0       # refused before any work (a run or a calibration takes far longer)
 
 
@@ -348,14 +337,14 @@ def test_bad_input_is_refused_in_one_line_and_writes_nothing(tmp_path, monkeypat
 def test_bad_usage_is_refused_by_argparse_and_writes_nothing(tmp_path, monkeypatch, capsys, finished_run,
                                                              argv, expected):
     _prepare(tmp_path, monkeypatch, finished_run, {}, {})
-    before = _tree(tmp_path)
+    before = file_tree(tmp_path)
     with pytest.raises(SystemExit) as exited:
         cli.main(argv)
     err = capsys.readouterr().err
     assert exited.value.code == ERROR_EXIT
     assert err.splitlines()[0].startswith("usage: lmpgran")
     assert expected in err.splitlines()[-1]
-    assert _tree(tmp_path) == before
+    assert file_tree(tmp_path) == before
 
 
 def test_the_corpus_is_large_enough():
@@ -364,11 +353,11 @@ def test_the_corpus_is_large_enough():
 
 def test_render_of_the_same_deck_into_a_finished_run_writes_nothing(tmp_path, monkeypatch, capsys, finished_run):
     _prepare(tmp_path, monkeypatch, finished_run, {}, {})
-    before = _tree(tmp_path)
+    before = file_tree(tmp_path)
     argv = ["render", "run.toml", "-o", "run", "--plugin-file", str(plugin.ensure_wheel_plugin())]
     assert cli.main(argv) == 0
     assert "holds the finished run of this very deck: nothing written" in capsys.readouterr().out
-    assert _tree(tmp_path) == before
+    assert file_tree(tmp_path) == before
 
 
 def test_the_command_as_a_process_prints_no_traceback(tmp_path):

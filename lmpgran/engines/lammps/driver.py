@@ -14,8 +14,11 @@ Each engine satisfies :class:`lmpgran.lifecycle.engine.Engine`; the lifecycle
 
 from __future__ import annotations
 
+import contextlib
+import os
 import re
 import shlex
+import shutil
 import subprocess
 import tempfile
 import time
@@ -45,7 +48,8 @@ class _LammpsEngine:
     checkpoint_suffix = ".bin"
 
     def __init__(self, plugin_file: str | Path | None = None):
-        self._plugin_file = plugin_file
+        # a relative path is the caller's: the engines run in the run directory
+        self._plugin_file = None if plugin_file is None else Path(plugin_file).absolute()
         self.deck_file: Path | None = None
 
     @property
@@ -141,8 +145,8 @@ class LammpsExecutable(_LammpsEngine):
         if not (isinstance(n_procs, int) and not isinstance(n_procs, bool) and n_procs >= 1):
             raise ParameterError("n_procs", n_procs, "a whole number >= 1")
         self.n_procs = n_procs
-        self._lmp_words = _words("lmp_command", lmp_command)
-        self._launcher = _words("launcher", launcher)
+        self._lmp_words = _command("lmp_command", lmp_command)
+        self._launcher = _command("launcher", launcher)
 
     def _lmp(self) -> tuple[list[str], dict | None]:
         """The LAMMPS command and the environment it needs."""
@@ -154,10 +158,12 @@ class LammpsExecutable(_LammpsEngine):
         """Whether the executable reads the restart file ``path`` (one serial LAMMPS, a one-line deck)."""
         command, env = self._lmp()
         with tempfile.TemporaryDirectory(prefix="lmpgran-restart-check-") as scratch:
-            check = Path(scratch) / "in.check"
+            check, log = Path(scratch) / "in.check", Path(scratch) / "log.check"
             check.write_text(f"read_restart {path.absolute()}\n")
-            proc = subprocess.run(command + ["-in", str(check), "-log", "none", "-screen", "none", "-nocite"],
-                                  cwd=scratch, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            command += ["-in", str(check), "-log", str(log), "-screen", "none", "-nocite"]
+            proc = _start(command, lambda: subprocess.run(command, cwd=scratch, env=env, stdout=subprocess.DEVNULL,
+                                                          stderr=subprocess.DEVNULL))
+            _refuse_unless_lammps_ran(shlex.join(command[:1]), proc.returncode, log)    # else a good one is "unreadable"
         return proc.returncode == 0
 
     def advance(self, directory: Path, params: SimulationParams, start_step: int, end_step: int,
@@ -173,14 +179,17 @@ class LammpsExecutable(_LammpsEngine):
         launcher = list(self._launcher) if self._launcher else (
             [lammps_env.executable("mpirun"), "-np", str(self.n_procs)] if self.n_procs > 1 else [])
         command = launcher + command
-        series = directory / "series.dat"
-        with open(directory / "lmp.out", "ab") as out, \
-                ProcessGroup(command, cwd=directory, env=env, output=out, hold_fds=hold_fds) as group:
+        series, log = directory / "series.dat", directory / log_name
+        log.unlink(missing_ok=True)           # LAMMPS writes it anew: its presence tells that LAMMPS ran
+        with open(directory / "lmp.out", "ab") as out, contextlib.ExitStack() as stack:
+            group = _start(command, lambda: stack.enter_context(
+                ProcessGroup(command, cwd=directory, env=env, output=out, hold_fds=hold_fds)))
             while group.poll() is None:
                 time.sleep(POLL_SECONDS)
                 progress(insitu.last_sample_step(series, start_step))
         if group.returncode != 0:
-            raise LammpsError(_lammps_error(directory / log_name, directory / "lmp.out", group.returncode))
+            raise LammpsError(_lammps_error(log, directory / "lmp.out", group.returncode))
+        _refuse_unless_lammps_ran(shlex.join(launcher + lmp), group.returncode, log)
         return {"command": command, "launcher": launcher or None, "n_procs": _ranks_in_log(directory / log_name)}
 
     def _lammps_version(self, directory: Path) -> dict:
@@ -191,7 +200,9 @@ class LammpsExecutable(_LammpsEngine):
                 else None}
 
 
-def _words(name: str, value: str | Sequence[str] | None) -> tuple[str, ...]:
+def _command(name: str, value: str | Sequence[str] | None) -> tuple[str, ...]:
+    """The words of the command ``value``, its program found now: on PATH, or a path taken from the
+    current directory (made absolute, as the engine runs in the run directory)."""
     if value is None:
         return ()
     try:
@@ -200,7 +211,33 @@ def _words(name: str, value: str | Sequence[str] | None) -> tuple[str, ...]:
         words = []
     if not words or any("\n" in w or "\0" in w for w in words):
         raise ParameterError(name, value, "a command, e.g. 'lmp' or 'srun --mpi=pmi2 -n 4'")
-    return tuple(words)
+    program = str(Path(words[0]).absolute()) if "/" in words[0] else shutil.which(words[0])
+    if program is None or not (os.path.isfile(program) and os.access(program, os.X_OK)):
+        missing = f"no executable file {program}" if "/" in words[0] else f"no {words[0]!r} on PATH"
+        raise ParameterError(name, value, f"a command whose program can be run ({missing})")
+    return (program if "/" in words[0] else words[0], *words[1:])
+
+
+def _start(command: Sequence[str], start):
+    """``start()``, which starts ``command``; an OSError of starting it (no such file, not executable)
+    as a LammpsError naming the program."""
+    try:
+        return start()
+    except OSError as exc:
+        raise LammpsError(f"cannot start {command[0]}: {exc.strerror or exc}; check the launcher and the LAMMPS "
+                          "executable (--launcher, --lmp)") from None
+
+
+def _refuse_unless_lammps_ran(program: str, code: int, log: Path) -> None:
+    """A LammpsError unless LAMMPS wrote ``log`` (its banner, ``LAMMPS (...)``, first): ``program`` (the
+    launcher and executable) exited with ``code`` without running LAMMPS."""
+    if log.exists():
+        with open(log, "rb") as fh:
+            if fh.read(8) == b"LAMMPS (":
+                return
+    raise LammpsError(f"{program} exited with code {code}, but LAMMPS produced no output (no log {log.name}): "
+                      "the launcher or the executable ran, but not LAMMPS; check the launcher and the LAMMPS "
+                      "executable (--launcher, --lmp)")
 
 
 def _ranks_in_log(log: Path) -> int | None:
