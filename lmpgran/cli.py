@@ -537,7 +537,7 @@ def _print_run_plan(run_dir, engine, until: float | None, params: SimulationPara
 
 def _analyze(args) -> int:
     require_extra("analysis")                           # one message for all that the analyses need
-    from lmpgran.analysis import order_parameter, run_analysis
+    from lmpgran.analysis import run_analysis
     from lmpgran.engines.lammps import restitution
     from lmpgran.lifecycle.rundir import RunDirectory
 
@@ -547,13 +547,7 @@ def _analyze(args) -> int:
     run_dir.params()                         # a corrupt params.json is refused before anything else is said
     _check_option("--bootstrap", args.bootstrap, "a whole number >= 0 of replicates (0: none)", lambda v: v >= 0)
     if args.discard_time is not None:
-        times, need = run_dir.series()["time"].to_numpy(), order_parameter.MIN_SAMPLES
-        if len(times) < need:
-            raise LmpgranError(f"{args.run_dir} holds {len(times)} samples: an analysis needs >= {need}")
-        _check_option("--discard-time", args.discard_time,
-                      f"a number of tau in [0, {times[-need]:g}], leaving the >= {need} samples an analysis needs "
-                      f"(the run has {len(times)}, the last at {times[-1]:g} tau)",
-                      lambda v: 0.0 <= v <= times[-need])
+        run_analysis.check_discard(args.run_dir, run_dir.series(), args.discard_time, "--discard-time")
     if not run_dir.is_complete:
         print(f"lmpgran: note: {args.run_dir} is not complete ({run_dir.status()['state']}); "
               "analysing what was written so far", file=sys.stderr)

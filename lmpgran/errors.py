@@ -4,6 +4,9 @@ Each message says what was wrong, the offending value, and what would be
 accepted.  All subclass built-in exceptions so callers may catch either.
 """
 
+import os
+from pathlib import Path
+
 
 class LmpgranError(Exception):
     """Base class of every lmpgran error."""
@@ -48,6 +51,14 @@ class ParameterError(LmpgranError, ValueError):
         # rebuilt from its three fields, so that one raised in a worker process reaches the caller
         # (the default rebuilds from the message alone and breaks the process pool)
         return type(self), (self.field, self.value, self.accepted)
+
+
+def path_argument(name: str, value, what: str = "a path") -> Path:
+    """``value`` as a Path; a ParameterError naming the argument ``name`` and ``what`` it is the path of
+    when it is not a path (a non-empty str or an os.PathLike), e.g. a number or None."""
+    if isinstance(value, (str, os.PathLike)) and str(value) and "\0" not in str(value):
+        return Path(value)
+    raise ParameterError(name, value, f"{what}: a str or a pathlib.Path")
 
 
 class LammpsError(LmpgranError, RuntimeError):

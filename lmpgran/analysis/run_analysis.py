@@ -40,6 +40,7 @@ from lmpgran.analysis.flat_region import (
 from lmpgran.analysis.order_parameter import (
     DEFAULT_DEFINITION,
     DEFINITIONS,
+    MIN_SAMPLES,
     SERIES_COLUMN,
     OrderParameterSeries,
     distribution_of_L,
@@ -48,6 +49,7 @@ from lmpgran.analysis.order_parameter import (
 from lmpgran.analysis.packing import PackingProfile, rescaled_lengths
 from lmpgran.analysis.summary import FIELDS, SCHEMA_VERSION
 from lmpgran.analysis.timeseries import mser_truncation
+from lmpgran.errors import LmpgranError
 from lmpgran.io import dumps, tables
 from lmpgran.io.jsonfile import write_json
 from lmpgran.lifecycle.rundir import RunDirectory
@@ -145,6 +147,18 @@ def analysis_directory(path: str | Path, settings: AnalysisSettings) -> Path:
     return Path(path) / ANALYSIS_DIR / settings.key
 
 
+def check_discard(path: str | Path, series: pd.DataFrame, discard: float | None, name: str = "discard") -> None:
+    """Refuse a series too short to analyse, or a discard time [tau] (the setting ``name``) that leaves
+    fewer than MIN_SAMPLES of its samples, saying how many the run at ``path`` has and up to when."""
+    times = series["time"].to_numpy()
+    if len(times) < MIN_SAMPLES:
+        raise LmpgranError(f"{path} holds {len(times)} samples: an analysis needs >= {MIN_SAMPLES}")
+    if discard is not None:
+        check_setting(name, discard, f"a number of tau in [0, {times[-MIN_SAMPLES]:g}], leaving the >= {MIN_SAMPLES} "
+                      f"samples an analysis needs (the run has {len(times)}, the last at {times[-1]:g} tau)",
+                      lambda v: 0.0 <= v <= times[-MIN_SAMPLES])
+
+
 def discard_time(series: pd.DataFrame, requested: float | None = None) -> float:
     """Start of the analysed window [tau]: ``requested``, or where MSER-5 ends CM_y's transient."""
     if requested is not None:
@@ -217,6 +231,7 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     run_dir = RunDirectory(path)
     params = run_dir.params()
     series = run_dir.series()
+    check_discard(path, series, settings.discard)
     start = discard_time(series, settings.discard)
     window = series[series["time"] >= start].reset_index(drop=True)
     out = analysis_directory(run_dir.path, settings)

@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lmpgran.errors import ParameterError, RunDirectoryError, RunOutputError
+from lmpgran.errors import ParameterError, RunDirectoryError, RunOutputError, path_argument
 from lmpgran.io import dumps, insitu, tables
 from lmpgran.io.jsonfile import write_json
 from lmpgran.model.params import SimulationParams
@@ -140,7 +140,7 @@ class RunDirectory:
     """
 
     def __init__(self, path: str | Path):
-        self.path = Path(path).absolute()        # runs chdir into it: keep paths valid
+        self.path = path_argument("path", path, "the path of a run directory").absolute()    # runs chdir into it: keep paths valid
 
     @classmethod
     def for_params(cls, params: SimulationParams, runs_root: str | Path = "runs",

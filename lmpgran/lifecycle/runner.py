@@ -43,13 +43,13 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from lmpgran.errors import ParameterError, RunInterrupted
+from lmpgran.errors import ParameterError, RunInterrupted, path_argument
 from lmpgran.io import insitu
 from lmpgran.lifecycle.engine import ENGINES, Engine, make_engine
 from lmpgran.lifecycle.manifest import build_manifest
 from lmpgran.lifecycle.progress import ProgressView
 from lmpgran.lifecycle.rundir import INSITU_TEXT_FILES, RunDirectory
-from lmpgran.model.params import SimulationParams
+from lmpgran.model.params import SimulationParams, params_argument
 
 __all__ = ["ENGINES", "RunResult", "reached_step", "run", "run_directory", "stop_step"]
 
@@ -104,9 +104,10 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str | 
     until : stop at this time [tau] (at the checkpoint at or after it, :func:`stop_step`) and
         mark the run stopped; None (default) runs to ``params.run_time``.
     """
+    params, runs_root = params_argument(params), path_argument("runs_root", runs_root, "the directory of run directories")
     if isinstance(engine, str):
         engine = make_engine(engine, n_procs)
-    run_dir = RunDirectory(Path(runs_root) / (params.run_id + engine.directory_suffix))
+    run_dir = RunDirectory(runs_root / (params.run_id + engine.directory_suffix))
     return _live(run_dir, params, engine, getattr(engine, "n_procs", 1), progress, stop_step(params, until))
 
 

@@ -9,6 +9,7 @@ default time step, particle count) are computed here and nowhere else.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import hashlib
 import json
 import math
@@ -74,6 +75,10 @@ class SimulationParams:
     structure_interval: float = _param(0.0, "tau", "interval of the in-situ solid structure (structure.dat, "
                                        "solid_profile.dat), rounded to a whole number of sample_interval (0: none)",
                                        "float", min_incl=0.0)
+
+    def __new__(cls, *args, **values):
+        cls._refuse_unknown(values)          # by name, before the dataclass's __init__ raises a TypeError
+        return super().__new__(cls)
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -285,11 +290,18 @@ class SimulationParams:
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "SimulationParams":
         """Build from a mapping, refusing unknown keys by name."""
-        known = {f.name for f in dataclasses.fields(cls)}
+        cls._refuse_unknown(values)
+        return cls(**dict(values))
+
+    @classmethod
+    def _refuse_unknown(cls, values: Mapping[str, Any]) -> None:
+        """ParameterError for the first key of ``values`` that is no parameter, naming the ones close to it."""
+        known = [f.name for f in dataclasses.fields(cls)]
         for key in values:
             if key not in known:
-                raise ParameterError(str(key), values[key], "one of the known parameters: " + ", ".join(sorted(known)))
-        return cls(**dict(values))
+                close = difflib.get_close_matches(str(key), known, n=3)
+                raise ParameterError(str(key), values[key], "one of the known parameters: " + ", ".join(sorted(known))
+                                     + (f" (the closest: {', '.join(close)})" if close else ""))
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "SimulationParams":
@@ -353,6 +365,16 @@ def read_input_text(path: str | Path) -> str:
     except UnicodeDecodeError as exc:
         raise ParameterError("<file>", str(path), f"UTF-8 text (byte {data[exc.start]:#04x} at offset {exc.start} "
                                                   "is not; save the file as UTF-8)") from None
+
+
+def params_argument(value, name: str = "params") -> SimulationParams:
+    """``value`` if it is a SimulationParams, else a ParameterError naming the argument ``name`` and, for a
+    path, how to read one from it."""
+    if isinstance(value, SimulationParams):
+        return value
+    hint = (" (SimulationParams.from_toml(path) reads one from a TOML file, RunDirectory(path).params() from a "
+            "run directory)" if isinstance(value, (str, os.PathLike)) else "")
+    raise ParameterError(name, value, f"a SimulationParams, e.g. SimulationParams(width=9.0){hint}")
 
 
 def field_docs() -> list[tuple[str, str, str, Any]]:

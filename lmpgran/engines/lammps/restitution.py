@@ -23,7 +23,7 @@ import numpy as np
 from lmpgran.engines.lammps.plugin import cache_dir
 from lmpgran.engines.lammps.session import lammps_session
 from lmpgran.model.bed import Bed
-from lmpgran.model.params import SimulationParams
+from lmpgran.model.params import SimulationParams, params_argument
 
 #: closing speed of the two disks [d/tau] (e is independent of it in this linear model)
 APPROACH_SPEED = 1.0
@@ -64,6 +64,7 @@ def cached_inelasticity(params: SimulationParams, plugin_file: str | Path | None
     replace the file atomically after merging what is there, so parallel runs lose no entry
     but may measure the same key twice.
     """
+    params = params_argument(params)
     path = cache_dir() / CACHE_FILE
     key = inelasticity_key(params)
     stored = _read_cache(path)
