@@ -53,6 +53,11 @@ class ParameterError(LmpgranError, ValueError):
         return type(self), (self.field, self.value, self.accepted)
 
 
+class LimitError(ParameterError):
+    """A value beyond a resource limit that an environment variable sets (e.g. LMPGRAN_MAX_DISKS); the
+    message names the variable."""
+
+
 def path_argument(name: str, value, what: str = "a path") -> Path:
     """``value`` as a Path; a ParameterError naming the argument ``name`` and ``what`` it is the path of
     when it is not a path (a non-empty str or an os.PathLike), e.g. a number or None."""

@@ -1,11 +1,13 @@
 """The Python API refuses arguments of the wrong kind with an LmpgranError of one line that names the
 argument, what is wrong and what would be accepted, before anything is written (issue #23)."""
 
+import json
 import pickle
 
 import pytest
 
 import lmpgran
+from lmpgran.engines.lammps import plugin, restitution
 from lmpgran.errors import ParameterError
 from lmpgran.lifecycle import runner
 from lmpgran.model.params import SimulationParams
@@ -75,3 +77,50 @@ def test_a_discard_time_past_the_series_says_how_many_samples_the_run_has(tmp_pa
     assert (f"leaving the >= 10 samples an analysis needs (the run has {len(times)}, the last at {times.iloc[-1]:g} "
             "tau)") in message
     assert not (run_dir / "analysis").exists()
+
+
+@pytest.fixture
+def measured(monkeypatch):
+    """e' measurements counted and stubbed at 0.125 (no LAMMPS)."""
+    calls = []
+
+    def measure(params, plugin_file=None):
+        calls.append(params)
+        return 0.125
+
+    monkeypatch.setattr(restitution, "measured_inelasticity", measure)
+    return calls
+
+
+@pytest.mark.parametrize("entry", [{"inelasticity": "x"}, {"inelasticity": None}, {"inelasticity": 1.5},
+                                   {"inelasticity": True}, [0.1], "0.1", {}],
+                         ids=["text", "null", "above-1", "bool", "list", "string", "empty"])
+def test_a_bad_entry_of_the_inelasticity_cache_is_measured_again_and_rewritten(tmp_path, monkeypatch, measured,
+                                                                              entry):
+    monkeypatch.setenv(plugin.CACHE_VARIABLE, str(tmp_path))
+    key = restitution.inelasticity_key(TINY)
+    (tmp_path / restitution.CACHE_FILE).write_text(json.dumps({key: entry}))
+    assert lmpgran.cached_inelasticity(TINY) == 0.125 and len(measured) == 1
+    assert json.loads((tmp_path / restitution.CACHE_FILE).read_text())[key]["inelasticity"] == 0.125
+
+
+@pytest.mark.parametrize("cache", ["/proc", "{tmp}/afile", "{tmp}/afile/sub"], ids=["proc", "a-file", "under-a-file"])
+def test_an_inelasticity_cache_that_cannot_be_written_gives_the_value_with_a_warning(tmp_path, monkeypatch, measured,
+                                                                                     cache):
+    (tmp_path / "afile").write_text("")
+    monkeypatch.setenv(plugin.CACHE_VARIABLE, cache.format(tmp=tmp_path))
+    with pytest.warns(UserWarning, match=r"e' is not cached: parameter 'LMPGRAN_CACHE' = .* is refused: expected a "
+                                         r"directory lmpgran can make and write files in"):
+        assert lmpgran.cached_inelasticity(TINY) == 0.125
+    assert (tmp_path / "afile").read_text() == ""
+
+
+@pytest.mark.parametrize("cache", ["/proc", "{tmp}/afile"], ids=["proc", "a-file"])
+def test_a_plugin_cache_that_cannot_be_written_is_a_one_line_error_naming_the_variable(tmp_path, monkeypatch, cache):
+    (tmp_path / "afile").write_text("")
+    monkeypatch.setenv(plugin.CACHE_VARIABLE, cache.format(tmp=tmp_path))
+    with pytest.raises(ParameterError) as refused:
+        plugin.ensure_wheel_plugin()
+    message = str(refused.value)
+    assert message.startswith("parameter 'LMPGRAN_CACHE' = ") and len(message.splitlines()) == 1
+    assert "set LMPGRAN_CACHE to one, or unset it for ~/.cache/lmpgran" in message

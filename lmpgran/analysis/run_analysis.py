@@ -235,6 +235,7 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     start = discard_time(series, settings.discard)
     window = series[series["time"] >= start].reset_index(drop=True)
     out = analysis_directory(run_dir.path, settings)
+    run_dir.check_writable("the analysis writes analysis/ there: make it writable, or analyse a copy of the run")
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / SETTINGS_FILE, settings.canonical())
 

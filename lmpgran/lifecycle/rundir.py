@@ -42,8 +42,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lmpgran.errors import ParameterError, RunDirectoryError, RunOutputError, path_argument
+from lmpgran.errors import LimitError, ParameterError, RunDirectoryError, RunOutputError, path_argument
 from lmpgran.io import dumps, insitu, tables
+from lmpgran.io.directories import ensure_writable
 from lmpgran.io.jsonfile import write_json
 from lmpgran.model.params import SimulationParams
 
@@ -166,7 +167,8 @@ class RunDirectory:
             if self.params().canonical_json() != params.canonical_json():
                 raise RunDirectoryError(f"{target} holds other parameters than this run's; refusing to overwrite")
             return
-        self.path.mkdir(parents=True, exist_ok=True)
+        self.check_writable("params.json is written there: make it writable, or choose another directory "
+                            "(-o, --runs-root)")
         write_json(target, {"run_id": params.run_id, "params": params.to_dict(), "derived": params.derived()},
                    sort_keys=True)
 
@@ -179,6 +181,9 @@ class RunDirectory:
             params = SimulationParams.from_mapping(data["params"])
         except (KeyError, TypeError) as exc:
             raise RunDirectoryError(f"{path}: no valid 'params' section ({exc}); {fix}") from None
+        except LimitError as exc:
+            raise RunDirectoryError(f"{path}: its run is beyond a limit set for this session, not faulty: {exc}; "
+                                    "raise the limit (or unset its variable) to read the run") from None
         except ParameterError as exc:
             raise RunDirectoryError(f"{path}: {exc}; {fix}") from None
         named = _RUN_NAME.fullmatch(self.path.name)
@@ -219,10 +224,21 @@ class RunDirectory:
     def manifest(self) -> dict:
         return _read_json_object(self / "manifest.json", "delete it; the next invocation writes a new one")
 
+    def check_writable(self, purpose: str) -> None:
+        """Make the directory if missing; a RunDirectoryError ending in ``purpose`` (what would be written
+        and what to do) unless a file can be made in it (not so under /proc, in a read-only or an
+        immutable directory)."""
+        try:
+            ensure_writable(self.path)
+        except OSError as exc:
+            where = "" if exc.filename == str(self.path) else f"{exc.filename}: "
+            raise RunDirectoryError(f"{self.path}: cannot be written ({where}{exc.strerror}); {purpose}") from None
+
     @contextmanager
     def lock(self):
         """Exclusive lock of the directory for the duration of a run; yields the lock's file descriptor."""
-        self.path.mkdir(parents=True, exist_ok=True)
+        self.check_writable("a run writes its outputs there: make it writable, or choose another runs root "
+                            "(--runs-root)")
         with open(self / "run.lock", "a") as fh:            # "a": taking the lock writes nothing
             try:
                 fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from lmpgran.errors import ParameterError
+from lmpgran.errors import LimitError, ParameterError
 from lmpgran.model import contact
 
 BED_LAYOUTS = ("square", "triangular")
@@ -121,11 +121,11 @@ class SimulationParams:
         limit = max_disks()
         for name in ("width", "bed_height"):
             if not getattr(self, name) / self.diameter <= limit:        # also refuses an infinite ratio
-                raise ParameterError(name, getattr(self, name),
+                raise LimitError(name, getattr(self, name),
                                      f"<= {limit} diameters (diameter = {self.diameter:g} d): a bed of at most "
                                      f"{limit} disks ({MAX_DISKS_VARIABLE})")
         if self.n_disks > limit:
-            raise ParameterError("bed_height", self.bed_height,
+            raise LimitError("bed_height", self.bed_height,
                                  f"a bed of at most {limit} disks ({MAX_DISKS_VARIABLE}); width = {self.width:g} d "
                                  f"and bed_height = {self.bed_height:g} d make {self.n_disks} disks of "
                                  f"diameter {self.diameter:g} d")

@@ -8,14 +8,18 @@ case's argv or expected text stands for that directory.
 """
 
 import json
+import os
+import shutil
+import subprocess
 
 import pytest
 from conftest import file_tree
 
 from lmpgran import cli
+from lmpgran.engines.lammps import plugin
 from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.rundir import RunDirectory
-from lmpgran.model.params import SimulationParams
+from lmpgran.model.params import MAX_DISKS_VARIABLE, SimulationParams
 
 pytestmark = pytest.mark.lammps        # starts LAMMPS
 
@@ -28,8 +32,10 @@ SAYS_DONE = b"#!/bin/sh\nexit 0\n"
 FILES = {
     "tiny.toml": "".join(f"{name} = {value}\n" for name, value in TINY.items()).encode(),
     "bin/says-done": SAYS_DONE,
+    "afile": b"",
 }
 LMP = ["run", "tiny.toml", "--no-progress", "--engine", "lmp"]
+CACHE = plugin.CACHE_VARIABLE
 
 # (id, argv, files of the case, environment, text the message must hold, what the case leaves:
 #  None nothing written, "failed" a run directory marked failed)
@@ -52,10 +58,50 @@ CASES = [
      "{cwd}/bin/says-done exited with code 0, but LAMMPS produced no output", "failed"),
     ("launcher-relative-liar", LMP + ["--launcher", "./bin/says-done"], {}, {},
      "{cwd}/bin/says-done ", "failed"),
+    # ---- the cache directory ($LMPGRAN_CACHE) that cannot hold the plugin ------------------------
+    ("cache-a-file", ["run", "tiny.toml"], {}, {CACHE: "{cwd}/afile"},
+     "parameter 'LMPGRAN_CACHE' = '{cwd}/afile' is refused: expected a directory lmpgran can make and write files "
+     "in ({cwd}/afile/plugins/", None),
+    ("cache-under-a-file", ["run", "tiny.toml"], {}, {CACHE: "{cwd}/afile/sub"},
+     "parameter 'LMPGRAN_CACHE' = '{cwd}/afile/sub'", None),
+    ("cache-proc", ["run", "tiny.toml"], {}, {CACHE: "/proc"},
+     "parameter 'LMPGRAN_CACHE' = '/proc' is refused: expected a directory lmpgran can make and write files in "
+     "(/proc/plugins: No such file or directory); set LMPGRAN_CACHE to one, or unset it for ~/.cache/lmpgran", None),
+    ("cache-dev-null", ["run", "tiny.toml"], {}, {CACHE: "/dev/null"}, "parameter 'LMPGRAN_CACHE' = '/dev/null'", None),
+    ("cache-proc-render", ["render", "tiny.toml", "-o", "out"], {}, {CACHE: "/proc"},
+     "parameter 'LMPGRAN_CACHE' = '/proc'", None),
+    ("cache-proc-lmp", LMP, {}, {CACHE: "/proc"}, "parameter 'LMPGRAN_CACHE' = '/proc'", None),
+    ("cache-proc-analyze", ["analyze", "run"], {}, {CACHE: "/proc"}, "parameter 'LMPGRAN_CACHE' = '/proc'", None),
+    # ---- output directories that cannot be made or written -----------------------------------------
+    ("render-output-under-proc", ["render", "tiny.toml", "-o", "/proc/out"], {}, {},
+     "/proc/out: cannot be written (No such file or directory); params.json is written there: make it writable, "
+     "or choose another directory (-o, --runs-root)", None),
+    ("render-output-under-sys", ["render", "tiny.toml", "-o", "/sys/out/deep"], {}, {},
+     "/sys/out/deep: cannot be written (/sys/out: Operation not permitted)", None),
+    ("run-runs-root-under-proc", ["run", "tiny.toml", "--runs-root", "/proc/runs"], {}, {},
+     "cannot be written (/proc/runs: No such file or directory); a run writes its outputs there", None),
+    ("run-runs-root-under-sys-lmp", LMP + ["--runs-root", "/sys/runs"], {}, {},
+     "cannot be written (/sys/runs: Operation not permitted)", None),
+    # ---- a run beyond this session's limits --------------------------------------------------------
+    ("max-disks-analyze", ["analyze", "run"], {}, {MAX_DISKS_VARIABLE: "10"},
+     "run/params.json: its run is beyond a limit set for this session, not faulty: parameter 'bed_height' = 6.0 is "
+     "refused: expected a bed of at most 10 disks (LMPGRAN_MAX_DISKS)", None),
+    ("max-disks-run-dir", ["run", "run"], {}, {MAX_DISKS_VARIABLE: "10"}, "raise the limit (or unset its variable)",
+     None),
 ]
 
 
-def _prepare(tmp_path, monkeypatch, files: dict, env: dict) -> None:
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory):
+    """A complete run of TINY for 20 tau (enough samples to analyse), its series cached as Parquet."""
+    run_dir = runner.run(SimulationParams(**{**TINY, "run_time": 20.0}), tmp_path_factory.mktemp("finished"),
+                         progress=False).run_dir
+    run_dir.series()
+    return run_dir.path
+
+
+def _prepare(tmp_path, monkeypatch, finished_run, files: dict, env: dict) -> None:
+    shutil.copytree(finished_run, tmp_path / "run")
     for name, data in {**FILES, **files}.items():
         (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / name).write_bytes(data)
@@ -66,8 +112,9 @@ def _prepare(tmp_path, monkeypatch, files: dict, env: dict) -> None:
 
 
 @pytest.mark.parametrize("argv,files,env,expected,leaves", [pytest.param(*case[1:], id=case[0]) for case in CASES])
-def test_adversarial_case_is_refused_in_one_line(tmp_path, monkeypatch, capsys, argv, files, env, expected, leaves):
-    _prepare(tmp_path, monkeypatch, files, env)
+def test_adversarial_case_is_refused_in_one_line(tmp_path, monkeypatch, capsys, finished_run, argv, files, env,
+                                                 expected, leaves):
+    _prepare(tmp_path, monkeypatch, finished_run, files, env)
     before = file_tree(tmp_path)
     code = cli.main([word.format(cwd=tmp_path) for word in argv])
     err = capsys.readouterr().err
@@ -97,3 +144,46 @@ def test_a_resume_with_an_executable_that_is_not_lammps_keeps_the_checkpoints(tm
     assert sorted(path.name for path in run_dir.path.glob("restart.*")) == restarts
     assert json.loads((run_dir / "status.json").read_text()) == status
 
+
+
+@pytest.fixture
+def unwritable():
+    """``unwritable(path)`` makes a directory one no file can be made in: by its mode bits, or for root
+    (whom mode bits do not stop) by the immutable attribute; undone at the end."""
+    made = []
+
+    def make(path):
+        if os.geteuid() != 0:
+            path.chmod(0o555)
+        elif subprocess.run(["chattr", "+i", str(path)], capture_output=True).returncode != 0:
+            pytest.skip("run as root, whom mode bits do not stop, where chattr +i is not available")
+        made.append(path)
+
+    yield make
+    for path in made:
+        if os.geteuid() != 0:
+            path.chmod(0o755)
+        else:
+            subprocess.run(["chattr", "-i", str(path)], check=True)
+
+
+@pytest.mark.parametrize("argv,expected", [
+    pytest.param(["analyze", "run"], "the analysis writes analysis/ there: make it writable, or analyse a copy",
+                 id="analyze-complete-run"),
+    pytest.param(["run", "stopped", "--no-progress"], "a run writes its outputs there: make it writable",
+                 id="continue-stopped-run"),
+])
+def test_a_run_directory_that_cannot_be_written_is_refused_in_one_line(tmp_path, monkeypatch, capsys, finished_run,
+                                                                       unwritable, argv, expected):
+    _prepare(tmp_path, monkeypatch, finished_run, {}, {})
+    stopped = runner.run(SimulationParams(**{**TINY, "run_time": 2.0, "restart_interval": 0.5}), tmp_path,
+                         progress=False, until=1.0).run_dir.path
+    stopped.rename(tmp_path / "stopped")
+    unwritable(tmp_path / argv[1])
+    before = file_tree(tmp_path)
+    code = cli.main(argv)
+    lines = capsys.readouterr().err.splitlines()
+    assert code == ERROR_EXIT
+    assert len(lines) == 1 and lines[0].startswith(f"lmpgran: error: {tmp_path / argv[1]}: cannot be written ("), lines
+    assert expected in lines[0]
+    assert file_tree(tmp_path) == before

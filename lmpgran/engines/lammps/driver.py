@@ -60,7 +60,9 @@ class _LammpsEngine:
         return self._plugin_file
 
     def check(self, params: SimulationParams) -> None:
-        """Every valid parameter set runs in LAMMPS."""
+        """Every valid parameter set runs in LAMMPS; the plugin is found (or built) now, so that a cache
+        that cannot hold it is refused before anything is written."""
+        self.plugin_file
 
     def stage(self, directory: Path, params: SimulationParams, checkpoint: Path | None) -> str:
         """Write the deck (and bed) that starts the run, or the deck that resumes it from ``checkpoint``.

@@ -19,8 +19,11 @@ from importlib import resources
 from pathlib import Path
 
 from lmpgran.engines.lammps import lammps_env
-from lmpgran.errors import PluginBuildError
+from lmpgran.errors import ParameterError, PluginBuildError
+from lmpgran.io.directories import ensure_writable
 
+#: environment variable naming lmpgran's cache directory (the built plugin, the measured e')
+CACHE_VARIABLE = "LMPGRAN_CACHE"
 #: file name ending in 'plugin.so' so that LAMMPS_PLUGIN_PATH auto-loads it
 PLUGIN_FILE = "bottomresetplugin.so"
 SOURCES = ("fix_bottom_reset.cpp", "compute_solid_atom.cpp", "bottom_reset_plugin.cpp")
@@ -43,7 +46,20 @@ def source_hash() -> str:
 
 def cache_dir() -> Path:
     """``$LMPGRAN_CACHE`` or ``~/.cache/lmpgran``, absolute (decks run inside their run directory)."""
-    return Path(os.environ.get("LMPGRAN_CACHE", Path.home() / ".cache" / "lmpgran")).expanduser().absolute()
+    return Path(os.environ.get(CACHE_VARIABLE, Path.home() / ".cache" / "lmpgran")).expanduser().absolute()
+
+
+def writable_cache_dir(*parts: str) -> Path:
+    """The directory ``parts`` under :func:`cache_dir`, made if missing; a ParameterError naming
+    ``$LMPGRAN_CACHE`` when it cannot be made or a file cannot be written in it."""
+    directory = cache_dir().joinpath(*parts)
+    try:
+        ensure_writable(directory)
+    except OSError as exc:
+        raise ParameterError(CACHE_VARIABLE, str(cache_dir()),
+                             f"a directory lmpgran can make and write files in ({exc.filename}: {exc.strerror}); "
+                             f"set {CACHE_VARIABLE} to one, or unset it for ~/.cache/lmpgran") from None
+    return directory
 
 
 def _compiler(requested: str | None) -> str:
@@ -86,9 +102,11 @@ def wheel_plugin_hash(compiler: str | None = None) -> str:
 
 def ensure_wheel_plugin(compiler: str | None = None) -> Path:
     """Path of the plugin built for the installed LAMMPS wheel, building it if needed."""
-    target = cache_dir() / "plugins" / wheel_plugin_hash(compiler) / PLUGIN_FILE
+    key = wheel_plugin_hash(compiler)
+    target = cache_dir() / "plugins" / key / PLUGIN_FILE
     if target.exists():
         return target
+    target = writable_cache_dir("plugins", key) / PLUGIN_FILE
     includes = [lammps_env.lammps_include_dir()]
     mpi = lammps_env.mpi_include_dir()
     if mpi is None:

@@ -16,12 +16,14 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-from lmpgran.engines.lammps.plugin import cache_dir
+from lmpgran.engines.lammps.plugin import cache_dir, writable_cache_dir
 from lmpgran.engines.lammps.session import lammps_session
+from lmpgran.errors import ParameterError
 from lmpgran.model.bed import Bed
 from lmpgran.model.params import SimulationParams, params_argument
 
@@ -60,25 +62,38 @@ def cached_inelasticity(params: SimulationParams, plugin_file: str | Path | None
     """e' of :func:`measured_inelasticity`, measured once per (k, eta, dt, d) and then read from the cache.
 
     The cache is ``$LMPGRAN_CACHE/inelasticity.json`` (default ``~/.cache/lmpgran``), one entry per
-    :func:`inelasticity_key`.  An unreadable cache is measured again and rewritten.  Writers
-    replace the file atomically after merging what is there, so parallel runs lose no entry
-    but may measure the same key twice.
+    :func:`inelasticity_key`.  An unreadable cache, or an entry that is not an e' in [0, 1), is
+    measured again and rewritten; a cache that cannot be written is left as it is, with a warning
+    (e' is then measured on every call).  Writers replace the file atomically after merging what
+    is there, so parallel runs lose no entry but may measure the same key twice.
     """
     params = params_argument(params)
     path = cache_dir() / CACHE_FILE
     key = inelasticity_key(params)
-    stored = _read_cache(path)
-    if key in stored:
-        return float(stored[key]["inelasticity"])
+    stored = _stored_inelasticity(_read_cache(path).get(key))
+    if stored is not None:
+        return stored
     value = measured_inelasticity(params, plugin_file)
+    try:
+        directory = writable_cache_dir()
+    except ParameterError as exc:
+        warnings.warn(f"e' is not cached: {exc}", stacklevel=2)
+        return value
     entries = _read_cache(path)
     entries[key] = {"k": params.k, "eta": params.eta, "dt": params.time_step, "diameter": params.diameter,
                     "inelasticity": value}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as fh:
+    with tempfile.NamedTemporaryFile("w", dir=directory, suffix=".tmp", delete=False) as fh:
         json.dump(entries, fh, indent=1, sort_keys=True)
     os.replace(fh.name, path)
     return value
+
+
+def _stored_inelasticity(entry) -> float | None:
+    """The e' of a cache entry if it holds one (a number in [0, 1)), else None."""
+    value = entry.get("inelasticity") if isinstance(entry, dict) else None
+    if isinstance(value, (int, float)) and not isinstance(value, bool) and 0.0 <= value < 1.0:
+        return float(value)
+    return None
 
 
 def _read_cache(path: Path) -> dict:
