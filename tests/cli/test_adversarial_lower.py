@@ -187,3 +187,17 @@ def test_a_run_directory_that_cannot_be_written_is_refused_in_one_line(tmp_path,
     assert len(lines) == 1 and lines[0].startswith(f"lmpgran: error: {tmp_path / argv[1]}: cannot be written ("), lines
     assert expected in lines[0]
     assert file_tree(tmp_path) == before
+
+
+def test_a_read_only_cache_without_the_plugin_is_refused_in_one_line(tmp_path, monkeypatch, capsys, finished_run,
+                                                                     unwritable):
+    _prepare(tmp_path, monkeypatch, finished_run, {}, {CACHE: "{cwd}/cache"})
+    (tmp_path / "cache").mkdir()
+    unwritable(tmp_path / "cache")
+    before = file_tree(tmp_path)
+    assert cli.main(["run", "tiny.toml"]) == ERROR_EXIT
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"lmpgran: error: parameter 'LMPGRAN_CACHE' = '{tmp_path}/cache' "
+                                                   "is refused: expected a directory lmpgran can make and write "
+                                                   f"files in ({tmp_path}/cache/plugins: "), lines
+    assert file_tree(tmp_path) == before

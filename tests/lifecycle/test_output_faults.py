@@ -10,6 +10,7 @@ import pytest
 
 from lmpgran.errors import RunOutputError
 from lmpgran.io import dumps, insitu
+from lmpgran.lifecycle import rundir
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
 
@@ -84,3 +85,17 @@ def test_the_last_whole_frame_of_a_dump_is_found_beyond_the_first_tail_read(tmp_
     with open(path, "r+b") as fh:
         fh.truncate(os.path.getsize(path) - 10)
     assert dumps.last_frame_step(path) == 0
+
+
+def test_a_series_cut_short_on_a_full_disk_says_so(tmp_path, monkeypatch):
+    """The reason named follows the file system: no space left (ENOSPC) says the disk is full."""
+    params = _params()
+    (tmp_path / "series.dat").write_text(insitu.format_series_row(0, 1, 1, 1, 1, 0))
+    free = os.statvfs(tmp_path)
+    full = os.statvfs_result((free.f_bsize, free.f_frsize, free.f_blocks, 0, 0, free.f_files, free.f_ffree,
+                              free.f_favail, free.f_flag, free.f_namemax))
+    monkeypatch.setattr(rundir.os, "statvfs", lambda path: full)
+    with pytest.raises(RunOutputError, match=r"series.dat: its last whole sample is at step 0, .*: the file system "
+                                             r"holding it is full \(0 bytes free\); free space, then run the same "
+                                             r"command again"):
+        RunDirectory(tmp_path).check_outputs(params, params.n_steps)
