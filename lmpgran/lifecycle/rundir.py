@@ -141,7 +141,8 @@ class RunDirectory:
     """
 
     def __init__(self, path: str | Path):
-        self.path = path_argument("path", path, "the path of a run directory").absolute()    # runs chdir into it: keep paths valid
+        # absolute: runs chdir into it, and the paths must stay valid
+        self.path = path_argument("path", path, "the path of a run directory").absolute()
 
     @classmethod
     def for_params(cls, params: SimulationParams, runs_root: str | Path = "runs",

@@ -104,7 +104,8 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str | 
     until : stop at this time [tau] (at the checkpoint at or after it, :func:`stop_step`) and
         mark the run stopped; None (default) runs to ``params.run_time``.
     """
-    params, runs_root = params_argument(params), path_argument("runs_root", runs_root, "the directory of run directories")
+    params = params_argument(params)
+    runs_root = path_argument("runs_root", runs_root, "the directory of run directories")
     if isinstance(engine, str):
         engine = make_engine(engine, n_procs)
     run_dir = RunDirectory(runs_root / (params.run_id + engine.directory_suffix))

@@ -165,7 +165,8 @@ class LammpsExecutable(_LammpsEngine):
             command += ["-in", str(check), "-log", str(log), "-screen", "none", "-nocite"]
             proc = _start(command, lambda: subprocess.run(command, cwd=scratch, env=env, stdout=subprocess.DEVNULL,
                                                           stderr=subprocess.DEVNULL))
-            _refuse_unless_lammps_ran(shlex.join(command[:1]), proc.returncode, log)    # else a good one is "unreadable"
+            # a program that is not LAMMPS would otherwise have every good checkpoint called unreadable
+            _refuse_unless_lammps_ran(shlex.join(command[:1]), proc.returncode, log)
         return proc.returncode == 0
 
     def advance(self, directory: Path, params: SimulationParams, start_step: int, end_step: int,
