@@ -31,6 +31,7 @@ runs in the parent process, which writes them).
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import json
 import os
@@ -121,16 +122,23 @@ def _read_json_object(path: Path, what_to_do: str) -> dict:
     return data
 
 
-def _why_short(path: Path) -> str:
-    """Why an output file stops short, as far as can be told, and what to do."""
+def write_failure(path: Path, error: int | None = None) -> str:
+    """Why a write to ``path`` failed and what to do: from its errno ``error``, or (None) as far as the
+    file's size and its file system tell."""
     limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
-    size = path.stat().st_size if path.exists() else 0
-    if limit != resource.RLIM_INFINITY and size >= limit:
-        return f"it has reached the file size limit of {limit} bytes (ulimit -f); raise the limit"
-    disk = os.statvfs(path.parent)
-    if disk.f_bavail * disk.f_frsize < FULL_DISK_BYTES or disk.f_favail == 0:
-        return f"the file system holding it is full ({disk.f_bavail * disk.f_frsize} bytes free); free space"
-    return "the engine ended without writing it (its log in the run directory may say why); fix the cause"
+    disk = os.statvfs(path.parent if path.parent.is_dir() else Path.cwd())
+    free = disk.f_bavail * disk.f_frsize
+    if error is None:
+        size = path.stat().st_size if path.exists() else 0
+        error = (errno.EFBIG if limit != resource.RLIM_INFINITY and size >= limit
+                 else errno.ENOSPC if free < FULL_DISK_BYTES or disk.f_favail == 0 else None)
+    if error == errno.EFBIG:
+        return f"a file reached the file size limit of {limit} bytes (ulimit -f); raise the limit"
+    if error in (errno.ENOSPC, errno.EDQUOT):
+        return f"the file system of the run is full or over quota ({free} bytes free); free space"
+    if error is None:
+        return "the engine ended without writing it (its log in the run directory may say why); fix the cause"
+    return f"{os.strerror(error)}; fix the cause"
 
 
 class RunDirectory:
@@ -318,7 +326,7 @@ class RunDirectory:
             path, reached, due = short
             found = "not written" if reached is None else f"its last whole sample is at step {reached}"
             raise RunOutputError(f"{path}: {found}, short of the run's end step {end_step} (a sample was due at "
-                                 f"step {due}): {_why_short(path)}, then run the same command again to resume "
+                                 f"step {due}): {write_failure(path)}, then run the same command again to resume "
                                  "the run")
 
     # ----- results ---------------------------------------------------------

@@ -43,12 +43,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from lmpgran.errors import ParameterError, RunInterrupted, path_argument
+from lmpgran.errors import ParameterError, RunInterrupted, RunOutputError, path_argument
 from lmpgran.io import insitu
 from lmpgran.lifecycle.engine import ENGINES, Engine, make_engine
 from lmpgran.lifecycle.manifest import build_manifest
 from lmpgran.lifecycle.progress import ProgressView
-from lmpgran.lifecycle.rundir import INSITU_TEXT_FILES, RunDirectory
+from lmpgran.lifecycle.rundir import INSITU_TEXT_FILES, RunDirectory, write_failure
 from lmpgran.model.params import SimulationParams, params_argument
 
 __all__ = ["ENGINES", "RunResult", "reached_step", "run", "run_directory", "stop_step"]
@@ -152,11 +152,17 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
                 facts = engine.advance(run_dir.path, params, start_step, end_step, report, hold_fds=(lock_fd,))
             run_dir.check_outputs(params, end_step)
         except KeyboardInterrupt:
-            run_dir.set_status("interrupted", step=insitu.last_sample_step(run_dir / "series.dat"), **status)
+            _mark(run_dir, "interrupted", status)
             raise
+        except OSError as exc:                  # a write of lmpgran's own: the reference engine's outputs, status.json
+            failed = Path(exc.filename) if exc.filename else run_dir.path
+            error = RunOutputError(f"{failed}: a write of the run failed ({exc.strerror}): "
+                                   f"{write_failure(failed, exc.errno)}, then run the same command again to resume "
+                                   "the run")
+            _mark(run_dir, "failed", status, error=str(error))
+            raise error from None
         except Exception as exc:
-            run_dir.set_status("failed", step=insitu.last_sample_step(run_dir / "series.dat"), error=str(exc),
-                               **status)
+            _mark(run_dir, "failed", status, error=str(exc))
             raise
         wall = time.perf_counter() - started
         run_dir.prune_restarts(keep=1)          # the latest checkpoint, for continuing by hand
@@ -167,6 +173,13 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
             {"start_step": start_step, "steps": steps_done, "wall_time_s": wall, "n_procs": n_procs}))
         run_dir.set_status("complete" if end_step == params.n_steps else "stopped", step=end_step, engine=engine.name)
     return RunResult(run_dir, wall, steps_done, already_done=False, end_step=end_step)
+
+
+def _mark(run_dir: RunDirectory, state: str, status: dict, **info) -> None:
+    """status.json of a run that ended early: ``state`` at its series' last step; left as it is when even
+    that cannot be written (a full disk), where it reads as interrupted once the lock is gone."""
+    with contextlib.suppress(OSError):
+        run_dir.set_status(state, step=insitu.last_sample_step(run_dir / "series.dat"), **status, **info)
 
 
 def _resume_point(run_dir: RunDirectory, params: SimulationParams, engine: Engine) -> tuple[int, Path | None]:

@@ -14,25 +14,31 @@ from lmpgran.lifecycle import rundir
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
 
-#: a small bed sampled every step for 150 tau: a series of ~6 MB, beyond the limit below
-FLAGS = ["--width", "3", "--bed-height", "6", "--k", "500", "--gravity", "0.05", "--run-time", "150",
-         "--restart-interval", "5", "--sample-interval", "0.002", "--profile-interval", "0"]
-#: the file size limit of the faulty run [KiB]; MPI's start-up needs a 4 MiB shared-memory file
-FILE_SIZE_LIMIT_KIB = 4400
+#: a small bed sampled every step (a series line of ~80 bytes per step)
+FLAGS = ["--width", "3", "--bed-height", "6", "--k", "500", "--gravity", "0.05", "--restart-interval", "1",
+         "--sample-interval", "0.002", "--profile-interval", "0"]
 
 
-@pytest.mark.lammps
-@pytest.mark.parametrize("engine", ["python", "lmp"])
-def test_a_series_cut_by_the_file_size_limit_fails_the_run_which_then_resumes_without_a_gap(tmp_path, engine):
+@pytest.mark.parametrize("engine,limit_kib,run_time,refusal", [
+    # MPI's start-up in LAMMPS needs a 4 MiB shared-memory file: a limit above it, a series beyond it
+    pytest.param("python", 4400, 150, "series.dat: its last whole sample is at step", id="python",
+                 marks=pytest.mark.lammps),
+    pytest.param("lmp", 4400, 150, "series.dat: its last whole sample is at step", id="lmp", marks=pytest.mark.lammps),
+    # the NumPy engine writes the series itself: Python's write raises the EFBIG
+    pytest.param("reference", 100, 6, "a write of the run failed (File too large)", id="reference"),
+])
+def test_a_series_cut_by_the_file_size_limit_fails_the_run_which_then_resumes_without_a_gap(
+        tmp_path, engine, limit_kib, run_time, refusal):
     """Under ``ulimit -f`` the series stops short: the run is failed, one error line names the limit,
     and the same command without the limit completes it with every sample from 0 to the end step."""
-    command = " ".join([sys.executable, "-m", "lmpgran.cli", "run", "--no-progress", "--engine", engine, *FLAGS])
-    limited = subprocess.run(["bash", "-c", f"ulimit -f {FILE_SIZE_LIMIT_KIB}; exec {command}"], cwd=tmp_path,
+    command = " ".join([sys.executable, "-m", "lmpgran.cli", "run", "--no-progress", "--engine", engine, *FLAGS,
+                        "--run-time", str(run_time)])
+    limited = subprocess.run(["bash", "-c", f"ulimit -f {limit_kib}; exec {command}"], cwd=tmp_path,
                              capture_output=True, text=True, timeout=120)
     assert limited.returncode == 2, limited.stderr
     lines = limited.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("lmpgran: error: "), limited.stderr
-    assert "series.dat: its last whole sample is at step" in lines[0] and "file size limit" in lines[0]
+    assert refusal in lines[0] and f"a file reached the file size limit of {limit_kib * 1024} bytes" in lines[0]
     run_dir = RunDirectory(next((tmp_path / "runs").iterdir()))
     status = run_dir.status()
     assert status["state"] == "failed" and "file size limit" in status["error"]
@@ -96,6 +102,6 @@ def test_a_series_cut_short_on_a_full_disk_says_so(tmp_path, monkeypatch):
                               free.f_favail, free.f_flag, free.f_namemax))
     monkeypatch.setattr(rundir.os, "statvfs", lambda path: full)
     with pytest.raises(RunOutputError, match=r"series.dat: its last whole sample is at step 0, .*: the file system "
-                                             r"holding it is full \(0 bytes free\); free space, then run the same "
-                                             r"command again"):
+                                             r"of the run is full or over quota \(0 bytes free\); free space, then "
+                                             r"run the same command again"):
         RunDirectory(tmp_path).check_outputs(params, params.n_steps)
