@@ -124,7 +124,7 @@ def _read_json_object(path: Path, what_to_do: str) -> dict:
 
 def write_failure(path: Path, error: int | None = None) -> str:
     """Why a write to ``path`` failed and what to do: from its errno ``error``, or (None) as far as the
-    file's size and its file system tell."""
+    file's size and its file system tell; "fix the cause" for any other errno, which its message names."""
     limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
     disk = os.statvfs(path.parent if path.parent.is_dir() else Path.cwd())
     free = disk.f_bavail * disk.f_frsize
@@ -138,7 +138,7 @@ def write_failure(path: Path, error: int | None = None) -> str:
         return f"the file system of the run is full or over quota ({free} bytes free); free space"
     if error is None:
         return "the engine ended without writing it (its log in the run directory may say why); fix the cause"
-    return f"{os.strerror(error)}; fix the cause"
+    return "fix the cause"
 
 
 class RunDirectory:

@@ -135,7 +135,7 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
         return RunResult(run_dir, 0.0, 0, already_done=True, end_step=reached)
     engine.check(params)
     n_atoms = params.n_disks
-    with run_dir.lock() as lock_fd:
+    with run_dir.lock() as lock_fd, _write_failures_named(run_dir):
         reached = reached_step(run_dir)
         if reached is not None and reached >= end_step:     # done by another process while we waited
             return RunResult(run_dir, 0.0, 0, already_done=True, end_step=reached)
@@ -151,28 +151,43 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
                                                       progress) as report:
                 facts = engine.advance(run_dir.path, params, start_step, end_step, report, hold_fds=(lock_fd,))
             run_dir.check_outputs(params, end_step)
+            wall = time.perf_counter() - started
+            run_dir.prune_restarts(keep=1)          # the latest checkpoint, for continuing by hand
+            steps_done = end_step - start_step
+            run_dir.write_manifest(build_manifest(
+                run_dir.manifest() if (run_dir / "manifest.json").exists() else None, params, n_atoms, engine.name,
+                facts, engine.provenance(run_dir.path),
+                {"start_step": start_step, "steps": steps_done, "wall_time_s": wall, "n_procs": n_procs}))
+            run_dir.set_status("complete" if end_step == params.n_steps else "stopped", step=end_step,
+                               engine=engine.name)
         except KeyboardInterrupt:
             _mark(run_dir, "interrupted", status)
             raise
-        except OSError as exc:                  # a write of lmpgran's own: the reference engine's outputs, status.json
-            failed = Path(exc.filename) if exc.filename else run_dir.path
-            error = RunOutputError(f"{failed}: a write of the run failed ({exc.strerror}): "
-                                   f"{write_failure(failed, exc.errno)}, then run the same command again to resume "
-                                   "the run")
+        except OSError as exc:
+            error = _write_failure(run_dir, exc)
             _mark(run_dir, "failed", status, error=str(error))
             raise error from None
         except Exception as exc:
             _mark(run_dir, "failed", status, error=str(exc))
             raise
-        wall = time.perf_counter() - started
-        run_dir.prune_restarts(keep=1)          # the latest checkpoint, for continuing by hand
-        steps_done = end_step - start_step
-        run_dir.write_manifest(build_manifest(
-            run_dir.manifest() if (run_dir / "manifest.json").exists() else None, params, n_atoms, engine.name,
-            facts, engine.provenance(run_dir.path),
-            {"start_step": start_step, "steps": steps_done, "wall_time_s": wall, "n_procs": n_procs}))
-        run_dir.set_status("complete" if end_step == params.n_steps else "stopped", step=end_step, engine=engine.name)
     return RunResult(run_dir, wall, steps_done, already_done=False, end_step=end_step)
+
+
+def _write_failure(run_dir: RunDirectory, exc: OSError) -> RunOutputError:
+    """An OSError of a write of lmpgran's own during a run (the reference engine's outputs, a deck,
+    status.json, the manifest) as a RunOutputError naming its cause (a full disk, the file size limit)."""
+    failed = Path(exc.filename) if exc.filename else run_dir.path
+    return RunOutputError(f"{failed}: {exc.strerror}: {write_failure(failed, exc.errno)}, then run the same command "
+                          "again to resume the run")
+
+
+@contextlib.contextmanager
+def _write_failures_named(run_dir: RunDirectory):
+    """An OSError of the block as :func:`_write_failure`'s one-line error."""
+    try:
+        yield
+    except OSError as exc:
+        raise _write_failure(run_dir, exc) from None
 
 
 def _mark(run_dir: RunDirectory, state: str, status: dict, **info) -> None:

@@ -1,6 +1,7 @@
 """Writes of a run's output that fail: a file past the size limit (``ulimit -f``), a torn or missing
 output.  Such a run is failed with the reason named, never complete, and resumes without a gap."""
 
+import errno
 import os
 import subprocess
 import sys
@@ -10,7 +11,7 @@ import pytest
 
 from lmpgran.errors import RunOutputError
 from lmpgran.io import dumps, insitu
-from lmpgran.lifecycle import rundir
+from lmpgran.lifecycle import rundir, runner
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
 
@@ -25,7 +26,7 @@ FLAGS = ["--width", "3", "--bed-height", "6", "--k", "500", "--gravity", "0.05",
                  marks=pytest.mark.lammps),
     pytest.param("lmp", 4400, 150, "series.dat: its last whole sample is at step", id="lmp", marks=pytest.mark.lammps),
     # the NumPy engine writes the series itself: Python's write raises the EFBIG
-    pytest.param("reference", 100, 6, "a write of the run failed (File too large)", id="reference"),
+    pytest.param("reference", 100, 6, "-reference: File too large: a file reached the file size limit", id="reference"),
 ])
 def test_a_series_cut_by_the_file_size_limit_fails_the_run_which_then_resumes_without_a_gap(
         tmp_path, engine, limit_kib, run_time, refusal):
@@ -105,3 +106,20 @@ def test_a_series_cut_short_on_a_full_disk_says_so(tmp_path, monkeypatch):
                                              r"of the run is full or over quota \(0 bytes free\); free space, then "
                                              r"run the same command again"):
         RunDirectory(tmp_path).check_outputs(params, params.n_steps)
+
+
+def test_a_manifest_that_cannot_be_written_fails_the_run_in_one_line(tmp_path, monkeypatch):
+    """A full disk at the run's end (the manifest) is a RunOutputError naming it, and the run is not complete."""
+    def full(self, manifest):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self / "manifest.json"))
+
+    monkeypatch.setattr(RunDirectory, "write_manifest", full)
+    params = _params()
+    with pytest.raises(RunOutputError) as refused:
+        runner.run(params, tmp_path, engine="reference", progress=False)
+    message = str(refused.value)
+    assert len(message.splitlines()) == 1
+    assert message.startswith(f"{tmp_path / (params.run_id + '-reference')}/manifest.json: No space left on device: "
+                              "the file system of the run is full or over quota")
+    status = RunDirectory.for_params(params, tmp_path, reference=True).status()
+    assert status["state"] == "failed" and status["error"] == message
