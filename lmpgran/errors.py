@@ -4,6 +4,9 @@ Each message says what was wrong, the offending value, and what would be
 accepted.  All subclass built-in exceptions so callers may catch either.
 """
 
+import os
+from pathlib import Path
+
 
 class LmpgranError(Exception):
     """Base class of every lmpgran error."""
@@ -50,6 +53,19 @@ class ParameterError(LmpgranError, ValueError):
         return type(self), (self.field, self.value, self.accepted)
 
 
+class LimitError(ParameterError):
+    """A value beyond a resource limit that an environment variable sets (e.g. LMPGRAN_MAX_DISKS); the
+    message names the variable."""
+
+
+def path_argument(name: str, value, what: str = "a path") -> Path:
+    """``value`` as a Path; a ParameterError naming the argument ``name`` and ``what`` it is the path of
+    when it is not a path (a non-empty str or an os.PathLike), e.g. a number or None."""
+    if isinstance(value, (str, os.PathLike)) and str(value) and "\0" not in str(value):
+        return Path(value)
+    raise ParameterError(name, value, f"{what}: a str or a pathlib.Path")
+
+
 class LammpsError(LmpgranError, RuntimeError):
     """LAMMPS stopped with an error; the message is LAMMPS's own."""
 
@@ -60,6 +76,11 @@ class PluginBuildError(LmpgranError, RuntimeError):
 
 class RunDirectoryError(LmpgranError, RuntimeError):
     """A run directory is in a state that forbids the requested action."""
+
+
+class RunOutputError(LmpgranError, RuntimeError):
+    """A run's output stops short of its end step or is missing: a write failed (disk full, the file
+    size limit) or the engine ended without writing it.  The run is marked failed."""
 
 
 class SweepError(LmpgranError, ValueError):

@@ -31,18 +31,21 @@ runs in the parent process, which writes them).
 
 from __future__ import annotations
 
+import errno
 import fcntl
 import json
 import os
 import re
+import resource
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lmpgran.errors import ParameterError, RunDirectoryError
+from lmpgran.errors import LimitError, ParameterError, RunDirectoryError, RunOutputError, path_argument
 from lmpgran.io import dumps, insitu, tables
+from lmpgran.io.directories import ensure_writable
 from lmpgran.io.jsonfile import write_json
 from lmpgran.model.params import SimulationParams
 
@@ -55,6 +58,9 @@ _RESTART = re.compile(r"restart\.(\d+)\.(bin|npz)")
 
 #: the in-situ text files a resume cuts back and appends to
 INSITU_TEXT_FILES = ("series.dat", "profile.dat", "structure.dat", "solid_profile.dat")
+
+#: free space below which a file system counts as full when an output stops short [bytes]
+FULL_DISK_BYTES = 1 << 20
 
 #: the in-situ tables cached as <name>.parquet by their first reader
 CACHED_TABLES = ("series", "profile", "structure", "solid_profile")
@@ -116,6 +122,25 @@ def _read_json_object(path: Path, what_to_do: str) -> dict:
     return data
 
 
+def write_failure(path: Path, error: int | None = None) -> str:
+    """Why a write to ``path`` failed and what to do: from its errno ``error``, or (None) as far as the
+    file's size and its file system tell; "fix the cause" for any other errno, which its message names."""
+    limit = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+    disk = os.statvfs(path.parent if path.parent.is_dir() else Path.cwd())
+    free = disk.f_bavail * disk.f_frsize
+    if error is None:
+        size = path.stat().st_size if path.exists() else 0
+        error = (errno.EFBIG if limit != resource.RLIM_INFINITY and size >= limit
+                 else errno.ENOSPC if free < FULL_DISK_BYTES or disk.f_favail == 0 else None)
+    if error == errno.EFBIG:
+        return f"a file reached the file size limit of {limit} bytes (ulimit -f); raise the limit"
+    if error in (errno.ENOSPC, errno.EDQUOT):
+        return f"the file system of the run is full or over quota ({free} bytes free); free space"
+    if error is None:
+        return "the engine ended without writing it (its log in the run directory may say why); fix the cause"
+    return "fix the cause"
+
+
 class RunDirectory:
     """One run's directory under a runs root; paths and state, no simulation.
 
@@ -124,7 +149,8 @@ class RunDirectory:
     """
 
     def __init__(self, path: str | Path):
-        self.path = Path(path).absolute()        # runs chdir into it: keep paths valid
+        # absolute: runs chdir into it, and the paths must stay valid
+        self.path = path_argument("path", path, "the path of a run directory").absolute()
 
     @classmethod
     def for_params(cls, params: SimulationParams, runs_root: str | Path = "runs",
@@ -150,7 +176,8 @@ class RunDirectory:
             if self.params().canonical_json() != params.canonical_json():
                 raise RunDirectoryError(f"{target} holds other parameters than this run's; refusing to overwrite")
             return
-        self.path.mkdir(parents=True, exist_ok=True)
+        self.check_writable("params.json is written there: make it writable, or choose another directory "
+                            "(-o, --runs-root)")
         write_json(target, {"run_id": params.run_id, "params": params.to_dict(), "derived": params.derived()},
                    sort_keys=True)
 
@@ -163,6 +190,9 @@ class RunDirectory:
             params = SimulationParams.from_mapping(data["params"])
         except (KeyError, TypeError) as exc:
             raise RunDirectoryError(f"{path}: no valid 'params' section ({exc}); {fix}") from None
+        except LimitError as exc:
+            raise RunDirectoryError(f"{path}: its run is beyond a limit set for this session, not faulty: {exc}; "
+                                    "raise the limit (or unset its variable) to read the run") from None
         except ParameterError as exc:
             raise RunDirectoryError(f"{path}: {exc}; {fix}") from None
         named = _RUN_NAME.fullmatch(self.path.name)
@@ -203,10 +233,21 @@ class RunDirectory:
     def manifest(self) -> dict:
         return _read_json_object(self / "manifest.json", "delete it; the next invocation writes a new one")
 
+    def check_writable(self, purpose: str) -> None:
+        """Make the directory if missing; a RunDirectoryError ending in ``purpose`` (what would be written
+        and what to do) unless a file can be made in it (not so under /proc, in a read-only or an
+        immutable directory)."""
+        try:
+            ensure_writable(self.path)
+        except OSError as exc:
+            where = "" if exc.filename == str(self.path) else f"{exc.filename}: "
+            raise RunDirectoryError(f"{self.path}: cannot be written ({where}{exc.strerror}); {purpose}") from None
+
     @contextmanager
     def lock(self):
         """Exclusive lock of the directory for the duration of a run; yields the lock's file descriptor."""
-        self.path.mkdir(parents=True, exist_ok=True)
+        self.check_writable("a run writes its outputs there: make it writable, or choose another runs root "
+                            "(--runs-root)")
         with open(self / "run.lock", "a") as fh:            # "a": taking the lock writes nothing
             try:
                 fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -255,6 +296,38 @@ class RunDirectory:
                                             "run directory to start afresh") from None
         if (self / "dump.lammpstrj").exists():
             dumps.truncate_dump(self / "dump.lammpstrj", before_step)
+
+    def short_output(self, params: SimulationParams, step: int) -> tuple[Path, int | None, int] | None:
+        """The first of the series, profile, structure and dump that lacks a sample due at or before
+        ``step`` (its last one there is missing: a write failed, or the engine ended without writing
+        it), as (path, step of its last whole sample or None, step due); None when all hold theirs."""
+        def last_line(path: Path) -> int | None:
+            return insitu.last_sample_step(path, default=None)
+
+        last_chunk = insitu.last_chunk_sample_step
+        outputs = [("series.dat", params.sample_every, last_line), ("profile.dat", params.profile_every, last_chunk),
+                   ("structure.dat", params.structure_every, last_line),
+                   ("solid_profile.dat", params.structure_every, last_chunk),
+                   ("dump.lammpstrj", params.dump_every, dumps.last_frame_step)]
+        for name, every, last_step in outputs:
+            if not every:
+                continue
+            path, due = self / name, step - step % every
+            reached = last_step(path) if path.exists() else None
+            if reached is None or reached < due:
+                return path, reached, due
+        return None
+
+    def check_outputs(self, params: SimulationParams, end_step: int) -> None:
+        """Refuse with :class:`RunOutputError` a run whose outputs stop short of ``end_step``
+        (:meth:`short_output`), whatever its engine said of itself."""
+        short = self.short_output(params, end_step)
+        if short is not None:
+            path, reached, due = short
+            found = "not written" if reached is None else f"its last whole sample is at step {reached}"
+            raise RunOutputError(f"{path}: {found}, short of the run's end step {end_step} (a sample was due at "
+                                 f"step {due}): {write_failure(path)}, then run the same command again to resume "
+                                 "the run")
 
     # ----- results ---------------------------------------------------------
     def series(self) -> pd.DataFrame:

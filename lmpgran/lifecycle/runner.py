@@ -8,14 +8,18 @@ does with an exported point).  Both then:
 2. take the directory's lock (a second process is refused; the lock passes to LAMMPS child
    processes, so it stays held while any of them lives);
 3. write params.json once (a directory holding other parameters is refused);
-4. resume from the latest readable checkpoint (an unreadable one, e.g. cut short by a crash, is
-   renamed ``*.unreadable``), dropping series and profile samples and dump frames from its step
-   on; without one, start afresh and remove the outputs of any earlier attempt;
+4. resume from the latest readable checkpoint before which the outputs lack no sample (an
+   unreadable one, e.g. cut short by a crash, is renamed ``*.unreadable``), dropping series and
+   profile samples and dump frames from its step on; without one, start afresh and remove the
+   outputs of any earlier attempt;
 5. let the engine advance to ``n_steps`` (or, asked to stop ``until`` a time, to the checkpoint
    at or after it: :func:`stop_step`), with a progress bar, status.json updated as steps
    complete and only the latest KEPT_RESTARTS checkpoints kept;
-6. on Ctrl-C, SIGTERM or SIGHUP mark the run interrupted, on an error failed (with the message);
-7. at the end keep the latest checkpoint, write the manifest (:mod:`lmpgran.lifecycle.manifest`)
+6. on Ctrl-C, SIGTERM or SIGHUP mark the run interrupted, on an error (also of step 7) failed, with
+   the message;
+7. check that the in-situ files and the dump reach ``end_step`` (a write that failed, e.g. on a full
+   disk or past the file size limit, or an engine that wrote nothing, fails the run);
+8. at the end keep the latest checkpoint, write the manifest (:mod:`lmpgran.lifecycle.manifest`)
    and mark the run complete, or **stopped** at its step when it was asked to stop before
    ``n_steps``.  The Parquet tables are left to the first reader (:mod:`lmpgran.lifecycle.rundir`).
 
@@ -39,13 +43,13 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from lmpgran.errors import ParameterError, RunInterrupted
+from lmpgran.errors import ParameterError, RunInterrupted, RunOutputError, path_argument
 from lmpgran.io import insitu
 from lmpgran.lifecycle.engine import ENGINES, Engine, make_engine
 from lmpgran.lifecycle.manifest import build_manifest
 from lmpgran.lifecycle.progress import ProgressView
-from lmpgran.lifecycle.rundir import INSITU_TEXT_FILES, RunDirectory
-from lmpgran.model.params import SimulationParams
+from lmpgran.lifecycle.rundir import INSITU_TEXT_FILES, RunDirectory, write_failure
+from lmpgran.model.params import SimulationParams, params_argument
 
 __all__ = ["ENGINES", "RunResult", "reached_step", "run", "run_directory", "stop_step"]
 
@@ -100,9 +104,11 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str | 
     until : stop at this time [tau] (at the checkpoint at or after it, :func:`stop_step`) and
         mark the run stopped; None (default) runs to ``params.run_time``.
     """
+    params = params_argument(params)
+    runs_root = path_argument("runs_root", runs_root, "the directory of run directories")
     if isinstance(engine, str):
         engine = make_engine(engine, n_procs)
-    run_dir = RunDirectory(Path(runs_root) / (params.run_id + engine.directory_suffix))
+    run_dir = RunDirectory(runs_root / (params.run_id + engine.directory_suffix))
     return _live(run_dir, params, engine, getattr(engine, "n_procs", 1), progress, stop_step(params, until))
 
 
@@ -129,7 +135,7 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
         return RunResult(run_dir, 0.0, 0, already_done=True, end_step=reached)
     engine.check(params)
     n_atoms = params.n_disks
-    with run_dir.lock() as lock_fd:
+    with run_dir.lock() as lock_fd, _write_failures_named(run_dir):
         reached = reached_step(run_dir)
         if reached is not None and reached >= end_step:     # done by another process while we waited
             return RunResult(run_dir, 0.0, 0, already_done=True, end_step=reached)
@@ -144,29 +150,59 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
             with _stop_signals_interrupt(), _Progress(run_dir, params, n_atoms, start_step, status,
                                                       progress) as report:
                 facts = engine.advance(run_dir.path, params, start_step, end_step, report, hold_fds=(lock_fd,))
+            run_dir.check_outputs(params, end_step)
+            wall = time.perf_counter() - started
+            run_dir.prune_restarts(keep=1)          # the latest checkpoint, for continuing by hand
+            steps_done = end_step - start_step
+            run_dir.write_manifest(build_manifest(
+                run_dir.manifest() if (run_dir / "manifest.json").exists() else None, params, n_atoms, engine.name,
+                facts, engine.provenance(run_dir.path),
+                {"start_step": start_step, "steps": steps_done, "wall_time_s": wall, "n_procs": n_procs}))
+            run_dir.set_status("complete" if end_step == params.n_steps else "stopped", step=end_step,
+                               engine=engine.name)
         except KeyboardInterrupt:
-            run_dir.set_status("interrupted", step=insitu.last_sample_step(run_dir / "series.dat"), **status)
+            _mark(run_dir, "interrupted", status)
             raise
+        except OSError as exc:
+            error = _write_failure(run_dir, exc)
+            _mark(run_dir, "failed", status, error=str(error))
+            raise error from None
         except Exception as exc:
-            run_dir.set_status("failed", step=insitu.last_sample_step(run_dir / "series.dat"), error=str(exc),
-                               **status)
+            _mark(run_dir, "failed", status, error=str(exc))
             raise
-        wall = time.perf_counter() - started
-        run_dir.prune_restarts(keep=1)          # the latest checkpoint, for continuing by hand
-        steps_done = end_step - start_step
-        run_dir.write_manifest(build_manifest(
-            run_dir.manifest() if (run_dir / "manifest.json").exists() else None, params, n_atoms, engine.name,
-            facts, engine.provenance(run_dir.path),
-            {"start_step": start_step, "steps": steps_done, "wall_time_s": wall, "n_procs": n_procs}))
-        run_dir.set_status("complete" if end_step == params.n_steps else "stopped", step=end_step, engine=engine.name)
     return RunResult(run_dir, wall, steps_done, already_done=False, end_step=end_step)
 
 
+def _write_failure(run_dir: RunDirectory, exc: OSError) -> RunOutputError:
+    """An OSError of a write of lmpgran's own during a run (the reference engine's outputs, a deck,
+    status.json, the manifest) as a RunOutputError naming its cause (a full disk, the file size limit)."""
+    failed = Path(exc.filename) if exc.filename else run_dir.path
+    return RunOutputError(f"{failed}: {exc.strerror}: {write_failure(failed, exc.errno)}, then run the same command "
+                          "again to resume the run")
+
+
+@contextlib.contextmanager
+def _write_failures_named(run_dir: RunDirectory):
+    """An OSError of the block as :func:`_write_failure`'s one-line error."""
+    try:
+        yield
+    except OSError as exc:
+        raise _write_failure(run_dir, exc) from None
+
+
+def _mark(run_dir: RunDirectory, state: str, status: dict, **info) -> None:
+    """status.json of a run that ended early: ``state`` at its series' last step; left as it is when even
+    that cannot be written (a full disk), where it reads as interrupted once the lock is gone."""
+    with contextlib.suppress(OSError):
+        run_dir.set_status(state, step=insitu.last_sample_step(run_dir / "series.dat"), **status, **info)
+
+
 def _resume_point(run_dir: RunDirectory, params: SimulationParams, engine: Engine) -> tuple[int, Path | None]:
-    """The latest readable checkpoint and its step (outputs cut back to it), else (0, None) (outputs removed)."""
+    """The latest readable checkpoint before which every output is whole, and its step (outputs cut
+    back to it), else (0, None) (outputs removed)."""
     for step, checkpoint in run_dir.restart_files():
-        if checkpoint.suffix != engine.checkpoint_suffix:
-            continue
+        if checkpoint.suffix != engine.checkpoint_suffix or run_dir.short_output(params, step - 1) is not None:
+            continue        # resumed there, the outputs would miss the samples they lost before it
         if not engine.checkpoint_readable(checkpoint, params):
             checkpoint.rename(checkpoint.with_name(checkpoint.name + ".unreadable"))
             continue
