@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lmpgran.errors import ParameterError
+from lmpgran.errors import LmpgranError, ParameterError
 from lmpgran.model.solid import BOND_SYMMETRIES, COHERENCE_THRESHOLD, CONTACT_TOLERANCE, MIN_ORDERED_CONTACTS
 from lmpgran.optional import require
 
@@ -209,12 +209,26 @@ def frame_structure(positions, width: float, *, diameter: float = 1.0,
 
     fraction = None
     if area_fraction:
+        _check_voronoi_is_freuds()
         images = np.concatenate([p, np.column_stack([a - p[:, 0], p[:, 1]]),
                                  np.column_stack([-a - p[:, 0], p[:, 1]]), np.column_stack([p[:, 0], -p[:, 1]])])
         fraction = 0.25 * math.pi * d * d / freud.locality.Voronoi().compute((box, _points3(images))).volumes[:n]
     return FrameStructure(positions=p, width=a, diameter=d, coordination=coordination,
                           ordered_contacts=ordered_contacts, psi6=magnitudes[6], psi4=magnitudes[4],
                           area_fraction=fraction, solid=solid, cluster=cluster)
+
+
+def _check_voronoi_is_freuds() -> None:
+    """Refuse freud's Voronoi in a process that started LAMMPS before loading freud: its voro++ calls
+    would go to the LAMMPS library's copy and crash the process (lammps_env.freud_loaded_first)."""
+    from lmpgran.engines.lammps import lammps_env
+
+    if lammps_env.freud_loaded_first is False:
+        raise LmpgranError("Voronoi area fractions cannot be computed in this process: it started LAMMPS "
+                           "before loading freud, and freud's Voronoi would call the voro++ of the LAMMPS "
+                           "library and crash; compute them in another process, or import freud.locality "
+                           "before the first in-process run (frame_structure(..., area_fraction=False) "
+                           "needs no Voronoi)")
 
 
 def close_packed_line_density(width: float, diameter: float = 1.0) -> float:

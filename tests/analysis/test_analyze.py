@@ -195,7 +195,7 @@ def test_a_fluid_narrow_run_has_no_flat_region(fluid_narrow_run):
     first_step = fluid_narrow_run.params().steps(summary["window"][0])
     frames = [f for f in dumps.iter_frames(fluid_narrow_run / "dump.lammpstrj") if f.step >= first_step]
     assert summary["n_structure_frames"] == len(frames) >= 100                  # >= 500 tau / 5 tau
-    per_frame = [frame_structure(f.positions, 9.0).solid_fraction for f in frames]
+    per_frame = [frame_structure(f.positions, 9.0, area_fraction=False).solid_fraction for f in frames]
     assert summary["solid_fraction"] == pytest.approx(np.mean(per_frame), rel=1e-12)
     assert 0.0 < summary["solid_fraction_error"] < summary["solid_fraction"]   # batch means over >= 16 frames
     # h from the stored phi(u): the integral of clip(2 phi - 1, 0, 1) on its 0.1 d bins

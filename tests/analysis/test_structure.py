@@ -22,8 +22,8 @@ from lmpgran.analysis.structure import (
     frame_structure,
     solid_density_profile,
 )
-from lmpgran.model.solid import MIN_ORDERED_CONTACTS
 from lmpgran.errors import ParameterError
+from lmpgran.model.solid import MIN_ORDERED_CONTACTS
 from lmpgran.io.dumps import Frame
 
 A = 9.0                       # pipe width [d]
@@ -261,3 +261,38 @@ def test_solid_fraction_is_unchanged_by_translation_along_y_and_mirroring(shift,
 def test_bad_input_is_refused_naming_the_field(call, field):
     with pytest.raises(ParameterError, match=field):
         call()
+
+
+@pytest.mark.lammps
+@pytest.mark.parametrize("freud_first", [False, True])
+def test_freuds_voronoi_after_an_in_process_lammps_run_is_refused_not_a_crash(tmp_path, freud_first):
+    """The LAMMPS library exports a voro++ of its own; in a process that started LAMMPS before loading
+    freud, freud's Voronoi called it and the process died of a segmentation fault.  Now it is a
+    one-line LmpgranError, the solid test without area fractions still works, and with freud
+    loaded first the area fractions are computed (a row of 3 touching disks: each cell at least
+    its disk, so fractions in (0, 1])."""
+    import subprocess
+    import sys
+
+    code = f"""
+{'import freud.locality' if freud_first else ''}
+import numpy as np
+from lmpgran.analysis.structure import frame_structure
+from lmpgran.lifecycle import runner
+from lmpgran.model.params import SimulationParams
+runner.run(SimulationParams(width=5.0, bed_height=5.0, run_time=1.0), {str(tmp_path)!r}, progress=False)
+row = np.array([[-1.0, 0.5], [0.0, 0.5], [1.0, 0.5]])
+print("solid test", frame_structure(row, 5.0, area_fraction=False).solid.shape)
+try:
+    fractions = frame_structure(row, 5.0).area_fraction
+    print("fractions", bool(np.all((fractions > 0) & (fractions <= 1))))
+except Exception as exc:
+    print(type(exc).__name__, exc)
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "solid test (3,)" in proc.stdout
+    if freud_first:
+        assert "fractions True" in proc.stdout
+    else:
+        assert "LmpgranError Voronoi area fractions cannot be computed in this process" in proc.stdout

@@ -108,9 +108,18 @@ def working_directory(path: str | Path):
         os.chdir(previous)
 
 
+#: None until this process first starts LAMMPS, then whether freud's locality module was loaded
+#: before it: the LAMMPS library (loaded RTLD_GLOBAL) exports a voro++ of its own, and a freud
+#: loaded after it calls that one from its Voronoi and crashes (lmpgran.analysis.structure)
+freud_loaded_first: bool | None = None
+
+
 def open_lammps(log_file: str | Path | None = None):
     """A ``lammps.lammps`` instance with screen output off and LAMMPS errors as exceptions."""
+    global freud_loaded_first
     preload_mpi()
+    if freud_loaded_first is None:
+        freud_loaded_first = "freud.locality" in sys.modules
     import lammps
     args = ["-screen", "none", "-nocite", "-log", "none"]
     try:
