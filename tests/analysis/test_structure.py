@@ -289,7 +289,8 @@ try:
 except Exception as exc:
     print(type(exc).__name__, exc)
 """
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path)           # not the checkout: import the installed package
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "solid test (3,)" in proc.stdout
     if freud_first:
