@@ -31,6 +31,9 @@ from lmpgran.model.params import SimulationParams
 
 STUDY_FILE, PLAN_FILE, RESULT_FILE, POINTS_FILE = "study.toml", "plan.json", "boundary.json", "points.csv"
 TABLE_FILE, TIMING_FILE = "calibrations.csv", "timing.json"
+#: bounds that keep a study's loops finite: probes per calibration, widths per round of a line,
+#: seeds per bracket end (a replicate of each end per seed)
+MAX_PROBES, MAX_PER_ROUND, MAX_REPLICATES = 100, 256, 100
 
 @dataclass(frozen=True)
 class Study:
@@ -107,8 +110,8 @@ class Study:
         def pair(v, first_ok, second_ok) -> bool:
             return len(v) == 2 and is_number(v[0]) and is_number(v[1]) and first_ok(v[0]) and second_ok(v[1])
 
-        def whole(low: int):
-            return lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= low
+        def whole(low: int, high: int):
+            return lambda v: isinstance(v, int) and not isinstance(v, bool) and low <= v <= high
 
         check_setting("name", self.name, "at most 100 letters, digits and _ . + - (a directory name), starting "
                       "with a letter or digit", lambda v: isinstance(v, str) and NAME.fullmatch(v))
@@ -132,7 +135,7 @@ class Study:
         for name, accepted, ok in (
                 ("narrow_width", "a number > 0 [d]", lambda v: is_number(v) and v > 0),
                 ("calibration_tolerance", "a fraction in (0, 1)", lambda v: is_number(v) and 0 < v < 1),
-                ("max_probes", "a whole number >= 2", whole(2)),
+                ("max_probes", f"a whole number in [2, {MAX_PROBES}]", whole(2, MAX_PROBES)),
                 ("first_width", "a number > 0 [b]", lambda v: is_number(v) and v > 0),
                 ("expand", "a factor > 1", lambda v: is_number(v) and v > 1),
                 ("max_width", "a number > 0 [d]", lambda v: is_number(v) and v > 0),
@@ -143,8 +146,8 @@ class Study:
                 ("resolution", f">= width_step = {self.width_step} [d]",
                  lambda v: is_number(v) and v >= self.width_step),
                 ("rel_resolution", "a fraction in [0, 1)", lambda v: is_number(v) and 0 <= v < 1),
-                ("per_round", "a whole number >= 1", whole(1)),
-                ("replicates", "a whole number >= 1", whole(1)),
+                ("per_round", f"a whole number in [1, {MAX_PER_ROUND}]", whole(1, MAX_PER_ROUND)),
+                ("replicates", f"a whole number in [1, {MAX_REPLICATES}]", whole(1, MAX_REPLICATES)),
                 ("segment_time", "a number > 0 [tau]", lambda v: is_number(v) and v > 0),
                 ("cap_time", f">= the rule's transient_time + min_time = {self.rule.transient_time + self.rule.min_time}"
                              + " [tau]", lambda v: is_number(v) and v >= self.rule.transient_time + self.rule.min_time)):

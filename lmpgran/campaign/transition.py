@@ -33,6 +33,8 @@ CALIBRATION_TIMES = (1000.0, 2000.0)
 MAX_PROBES = 12
 #: widenings of a starting bracket whose ends agree, each by a factor of 2 in eta
 MAX_WIDENINGS = 3
+#: bounds that keep a search finite: seeds per point, etas per round
+MAX_SEEDS, MAX_PER_ROUND = 100, 256
 POINTS_FILE = "points.csv"
 RESULT_FILE = "transition.json"
 
@@ -99,8 +101,8 @@ def check_measurement(base: SimulationParams, transient_time: float = 1000.0, av
     for name, value, ok, accepted in (
             ("calibration_times", calibration_times, times_ok, "(transient >= 0, averaged > 0) [tau]"),
             ("max_probes", max_probes, isinstance(max_probes, int) and max_probes >= 2, "a whole number >= 2"),
-            ("seeds", seeds, last_seed is not None and 1 <= seeds and last_seed <= 2**31 - 1,
-             f"a whole number in [1, {2**31 - base.seed}] (seeds {base.seed}, {base.seed} + 1, ...)"),
+            ("seeds", seeds, last_seed is not None and 1 <= seeds <= MAX_SEEDS and last_seed <= 2**31 - 1,
+             f"a whole number in [1, {min(MAX_SEEDS, 2**31 - base.seed)}] (seeds {base.seed}, {base.seed} + 1, ...)"),
             ("transient_time", transient_time, transient_time >= 0, "a number >= 0 [tau]"),
             ("average_time", average_time, average_time > 0, "a number > 0 [tau]"),
             ("dump_interval", dump_interval, 0 < dump_interval <= average_time,
@@ -341,8 +343,8 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, c
             ("eta_low", eta_low, 0 < eta_low < eta_high, f"0 < eta_low < eta_high = {eta_high} [1/tau]"),
             ("rel_tolerance", rel_tolerance, 0 < rel_tolerance < 10, "a number in (0, 10)"),
             ("max_points", max_points, isinstance(max_points, int) and max_points >= 2, "a whole number >= 2"),
-            ("per_round", per_round, per_round is None or (isinstance(per_round, int) and per_round >= 1),
-             "None or a whole number >= 1")):
+            ("per_round", per_round, per_round is None or (isinstance(per_round, int) and 1 <= per_round <= MAX_PER_ROUND),
+             f"None or a whole number in [1, {MAX_PER_ROUND}]")):
         if not ok:
             raise ParameterError(name, value, accepted)
     check_measurement(base, **settings)

@@ -107,7 +107,11 @@ def test_gravity_guess_fits_the_table_and_falls_back_on_the_measured_fit(tmp_pat
                                           ("base", 3), ("name", "../up"), ("segment_time", float("nan")),
                                           ("given_gravity", [[30.0, 2.0, 0.001]]), ("given_gravity", [[30.0, 1.0]]),
                                           ("given_gravity", [[30.0, 1.0, -0.001]]), ("narrow_runs", "yes"),
-                                          ("replicates", 0), ("replicates", 1.5)])
+                                          ("replicates", 0), ("replicates", 1.5),
+                                          # bounds that keep the search finite (issue #23: these were
+                                          # accepted and the search then looped over 2^31 seeds or 1e9 widths)
+                                          ("replicates", 2147483647), ("replicates", 1e30),
+                                          ("per_round", 1000000000), ("max_probes", 10**6)])
 def test_bad_study_settings_are_refused(field, value):
     with pytest.raises(ParameterError, match=field):
         Study(**{"name": "bad", "lines": ((30.0, 1.0),), field: value})

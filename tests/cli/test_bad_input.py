@@ -242,6 +242,8 @@ CASES = [
     ("transition-seeds-past-the-last", ["transition", "--seed", "2147483647", "--seeds", "2"], {}, {},
      "parameter 'seeds' = 2"),
     ("transition-max-points-1", ["transition", "--max-points", "1"], {}, {}, "parameter 'max_points' = 1"),
+    ("transition-seeds-huge", ["transition", "--seeds", "2147483647"], {}, {},
+     "parameter 'seeds' = 2147483647 is refused: expected a whole number in [1, 100]"),
     ("transition-cm-below-bed", ["transition", "--cm", "10"], {}, {}, "parameter 'cm' = 10.0 is refused: expected a CM above b/2"),
     ("transition-ratio-below-bed", ["transition", "--cm-ratio", "0.4"], {}, {}, "parameter 'cm_ratio' = 0.4"),
     ("transition-old-spelling", ["transition", "--target-cm", "60"], {}, {}, "'--target-cm' = 60.0 is refused"),
