@@ -10,7 +10,7 @@ from types import ModuleType
 from lmpgran.errors import MissingDependencyError
 
 #: the modules each extra of pyproject.toml installs (tests/test_optional.py checks that they agree)
-EXTRAS = {"plot": ("matplotlib",), "analysis": ("diptest", "matplotlib", "freud"), "mdanalysis": ("MDAnalysis",)}
+EXTRAS = {"plot": ("matplotlib",), "analysis": ("hmmlearn", "statsmodels", "matplotlib", "freud"), "mdanalysis": ("MDAnalysis",)}
 #: the PyPI distribution of a module, where its name differs
 DISTRIBUTIONS = {"freud": "freud-analysis"}
 

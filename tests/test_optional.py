@@ -20,7 +20,7 @@ from lmpgran.errors import LmpgranError, MissingDependencyError
 from lmpgran.optional import DISTRIBUTIONS, EXTRAS, require
 
 #: what a run must not import (pyproject.toml's extras plot, analysis, mdanalysis)
-OPTIONAL = ("matplotlib", "MDAnalysis", "diptest", "freud")
+OPTIONAL = ("matplotlib", "MDAnalysis", "hmmlearn", "sklearn", "statsmodels", "freud")
 #: what neither ``lmpgran --version`` nor ``lmpgran run`` imports: the extras, and the core
 #: dependencies that only the analyses and the readers of results need (~0.3 s each to import)
 HEAVY = (*OPTIONAL, "scipy", "pandas", "pyarrow")
@@ -69,9 +69,9 @@ def test_a_run_of_the_command_imports_neither_pandas_nor_scipy_nor_matplotlib(tm
 
 
 def test_require_names_the_extra(monkeypatch):
-    monkeypatch.setitem(sys.modules, "diptest", None)
+    monkeypatch.setitem(sys.modules, "hmmlearn", None)
     with pytest.raises(MissingDependencyError, match=r"pip install 'lmpgran\[analysis\]'") as caught:
-        require("diptest", extra="analysis")
+        require("hmmlearn", extra="analysis")
     assert isinstance(caught.value, ImportError) and isinstance(caught.value, LmpgranError)
     assert "\n" not in str(caught.value)
 
@@ -115,15 +115,15 @@ def test_extras_agree_with_pyproject():
 
 
 def test_demo_without_the_analysis_extra_stops_before_running(tmp_path):
-    # neither matplotlib nor diptest: one message names the extra that installs both
+    # neither matplotlib nor hmmlearn: one message names the extra that installs both
     runs = tmp_path / "runs"
     result = run_python(f"""
         from lmpgran.cli import main
         sys.exit(main(["demo", "--runs-root", {str(runs)!r}, "--no-progress"]))
-        """, tmp_path, blocked=("matplotlib", "diptest"))
+        """, tmp_path, blocked=("matplotlib", "hmmlearn"))
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [
-        "lmpgran: error: diptest is not installed; it comes with the optional extra 'analysis': "
+        "lmpgran: error: hmmlearn is not installed; it comes with the optional extra 'analysis': "
         "pip install 'lmpgran[analysis]'"]
     assert not runs.exists()
 

@@ -147,19 +147,64 @@ def plot_order_parameter(results, path: str | Path, definition: str) -> Path:
     return save(fig, path)[0]
 
 
-def plot_state(series: pd.DataFrame, results, column: str, path: str | Path) -> Path:
-    """L(t) [d^2/tau] of the series' ``column`` with the two-state segmentation when the run is bistable;
-    returns the PNG's path."""
-    fig, ax = subplots(figsize=(9, 3.5))
-    ax.plot(series["time"], series[column], lw=0.5)
-    seg = results.segmentation
-    if seg is not None:
-        for threshold in seg.thresholds:
-            ax.axhline(threshold, color="grey", lw=0.6, ls=":")
-    ax.set_xlabel(r"time [$\tau$]")
+def shade_states(ax, model) -> None:
+    """Shade on ``ax`` the blocks the two-state model (a :func:`lmpgran.analysis.two_state.fit_two_states`
+    result) puts in the low (1D) state."""
+    states, start = model.states, model.block_start
+    if len(states) == 0:
+        return
+    edges = np.flatnonzero(np.diff(np.concatenate([[1], states, [1]])))   # runs of state 0: [edges[0], edges[1]), ...
+    end = np.append(start, start[-1] + model.block_time)
+    for i, (lo, hi) in enumerate(zip(edges[::2], edges[1::2])):
+        ax.axvspan(end[lo], end[hi], color="tab:blue", alpha=0.12, lw=0, label="low (1D) state" if i == 0 else None)
+
+
+def plot_state(series: pd.DataFrame, results, column: str, path: str | Path, solid=None) -> Path:
+    """L(t) [d^2/tau] of the series' ``column`` with the two-state model's low state shaded, and beside it
+    the histograms of the complete dwells of each state; when ``solid`` = (times [tau], solid fractions)
+    is given, the solid fraction under it and its histogram in each state.  Returns the PNG's path."""
+    from lmpgran.analysis.two_state import state_of_samples
+
+    model = results.two_state
+    rows = 1 if solid is None else 2
+    fig, axes = subplots(rows, 2, figsize=(11, 3.8 * rows), squeeze=False, sharex="col",
+                         gridspec_kw={"width_ratios": (3.2, 1)})
+    ax = axes[0, 0]
+    ax.plot(series["time"], series[column], lw=0.4, color="black")
+    shade_states(ax, model)
+    for level in model.level:
+        if np.isfinite(level):
+            ax.axhline(level, color="tab:red", lw=0.6, ls=":")
     ax.set_ylabel(SERIES_LABELS[column])
-    ax.set_title(f"state: {results.state} (dip test p = {results.dip_pvalue:.3g})"
-                 + (", dotted: thresholds of the two states" if seg is not None else ""))
+    verdict = "switches between two states" if model.switching else model.reason
+    ax.set_title(f"state: {results.state} ({verdict}); dotted: the states' mean levels", fontsize=9)
+    axes[-1, 0].set_xlabel(r"time [$\tau$]")
+    hist = axes[0, 1]
+    dwells = [(model.dwell_low, "low (1D)", "tab:blue"), (model.dwell_high, "high (2D)", "tab:red")]
+    longest = max((float(d.max()) for d, _, _ in dwells if len(d)), default=1.0)
+    for values, name, colour in dwells:
+        if len(values):
+            hist.hist(values, bins=np.linspace(0.0, longest, 16), histtype="step", color=colour,
+                      label=f"{name}: {len(values)}, mean {values.mean():.3g}")
+    hist.set_xlabel(r"complete dwell [$\tau$]")
+    hist.set_ylabel("dwells [-]")
+    hist.set_title(f"{model.switching_rate * 1000:.3g} switches per 1000 τ", fontsize=9)
+    if any(len(d) for d, _, _ in dwells):
+        hist.legend(fontsize=7)
+    if solid is not None:
+        below = axes[1, 0]
+        below.plot(solid[0], solid[1], lw=0.8, color="tab:green")
+        shade_states(below, model)
+        below.set_ylabel("solid fraction [-]")
+        which = state_of_samples(model.block_start, model.states, solid[0])
+        share = axes[1, 1]
+        for state, name, colour in ((0, "low (1D)", "tab:blue"), (1, "high (2D)", "tab:red")):
+            if np.any(which == state):
+                share.hist(np.asarray(solid[1])[which == state], bins=np.linspace(0.0, 1.0, 21), histtype="step",
+                           color=colour, density=True, label=name)
+        share.set_xlabel("solid fraction [-]")
+        share.set_ylabel("density [-]")
+        share.legend(fontsize=7)
     return save(fig, path)[0]
 
 

@@ -49,6 +49,7 @@ from lmpgran.analysis.order_parameter import (
 from lmpgran.analysis.packing import PackingProfile, rescaled_lengths
 from lmpgran.analysis.summary import FIELDS, SCHEMA_VERSION
 from lmpgran.analysis.timeseries import mser_truncation
+from lmpgran.analysis.two_state import state_means
 from lmpgran.errors import LmpgranError
 from lmpgran.io import dumps, tables
 from lmpgran.io.jsonfile import write_json
@@ -80,7 +81,8 @@ NO_DUMP = ("the run has neither structure.dat nor dump.lammpstrj (set structure_
 NO_FRAME_IN_WINDOW = "the dump has no frame in the analysed window"
 NO_SAMPLE_IN_WINDOW = "structure.dat has no sample in the analysed window"
 #: the summary's fields of the solid structure
-STRUCTURE_FIELDS = ("structure_source", "n_structure_frames", "solid_fraction", "solid_fraction_error", "largest_solid_cluster", "h",
+STRUCTURE_FIELDS = ("structure_source", "n_structure_frames", "solid_fraction", "solid_fraction_error",
+                    "solid_fraction_low", "solid_fraction_high", "largest_solid_cluster", "h",
                     "flat_region", "plateau_level", "close_packed_level")
 #: why a field of a made analysis is None, where it is not said at the analysis
 UNDEFINED = {
@@ -91,6 +93,12 @@ UNDEFINED = {
     "alpha_interval": "no bootstrap: n_bootstrap = 0, or fewer than two blocks of samples",
     "dwell_low_mean": "no complete dwell in the low state",
     "dwell_high_mean": "no complete dwell in the high state",
+    "separation": "fewer than two blocks in a state of the two-state model",
+    "dwell_low_interval": "fewer than 3 complete dwells in the low state",
+    "dwell_high_interval": "fewer than 3 complete dwells in the high state",
+    "occupancy_low_interval": "fewer than 3 complete dwells in a state",
+    "solid_fraction_low": "no structure sample in the low state",
+    "solid_fraction_high": "no structure sample in the high state",
     "eb": "no e' given (pass inelasticity, e.g. lmpgran.engines.lammps.restitution.cached_inelasticity(params))",
 }
 
@@ -197,8 +205,9 @@ def _packing(run_dir: RunDirectory, params, window: pd.DataFrame, n_bootstrap: i
     return None, None
 
 
-def _structure(run_dir: RunDirectory, params, window: pd.DataFrame) -> tuple[StructureSummary | None, str]:
-    """(solid structure from the window's first step on, its source 'in-situ' or 'dump') or (None, why not).
+def _structure(run_dir: RunDirectory, params, window: pd.DataFrame) -> tuple[StructureSummary | None, str, list]:
+    """(solid structure from the window's first step on, its source 'in-situ' or 'dump', the steps of its
+    samples) or (None, why not, []).
 
     In situ when the run has structure.dat (shifted by the window's cm_y), else from the dump's frames.
     """
@@ -207,17 +216,25 @@ def _structure(run_dir: RunDirectory, params, window: pd.DataFrame) -> tuple[Str
         samples = run_dir.structure()
         samples = samples[samples["step"] >= first_step]
         if samples.empty:
-            return None, NO_SAMPLE_IN_WINDOW
-        return insitu_structure(samples, run_dir.solid_profile(), window, params.width, n_disks=params.n_disks,
-                                diameter=params.diameter), "in-situ"
+            return None, NO_SAMPLE_IN_WINDOW, []
+        return (insitu_structure(samples, run_dir.solid_profile(), window, params.width, n_disks=params.n_disks,
+                                 diameter=params.diameter), "in-situ", samples["step"].tolist())
     dump = run_dir / "dump.lammpstrj"
     if not dump.exists():
-        return None, NO_DUMP
-    frames = (f for f in dumps.iter_frames(dump) if f.step >= first_step)
+        return None, NO_DUMP, []
+    steps = []
+
+    def in_window():
+        for frame in dumps.iter_frames(dump):
+            if frame.step >= first_step:
+                steps.append(frame.step)
+                yield frame
+
+    frames = in_window()
     first = next(frames, None)
     if first is None:
-        return None, NO_FRAME_IN_WINDOW
-    return analyse_snapshots(itertools.chain([first], frames), params.width, diameter=params.diameter), "dump"
+        return None, NO_FRAME_IN_WINDOW, []
+    return analyse_snapshots(itertools.chain([first], frames), params.width, diameter=params.diameter), "dump", steps
 
 
 def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard: float | None = None,
@@ -243,8 +260,9 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     density = smoothed_density(samples.L, tau_int=samples.tau_int)          # once, for P(L) and the state
     order = distribution_of_L(samples.L, tau_int=samples.tau_int, density=density, n_bootstrap=settings.n_bootstrap)
     state = classify_state(samples.time, samples.L, tau_int=samples.tau_int, density=density)
+    model = state.two_state
     packing, profile_source = _packing(run_dir, params, window, settings.n_bootstrap)
-    structure, structure_source = _structure(run_dir, params, window)
+    structure, structure_source, structure_steps = _structure(run_dir, params, window)
 
     not_computed = {}
     summary = {
@@ -252,26 +270,30 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
         "analysis_dir": f"{ANALYSIS_DIR}/{settings.key}", "definition": settings.definition, "discard_time": start,
         "window": [float(window["time"].iloc[0]), float(window["time"].iloc[-1])],
         "inelasticity_measured": settings.inelasticity, "inelasticity_closed_form": params.inelasticity,
-        "state": state.state, "bimodal": bool(state.bimodal),
-        "dip_pvalue": _number(state.dip_pvalue), "modes": _number(state.modes), "peaks_of_P": _number(order.peaks),
+        "state": state.state, "state_reason": model.reason, "separation": _number(model.separation),
+        "modes": _number(state.modes), "peaks_of_P": _number(order.peaks),
         "gamma0": _number(order.half_normal.gamma0), "gamma1": _number(order.exponential.gamma1),
         "alpha": _number(order.gennorm.alpha), "alpha_interval": _number(order.gennorm.interval),
         "mean_cm_y": float(window["cm_y"].mean()), "mean_L": float(window[SERIES_COLUMN[settings.definition]].mean()),
     }
-    if state.segmentation is not None:
-        summary["dwell_low_mean"] = _number(state.segmentation.mean_dwell_low)
-        summary["dwell_high_mean"] = _number(state.segmentation.mean_dwell_high)
-    else:
-        for name in ("dwell_low_mean", "dwell_high_mean"):
-            summary[name], not_computed[name] = None, state.not_computed["segmentation"]
+    summary.update(dwells_low=len(model.dwell_low), dwells_high=len(model.dwell_high),
+                   dwell_low_mean=_number(model.mean_dwell_low), dwell_low_interval=_number(model.mean_dwell_low_interval),
+                   dwell_high_mean=_number(model.mean_dwell_high),
+                   dwell_high_interval=_number(model.mean_dwell_high_interval),
+                   occupancy_low=_number(model.occupancy_low), occupancy_low_interval=_number(model.occupancy_low_interval),
+                   switching_rate=_number(model.switching_rate),
+                   switching_rate_interval=_number(model.switching_rate_interval))
     _write_table(pd.DataFrame({"centre": order.histogram.centres, "density": order.histogram.density,
                                "error": order.histogram.error}), out / "p_of_L.parquet")
+    solid = None if structure is None else (np.asarray(structure_steps) * params.time_step, structure.solid_fraction)
     figures = {"p_of_L": plots.plot_order_parameter(order, out / "p_of_L.png", settings.definition),
-               "L_time": plots.plot_state(window, state, SERIES_COLUMN[settings.definition], out / "L_time.png")}
+               "L_time": plots.plot_state(window, state, SERIES_COLUMN[settings.definition], out / "L_time.png", solid)}
     if structure is not None:
         summary.update(structure_source=structure_source, n_structure_frames=len(structure.solid_fraction),
                        solid_fraction=structure.solid_fraction_mean,
                        solid_fraction_error=_number(structure.solid_fraction_error),
+                       **dict(zip(("solid_fraction_low", "solid_fraction_high"),
+                                  _number(state_means(model.block_start, model.states, *solid)))),
                        largest_solid_cluster=float(structure.largest_cluster.mean()), h=structure.h,
                        flat_region=structure.flat_region, plateau_level=_number(structure.plateau_level),
                        close_packed_level=structure.close_packed_level)
@@ -357,11 +379,21 @@ def _pm(value, error, spec: str) -> str:
     return _fmt(value, spec) + ("" if error is None else f" +- {format(error, spec)}")
 
 
+def _per_1000(rate):
+    """A rate per tau as per 1000 tau (None stays None)."""
+    return None if rate is None else 1000.0 * rate
+
+
 def format_summary(summary: dict) -> str:
     """A few lines for the terminal."""
     interval = summary["alpha_interval"]
-    lines = [f"state: {summary['state']} (dip test p = {_fmt(summary['dip_pvalue'], '.3g')}; "
+    lines = [f"state: {summary['state']} ({summary['state_reason'] or 'switches between two states'}; "
              f"L = {'|sum x v_y|/N' if summary['definition'] == 'net' else 'sum|x v_y|/N'})",
+             f"two-state model: {summary['dwells_low']} and {summary['dwells_high']} complete dwells, means "
+             f"{_fmt(summary['dwell_low_mean'], '.4g')} and {_fmt(summary['dwell_high_mean'], '.4g')} tau; "
+             f"{_fmt(summary['occupancy_low'], '.2f')} of the time low; "
+             f"{_fmt(_per_1000(summary['switching_rate']), '.3g')} switches per 1000 tau; "
+             f"Ashman's D {_fmt(summary['separation'], '.3g')}",
              f"window: {summary['window'][0]:.0f}-{summary['window'][1]:.0f} tau; <CM_y> = {summary['mean_cm_y']:.2f} d",
              "peaks of P(L): " + ", ".join(f"{p:.3g}" for p in summary["peaks_of_P"]) + " d^2/tau; "
              f"generalised-normal exponent alpha = {_fmt(summary['alpha'], '.2f')} "

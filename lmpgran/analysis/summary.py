@@ -19,7 +19,9 @@ from dataclasses import dataclass
 #:    largest solid cluster, plateau and close-packed levels added; the profile-shape h and h_error gone
 #: 4: structure_source; the solid structure from the in-situ structure.dat when a run has it
 #: 5: flat_region is h >= 3 d (was 1 d: flat_region.MIN_FLAT_LENGTH's note)
-SCHEMA_VERSION = 5
+#: 6: bistable from the two-state hidden Markov model (analysis/two_state.py), the dip test gone;
+#:    dwell counts and intervals, occupancy, switching rate and the solid fraction in each state
+SCHEMA_VERSION = 6
 
 
 @dataclass(frozen=True)
@@ -58,8 +60,8 @@ FIELDS: tuple[SummaryField, ...] = (
                  "(restitution.cached_inelasticity); None: not given", "number"),
     SummaryField("inelasticity_closed_form", "-", "e' = 1 - exp(-pi eta / sqrt(2k - eta^2))", "detail"),
     SummaryField("state", "-", "'1D', '2D' or 'bistable' (dimension_state.classify_state)", "text"),
-    SummaryField("bimodal", "-", "two modes of the smoothed P(L) and a dip test below its level", "number"),
-    SummaryField("dip_pvalue", "-", "p-value of Hartigan's dip test on L thinned to independent samples", "number"),
+    SummaryField("state_reason", "-", "why the two-state model does not call the run bistable; '' when it does", "text"),
+    SummaryField("separation", "-", "Ashman's D of the two-state model's states (bistable needs >= 2)", "number"),
     SummaryField("modes", "d^2/tau", "modes of the smoothed P(L) at the state's prominence", "detail"),
     SummaryField("peaks_of_P", "d^2/tau", "peaks of the smoothed P(L), ascending", "json"),
     SummaryField("gamma0", "tau^2/d^4", "half-normal fit of P(L) ~ exp(-gamma0 L^2)", "number"),
@@ -68,9 +70,17 @@ FIELDS: tuple[SummaryField, ...] = (
     SummaryField("alpha_interval", "-", "block-bootstrap confidence interval of alpha", "interval"),
     SummaryField("mean_cm_y", "d", "mean height of the centre of mass over the window", "number"),
     SummaryField("mean_L", "d^2/tau", "mean L over the window", "number"),
-    SummaryField("dwell_low_mean", "tau", "mean complete dwell in the low (1D) state; None without two modes", "number"),
-    SummaryField("dwell_high_mean", "tau", "mean complete dwell in the high (2D) state; None without two modes",
-                 "number"),
+    SummaryField("dwells_low", "-", "complete dwells in the two-state model's low (1D) state", "number"),
+    SummaryField("dwells_high", "-", "complete dwells in its high (2D) state", "number"),
+    SummaryField("dwell_low_mean", "tau", "mean complete dwell in the low (1D) state; None without one", "number"),
+    SummaryField("dwell_low_interval", "tau", "95 % bootstrap interval of dwell_low_mean (3 dwells or more)", "interval"),
+    SummaryField("dwell_high_mean", "tau", "mean complete dwell in the high (2D) state; None without one", "number"),
+    SummaryField("dwell_high_interval", "tau", "95 % bootstrap interval of dwell_high_mean (3 dwells or more)",
+                 "interval"),
+    SummaryField("occupancy_low", "-", "share of the window in the low (1D) state", "number"),
+    SummaryField("occupancy_low_interval", "-", "95 % bootstrap interval of it over the complete dwells", "interval"),
+    SummaryField("switching_rate", "1/tau", "changes of state per unit time", "number"),
+    SummaryField("switching_rate_interval", "1/tau", "95 % Poisson interval of switching_rate", "interval"),
     SummaryField("profile_source", "-", "'in-situ' (profile.dat) or 'dump' (dump.lammpstrj); None: neither", "detail"),
     SummaryField("n_profile_frames", "-", "profile samples averaged", "detail"),
     SummaryField("sigma", "d", "cluster length: distance of the d x d profile's inflection points", "number"),
@@ -83,6 +93,8 @@ FIELDS: tuple[SummaryField, ...] = (
     SummaryField("solid_fraction", "-", "time mean of the fraction of solid disks (structure.py: >= 3 contacts "
                  "coherent in psi6 or psi4)", "number"),
     SummaryField("solid_fraction_error", "-", "batch-means standard error of solid_fraction", "number"),
+    SummaryField("solid_fraction_low", "-", "mean solid fraction of the samples in the low (1D) state", "number"),
+    SummaryField("solid_fraction_high", "-", "mean solid fraction of the samples in the high (2D) state", "number"),
     SummaryField("largest_solid_cluster", "-", "time mean of the disks in the largest cluster of touching solid "
                  "disks", "number"),
     SummaryField("h", "d", "flat-region length: integral of clip(2 phi - 1, 0, 1) over y - y_CM, phi the "

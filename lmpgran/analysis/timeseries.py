@@ -121,6 +121,25 @@ def integrated_autocorrelation_time(series, window: float = SOKAL_WINDOW) -> flo
     return float(max(tau[reached[0]] if len(reached) else tau[-1], 1.0))
 
 
+def pooled_autocorrelation_time(segments, window: float = SOKAL_WINDOW) -> float:
+    """tau_int of fluctuations seen only in pieces: the autocorrelation at each lag summed over the pairs
+    of samples inside one segment (each segment's values are deviations from a known level, not
+    re-centred), then windowed as :func:`integrated_autocorrelation_time` [samples], at least 1."""
+    pieces = [np.asarray(x, dtype=np.float64) for x in segments if len(x) >= 2]
+    if not pieces:
+        return 1.0
+    longest = max(len(x) for x in pieces)
+    covariance = np.zeros(longest)
+    for x in pieces:
+        spectrum = np.fft.rfft(x, 2 * len(x))
+        covariance[: len(x)] += np.fft.irfft(np.abs(spectrum) ** 2)[: len(x)]
+    if covariance[0] == 0.0:
+        return 1.0
+    tau = 1.0 + 2.0 * np.cumsum(covariance[1:] / covariance[0])
+    reached = np.flatnonzero(np.arange(1, longest) >= window * tau)
+    return float(max(tau[reached[0]] if len(reached) else tau[-1], 1.0))
+
+
 def thinning_stride(series, factor: float = THINNING_FACTOR) -> int:
     """Stride ceil(factor * tau_int) [samples] that leaves nearly independent samples."""
     return max(1, int(math.ceil(factor * integrated_autocorrelation_time(series))))

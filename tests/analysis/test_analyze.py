@@ -101,7 +101,8 @@ def test_one_density_per_window_gives_the_numbers_of_the_separate_analyses(short
     state = DimensionState(window).run().results
     assert summary["alpha"] == order.gennorm.alpha and summary["alpha_interval"] == list(order.gennorm.interval)
     assert summary["peaks_of_P"] == order.peaks.tolist() and summary["gamma0"] == order.half_normal.gamma0
-    assert summary["state"] == state.state and summary["dip_pvalue"] == state.dip_pvalue
+    assert summary["state"] == state.state and summary["state_reason"] == state.two_state.reason
+    assert summary["dwells_low"] == len(state.two_state.dwell_low) and summary["separation"] == state.two_state.separation
     assert summary["modes"] == state.modes.tolist()
 
 

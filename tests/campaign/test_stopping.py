@@ -64,7 +64,7 @@ def test_a_bistable_pipe_waits_for_min_dwells_complete_dwells_in_each_state():
     assert not early.decided and min(early.dwells) < 5
     assert (late.state, late.decided) == ("bistable", True) and min(late.dwells) >= 5
     assert late.mean_dwells[0] == pytest.approx(300.0, rel=0.4) and late.mean_dwells[1] == pytest.approx(300.0, rel=0.4)
-    assert 0.3 < late.fraction_high < 0.7
+    assert 0.3 < late.occupancy_low < 0.7
 
 
 def test_a_state_that_changes_during_the_run_is_not_decided():
@@ -92,7 +92,7 @@ def test_a_mean_not_known_to_rel_error_keeps_the_run_going():
 
 
 @pytest.mark.parametrize("field, value", [("transient_time", -1.0), ("min_time", 0.0), ("min_dwells", 0),
-                                          ("min_dwells", 2.5), ("rel_error", 1.0), ("significance", float("nan"))])
+                                          ("min_dwells", 2.5), ("rel_error", 1.0), ("rel_error", float("nan"))])
 def test_bad_rule_settings_are_refused(field, value):
     with pytest.raises(ParameterError, match=field):
         StoppingRule(**{field: value})
