@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 from lmpgran.analysis.base import check_setting, is_number
-from lmpgran.campaign import calibrate
+from lmpgran.campaign import calibrate, crossing
 from lmpgran.campaign.stopping import UNDECIDED, StoppingRule, Verdict, judge
 from lmpgran.campaign.sweep import NAME
 from lmpgran.campaign.executors import Executor, LocalWorkers
@@ -246,10 +246,18 @@ class LineResult:
         states.update({r.width: r.state for r in self.replicates if r.state in ("2D", "bistable")})
         return bracket(states)
 
+    @property
+    def a_star_p(self) -> tuple[crossing.Crossing, ...]:
+        """a*_p at :data:`lmpgran.campaign.crossing.LEVELS` from every decided verdict of every seed."""
+        decided = [w for w in (*self.widths, *self.replicates) if w.state != UNDECIDED]
+        widths = [w.width for w in decided]
+        not_1d = [int(w.state != "1D") for w in decided]
+        return tuple(crossing.crossing(widths, not_1d, level) for level in crossing.LEVELS)
+
     def to_json(self) -> dict:
         record = {name: getattr(self, name) for name in ("bed_height", "eta", "gravity", "calibrated", "a_star",
                                                          "a_star_any_seed", "done", "note")}
-        return {**record, "widths": [asdict(w) for w in self.widths],
+        return {**record, "a_star_p": [c.to_json() for c in self.a_star_p], "widths": [asdict(w) for w in self.widths],
                 "narrow": None if self.narrow is None else asdict(self.narrow),
                 "replicates": [asdict(w) for w in self.replicates],
                 "replicates_against": [w.run_id for w in against_bracket(self.a_star, self.replicates)],

@@ -100,6 +100,17 @@ def _search_record(directory: Path) -> dict | None:
     return json.loads(path.read_text()) if path.exists() else None
 
 
+def crossing_text(found: dict) -> str:
+    """One a*_p of boundary.json's ``a_star_p`` [d]: its estimate and 95 % interval, or its bracket where
+    the verdicts are separated."""
+    low, high = (f"{v:.3g}" if v is not None else ("-∞" if i == 0 else "∞") for i, v in enumerate(found["interval"]))
+    if found["separated"]:
+        return f"p = {found['level']:g}: in ({low}, {high}] (verdicts separated)"
+    if found["estimate"] is None:
+        return f"p = {found['level']:g}: no crossing (not 1D no likelier in wider pipes)"
+    return f"p = {found['level']:g}: {found['estimate']:.3g} [{low}, {high}]"
+
+
 def _search_section(directory: Path, record: dict | None) -> str:
     """The search of a* of a preset with search settings (its boundary.json ``record``): per (b, eta)
     its bracket and its widths' states."""
@@ -112,7 +123,8 @@ def _search_section(directory: Path, record: dict | None) -> str:
         narrow = line["narrow"]
         rows.append([f"{line['bed_height']:g}", f"{line['eta']:g}", number(line["eb"]),
                      f"[{low:g}, {high:g})", f"[{low / line['bed_height']:.3g}, {high / line['bed_height']:.3g})",
-                     f"[{any_low:g}, {any_high:g})", line["note"],
+                     f"[{any_low:g}, {any_high:g})",
+                     "; ".join(crossing_text(c) for c in line.get("a_star_p", [])) or "-", line["note"],
                      " ".join(f"{w['width']:g}: {w['state']} ({w['run_time']:.0f} τ)" for w in line["widths"]),
                      "running" if narrow is None else f"{narrow['state']} ({narrow['run_time']:.0f} τ)",
                      " ".join(f"{r['width']:g} seed {r['seed']}: {r['state']} ({r['run_time']:.0f} τ)"
@@ -125,9 +137,12 @@ def _search_section(directory: Path, record: dict | None) -> str:
             "the run time for h and σ. Replicates: the bracket's ends run again with the next seeds, by the "
             "same rule; they do not move the bracket, the search column says whether they agree with it, and "
             "\"any seed\" is the bracket over every seed run by the paper's definition (a width where some seed "
-            "is 2D or bistable is not 1D). "
+            "is 2D or bistable is not 1D). a*_p is where the probability that a width is not 1D crosses p, "
+            "from a binomial GLM (logit in a) over every decided verdict of every seed, with its 95 % "
+            "profile-likelihood interval; where the verdicts are separated (every 1D width below every other) "
+            "the data give only the bracket. Fig. 7 plots the bracket. "
             "Details: `search/boundary.json`, `search/points.csv`.\n\n"
-            + _table(["b [d]", "eta [1/τ]", "e'b'", "a* [d]", "a*/b'", "a* [d], any seed", "search",
+            + _table(["b [d]", "eta [1/τ]", "e'b'", "a* [d]", "a*/b'", "a* [d], any seed", "a*_p [d] (95 %)", "search",
                       "widths: state (run time)", "narrow pipe", "replicates"], rows)
             + f"\n\nThe search's cost: {timing['total_wall_time_s'] / 3600:.2f} h of wall time over "
               f"{len(timing['invocations'])} invocation(s); atom-steps {spent}.")
