@@ -41,7 +41,7 @@ def check_state_settings(bandwidth, min_prominence, min_dwells) -> None:
 
 def classify_state(time, L, *, tau_int: float | None = None, density: Results | None = None,
                    bandwidth: float | None = None, min_prominence: float = 0.1,
-                   min_dwells: int = MIN_DWELLS) -> Results:
+                   min_dwells: int = MIN_DWELLS, solid=None) -> Results:
     """1D, 2D or bistable from a series of L, with the two-state model's dwells and levels.
 
     Parameters
@@ -57,6 +57,9 @@ def classify_state(time, L, *, tau_int: float | None = None, density: Results | 
         computed (then ``bandwidth`` is None).
     bandwidth, min_prominence, min_dwells
         As for :class:`DimensionState`.
+    solid : tuple of array_like, optional
+        (times, solid fractions) of the run's structure samples: the two-state model's second signal
+        (:func:`lmpgran.analysis.two_state.fit_two_states`).
 
     Returns
     -------
@@ -73,7 +76,7 @@ def classify_state(time, L, *, tau_int: float | None = None, density: Results | 
     r.modes, r.mode_heights = density_modes(r.density.grid, r.density.value, min_prominence)
     r.n_modes = len(r.modes)
     r.main_mode = float(r.modes[np.argmax(r.mode_heights)])
-    r.two_state = fit_two_states(time, L, min_dwells=min_dwells)
+    r.two_state = fit_two_states(time, L, min_dwells=min_dwells, solid=solid)
     if r.two_state.switching:
         r.state = "bistable"
     else:

@@ -167,8 +167,7 @@ def plot_state(series: pd.DataFrame, results, column: str, path: str | Path, sol
 
     model = results.two_state
     rows = 1 if solid is None else 2
-    fig, axes = subplots(rows, 2, figsize=(11, 3.8 * rows), squeeze=False, sharex="col",
-                         gridspec_kw={"width_ratios": (3.2, 1)})
+    fig, axes = subplots(rows, 2, figsize=(11, 3.8 * rows), squeeze=False, gridspec_kw={"width_ratios": (3.2, 1)})
     ax = axes[0, 0]
     ax.plot(series["time"], series[column], lw=0.4, color="black")
     shade_states(ax, model)
@@ -193,6 +192,7 @@ def plot_state(series: pd.DataFrame, results, column: str, path: str | Path, sol
         hist.legend(fontsize=7)
     if solid is not None:
         below = axes[1, 0]
+        below.sharex(ax)
         below.plot(solid[0], solid[1], lw=0.8, color="tab:green")
         shade_states(below, model)
         below.set_ylabel("solid fraction [-]")

@@ -82,7 +82,7 @@ NO_FRAME_IN_WINDOW = "the dump has no frame in the analysed window"
 NO_SAMPLE_IN_WINDOW = "structure.dat has no sample in the analysed window"
 #: the summary's fields of the solid structure
 STRUCTURE_FIELDS = ("structure_source", "n_structure_frames", "solid_fraction", "solid_fraction_error",
-                    "solid_fraction_low", "solid_fraction_high", "largest_solid_cluster", "h",
+                    "solid_fraction_low", "solid_fraction_high", "solid_separation", "largest_solid_cluster", "h",
                     "flat_region", "plateau_level", "close_packed_level")
 #: why a field of a made analysis is None, where it is not said at the analysis
 UNDEFINED = {
@@ -259,10 +259,11 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     samples = OrderParameterSeries(window, definition=settings.definition).run().results
     density = smoothed_density(samples.L, tau_int=samples.tau_int)          # once, for P(L) and the state
     order = distribution_of_L(samples.L, tau_int=samples.tau_int, density=density, n_bootstrap=settings.n_bootstrap)
-    state = classify_state(samples.time, samples.L, tau_int=samples.tau_int, density=density)
-    model = state.two_state
     packing, profile_source = _packing(run_dir, params, window, settings.n_bootstrap)
     structure, structure_source, structure_steps = _structure(run_dir, params, window)
+    solid = None if structure is None else (np.asarray(structure_steps) * params.time_step, structure.solid_fraction)
+    state = classify_state(samples.time, samples.L, tau_int=samples.tau_int, density=density, solid=solid)
+    model = state.two_state
 
     not_computed = {}
     summary = {
@@ -285,7 +286,6 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
                    switching_rate_interval=_number(model.switching_rate_interval))
     _write_table(pd.DataFrame({"centre": order.histogram.centres, "density": order.histogram.density,
                                "error": order.histogram.error}), out / "p_of_L.parquet")
-    solid = None if structure is None else (np.asarray(structure_steps) * params.time_step, structure.solid_fraction)
     figures = {"p_of_L": plots.plot_order_parameter(order, out / "p_of_L.png", settings.definition),
                "L_time": plots.plot_state(window, state, SERIES_COLUMN[settings.definition], out / "L_time.png", solid)}
     if structure is not None:
@@ -294,6 +294,7 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
                        solid_fraction_error=_number(structure.solid_fraction_error),
                        **dict(zip(("solid_fraction_low", "solid_fraction_high"),
                                   _number(state_means(model.block_start, model.states, *solid)))),
+                       solid_separation=_number(model.solid_separation),
                        largest_solid_cluster=float(structure.largest_cluster.mean()), h=structure.h,
                        flat_region=structure.flat_region, plateau_level=_number(structure.plateau_level),
                        close_packed_level=structure.close_packed_level)

@@ -95,6 +95,8 @@ FIELDS: tuple[SummaryField, ...] = (
     SummaryField("solid_fraction_error", "-", "batch-means standard error of solid_fraction", "number"),
     SummaryField("solid_fraction_low", "-", "mean solid fraction of the samples in the low (1D) state", "number"),
     SummaryField("solid_fraction_high", "-", "mean solid fraction of the samples in the high (2D) state", "number"),
+    SummaryField("solid_separation", "-", "Ashman's D of the solid fraction between the two-state model's states",
+                 "number"),
     SummaryField("largest_solid_cluster", "-", "time mean of the disks in the largest cluster of touching solid "
                  "disks", "number"),
     SummaryField("h", "d", "flat-region length: integral of clip(2 phi - 1, 0, 1) over y - y_CM, phi the "

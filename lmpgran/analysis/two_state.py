@@ -3,10 +3,10 @@
 The series is averaged over blocks, standardised, and fitted by a two-state Gaussian hidden Markov
 model (hmmlearn's ``GaussianHMM``, EM from a k-means start, a fixed seed so that a fit is
 reproducible); the most likely state path (Viterbi) cuts the series into dwells.  The state with
-the lower mean of L_net is the low (1D) state.  The model takes its blocks as independent, so
-they must be longer than the fluctuations' correlation time, which is known only once the states
-are: blocks are as short as :data:`MAX_BLOCKS` allows, and the fluctuations' correlation time is
-measured after the fit (criterion 3).
+the lower mean of L_net is the low (1D) state.  Blocks are as short as :data:`MAX_BLOCKS` allows;
+where the run's solid fraction is measured it is the model's second signal (on blocks of its
+sample spacing), which cuts the series into far fewer and longer dwells than L_net alone, whose
+short excursions the model otherwise counts as dwells.
 
 The run **switches between two states** (is *bistable*: docs/model.md, "Two states") when
 
@@ -15,12 +15,16 @@ The run **switches between two states** (is *bistable*: docs/model.md, "Two stat
    mixture of two normals that separates cleanly; Ashman, Bird & Zepf 1994);
 2. each state holds at least ``min_dwells`` complete dwells (the first and the last dwell are cut
    by the ends of the series and are not counted);
-3. the states persist: each state's mean dwell is at least :data:`DWELL_FACTOR` times the
-   integrated autocorrelation time of L_net's deviations from the level of the state it is in,
-   counted over pairs of samples inside one dwell (so that a slowly fluctuating single state,
-   which a two-state model also cuts in two, is not called two states: its "dwells" last about
-   one correlation time, and a dwell whose own level is off its state's counts as slow
-   fluctuation, not as a state).
+3. the states are more than a cut through one fluctuating state, which a two-state model makes of
+   any slowly fluctuating series: either they differ in structure as well, Ashman's D of the solid
+   fraction between them at least :data:`MIN_SEPARATION` (where it is the second signal: the
+   paper's 1D state carries the solid block, its 2D state does not), or they persist, each state's
+   mean dwell at least :data:`DWELL_FACTOR` times the integrated autocorrelation time of L_net's
+   deviations from the level of the state it is in, counted over pairs of samples inside one dwell
+   (a single fluctuating state's "dwells" last about one correlation time, and a dwell whose own
+   level is off its state's counts as slow fluctuation).  L_net alone is strict: in the runs
+   above (e'b')* the 2D epochs' L_net drifts within an epoch, so persistence fails where the solid
+   fraction shows the two states plainly (docs/results.md §16).
 
 Units: L [d^2/tau]; times as the ``time`` given (tau or steps); rates per unit of time.
 """
@@ -66,24 +70,31 @@ def block_means(time: np.ndarray, values: np.ndarray, size: int) -> tuple[np.nda
     return time[: n * size: size], values[: n * size].reshape(n, size).mean(axis=1)
 
 
-def _fit(time: np.ndarray, L: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """(block starts, block means, state path, integrated autocorrelation time of the samples' deviations
-    from their state's level [samples]) of the model on blocks of ``size`` samples."""
+def _fit(time: np.ndarray, L: np.ndarray, size: int, solid) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(block starts, block signals (L's block means, and with ``solid`` = (times, values) the solid
+    fraction at each block's centre: the model's second signal), state path, integrated
+    autocorrelation time of L's deviations from its state's level [samples]) of the model on blocks
+    of ``size`` samples."""
     start, means = block_means(time, L, size)
-    states = viterbi_states(means) if len(means) >= 4 else np.zeros(len(means), dtype=int)
+    signals = means.reshape(-1, 1)
+    if solid is not None:
+        centre = start + 0.5 * size * (time[1] - time[0])
+        signals = np.column_stack([means, np.interp(centre, *solid)])
+    states = viterbi_states(signals) if len(means) >= 4 else np.zeros(len(means), dtype=int)
     level = np.array([means[states == s].mean() if np.any(states == s) else math.nan for s in (0, 1)])
     per_sample = np.repeat(states, size)
     deviation = L[: len(per_sample)] - level[per_sample]
     cuts = np.flatnonzero(np.diff(per_sample)) + 1
     within = pooled_autocorrelation_time(np.split(deviation, cuts)) if deviation.std() > 0 else math.nan
-    return start, means, states, within
+    return start, signals, states, within
 
 
-def viterbi_states(values: np.ndarray) -> np.ndarray:
-    """The most likely path (0 low mean, 1 high mean) of a two-state Gaussian HMM fitted to ``values``."""
+def viterbi_states(signals: np.ndarray) -> np.ndarray:
+    """The most likely path of a two-state Gaussian HMM fitted to ``signals`` (n blocks, k signals, each
+    standardised); state 0 has the lower mean of the first signal."""
     hmm = require("hmmlearn.hmm", extra="analysis")
-    spread = values.std()
-    x = ((values - values.mean()) / (spread if spread > 0 else 1.0)).reshape(-1, 1)
+    spread = signals.std(axis=0)
+    x = (signals - signals.mean(axis=0)) / np.where(spread > 0, spread, 1.0)
     model = hmm.GaussianHMM(n_components=2, covariance_type="diag", n_iter=200, tol=1e-4, random_state=SEED)
     monitor = logging.getLogger("hmmlearn.base")
     level = monitor.level
@@ -145,7 +156,7 @@ def rate_interval(count: int, duration: float) -> tuple[float, float]:
     return float(low / duration), float(high / duration)
 
 
-def fit_two_states(time, L, *, min_dwells: int = MIN_DWELLS) -> Results:
+def fit_two_states(time, L, *, min_dwells: int = MIN_DWELLS, solid=None) -> Results:
     """The two-state model of L(t) and whether the run switches between two states (module notes).
 
     Parameters
@@ -156,6 +167,10 @@ def fit_two_states(time, L, *, min_dwells: int = MIN_DWELLS) -> Results:
         L_net at those times [d^2/tau].
     min_dwells : int
         Fewest complete dwells in each state of a switching run [-].
+    solid : tuple of array_like, optional
+        (times, solid fractions) of the run's structure samples, ascending in time: the model's second
+        signal (the 1D state carries the solid block), its blocks then no shorter than the samples'
+        median spacing.  The criteria are those of L.
 
     Returns
     -------
@@ -167,18 +182,28 @@ def fit_two_states(time, L, *, min_dwells: int = MIN_DWELLS) -> Results:
         and their ``..._interval`` (95 %); ``occupancy_low`` (share of the blocks in the low state)
         and ``occupancy_low_interval`` (from the complete dwells); ``switches`` (state changes),
         ``switching_rate`` (per unit of time) and its ``switching_rate_interval``;
-        ``within_correlation_time`` (of the fluctuations about the states' levels).
+        ``within_correlation_time`` (of the fluctuations about the states' levels);
+        ``solid_separation`` (Ashman's D of the solid fraction between the states; NaN without it).
     """
     check_min_dwells(min_dwells)
     time = np.asarray(time, dtype=np.float64).reshape(-1)
     L = np.asarray(L, dtype=np.float64).reshape(-1)
-    size = max(1, math.ceil(len(L) / MAX_BLOCKS))
-    start, means, r_states, within = _fit(time, L, size)
     step = float(time[1] - time[0]) if len(time) > 1 else math.nan
+    size = max(1, math.ceil(len(L) / MAX_BLOCKS))
+    if solid is not None:
+        solid = tuple(np.asarray(v, dtype=np.float64).reshape(-1) for v in solid)
+        if len(solid[0]) >= 2 and len(time) > 1:
+            size = max(size, int(round(float(np.median(np.diff(solid[0]))) / step)))
+        else:
+            solid = None
+    start, signals, r_states, within = _fit(time, L, size, solid)
+    means = signals[:, 0]
     r = Results(block=size, block_time=size * step, block_start=start, states=r_states)
     groups = [means[r.states == s] for s in (0, 1)]
     r.level = tuple(float(g.mean()) if len(g) else math.nan for g in groups)
     r.separation = ashman_d(*groups)
+    r.solid_separation = (ashman_d(*(signals[r.states == s, 1] for s in (0, 1))) if signals.shape[1] > 1
+                          else math.nan)
     r.dwell_low, r.dwell_high = dwell_times(start, r.states)
     r.mean_dwell_low, r.mean_dwell_high = (float(d.mean()) if len(d) else math.nan for d in (r.dwell_low, r.dwell_high))
     r.mean_dwell_low_interval, r.mean_dwell_high_interval = mean_interval(r.dwell_low), mean_interval(r.dwell_high)
@@ -200,10 +225,14 @@ def _criteria(r: Results, min_dwells: int) -> tuple[bool, str]:
     dwells = (len(r.dwell_low), len(r.dwell_high))
     if min(dwells) < min_dwells:
         return False, f"{dwells[0]} and {dwells[1]} complete dwells in the two states (< {min_dwells} in a state)"
+    if r.solid_separation >= MIN_SEPARATION:
+        return True, ""
     least = DWELL_FACTOR * max(r.within_correlation_time, r.block_time)
     if min(r.mean_dwell_low, r.mean_dwell_high) < least:
+        solid = ("" if math.isnan(r.solid_separation) else
+                 f", and the states overlap in the solid fraction (Ashman's D = {r.solid_separation:.3g})")
         return False, (f"dwells of {min(r.mean_dwell_low, r.mean_dwell_high):.3g} on average, shorter than "
-                       f"{DWELL_FACTOR:g} correlation times of the fluctuations ({least:.3g})")
+                       f"{DWELL_FACTOR:g} correlation times of the fluctuations ({least:.3g}){solid}")
     return True, ""
 
 

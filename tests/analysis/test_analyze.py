@@ -11,8 +11,8 @@ import pytest
 
 from lmpgran import cli
 from lmpgran.analysis import run_analysis
-from lmpgran.analysis.dimension_state import DimensionState
-from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
+from lmpgran.analysis.dimension_state import DimensionState, classify_state
+from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, analyse_snapshots
 from lmpgran.analysis.order_parameter import OrderParameter
 from lmpgran.analysis.packing import PackingProfile
 from lmpgran.analysis.summary import FIELD, FIELDS, TABLE_COLUMNS, table_row
@@ -101,8 +101,15 @@ def test_one_density_per_window_gives_the_numbers_of_the_separate_analyses(short
     state = DimensionState(window).run().results
     assert summary["alpha"] == order.gennorm.alpha and summary["alpha_interval"] == list(order.gennorm.interval)
     assert summary["peaks_of_P"] == order.peaks.tolist() and summary["gamma0"] == order.half_normal.gamma0
-    assert summary["state"] == state.state and summary["state_reason"] == state.two_state.reason
-    assert summary["dwells_low"] == len(state.two_state.dwell_low) and summary["separation"] == state.two_state.separation
+    # the state's two-state model also reads the run's solid fraction (here from its dump's frames)
+    frames = [f for f in dumps.iter_frames(short_run.path / "dump.lammpstrj") if f.step >= window["step"].iloc[0]]
+    solid = (np.array([f.step for f in frames]) * short_run.params().time_step,
+             analyse_snapshots(frames, short_run.params().width).solid_fraction)
+    with_solid = classify_state(window["time"], window["L_net"], solid=solid)
+    assert summary["state"] == with_solid.state and summary["state_reason"] == with_solid.two_state.reason
+    assert summary["dwells_low"] == len(with_solid.two_state.dwell_low)
+    assert summary["solid_separation"] == pytest.approx(with_solid.two_state.solid_separation, nan_ok=True)
+    assert summary["modes"] == state.modes.tolist()
     assert summary["modes"] == state.modes.tolist()
 
 

@@ -29,13 +29,14 @@ def ar1(n, correlation_time, rng):
     return x / x.std()
 
 
-def telegraph(duration, rng):
-    """(time [tau], L_net, state per sample, the dwells in order: state, start, length)."""
+def telegraph(duration, rng, means=(LOW_DWELL, HIGH_DWELL)):
+    """(time [tau], L_net, state per sample, the dwells in order: state, start, length), exponential
+    dwells of ``means`` [tau] (1D, 2D)."""
     time = np.arange(int(duration / DT)) * DT
     state = np.zeros(len(time), dtype=int)
     t, s, dwells = 0.0, 0, []
     while t < duration:
-        length = rng.exponential((LOW_DWELL, HIGH_DWELL)[s])
+        length = rng.exponential(means[s])
         state[(time >= t) & (time < t + length)] = s
         dwells.append((s, t, length))
         t, s = t + length, 1 - s
@@ -117,3 +118,42 @@ def test_dwells_and_rates_by_hand():
 def test_bad_min_dwells_is_refused(value):
     with pytest.raises(ParameterError, match=r"'min_dwells' .*a whole number >= 1"):
         ts.fit_two_states(np.arange(10.0), np.ones(10), min_dwells=value)
+
+
+#: mean dwells of the two-signal telegraph [tau], of the order of the runs above (e'b')*
+SLOW_DWELLS = (2000.0, 2500.0)
+
+
+def two_signals(duration, rng, solid_levels):
+    """A telegraph with dwells of SLOW_DWELLS whose high state's L_net drifts from one dwell to the next
+    (level 0.15-0.35), as the 2D epochs above (e'b')* do, sampled every DT, with a solid fraction every
+    50 tau at the given (1D, 2D) levels (spread 0.08): (time, L, solid times, solid fractions)."""
+    time, _, state, dwells = telegraph(duration, rng, SLOW_DWELLS)
+    drift = np.zeros(len(time))
+    for s, start, length in dwells:
+        drift[(time >= start) & (time < start + length)] = rng.uniform(-0.1, 0.1) if s == 1 else 0.0
+    L = np.where(state == 1, 0.25 + drift + 0.07 * ar1(len(time), 3.0, rng),
+                 np.abs(0.03 + 0.02 * ar1(len(time), 3.0, rng)))
+    solid_time = time[::200]
+    solid = np.clip(np.where(state[::200] == 0, solid_levels[0], solid_levels[1])
+                    + 0.08 * rng.normal(size=len(solid_time)), 0.0, 1.0)
+    return time, L, solid_time, solid
+
+
+def test_the_solid_fraction_tells_two_states_whose_L_drifts():
+    """L_net alone fails persistence (each 2D dwell has its own level); a solid fraction that differs
+    between the states (0.3 against 0.05) shows them, on blocks of its own spacing."""
+    time, L, solid_time, solid = two_signals(1.5e5, np.random.default_rng(4), (0.3, 0.05))
+    alone = ts.fit_two_states(time, L)
+    both = ts.fit_two_states(time, L, solid=(solid_time, solid))
+    assert not alone.switching and "correlation times" in alone.reason
+    assert both.switching and both.block_time == pytest.approx(50.0) and both.solid_separation > 2
+    assert ts.state_means(both.block_start, both.states, solid_time, solid) == pytest.approx((0.3, 0.05), abs=0.03)
+    assert both.mean_dwell_low_interval[0] < SLOW_DWELLS[0] < both.mean_dwell_low_interval[1]
+    assert both.mean_dwell_high_interval[0] < SLOW_DWELLS[1] < both.mean_dwell_high_interval[1]
+
+
+def test_a_solid_fraction_the_same_in_both_states_adds_no_evidence():
+    time, L, solid_time, solid = two_signals(1.5e5, np.random.default_rng(5), (0.15, 0.15))
+    both = ts.fit_two_states(time, L, solid=(solid_time, solid))
+    assert not both.switching and both.solid_separation < 1
