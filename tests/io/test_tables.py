@@ -82,5 +82,5 @@ def test_the_sweep_summary_has_parameter_and_summary_units(tmp_path):
     assert units["L_net_mean"] == units["mean_L"] == FIELD["mean_L"].unit == "d^2/tau"
     assert units["sigma"] == "d" and units["gamma0"] == "tau^2/d^4" and units["alpha_low"] == "-"
     assert "run_id" not in units and "state" not in units                    # texts have no unit
-    assert set(units) >= {c for c in TABLE_COLUMNS if c not in ("analysis_dir", "state", "structure_source",
+    assert set(units) >= {c for c in TABLE_COLUMNS if c not in ("analysis_dir", "state", "state_reason", "structure_source",
                                                                 "peaks_of_P")}
