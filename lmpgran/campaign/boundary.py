@@ -79,7 +79,9 @@ class Study:
     narrow_runs : bool
         Also run each line's narrow pipe to ``cap_time`` (its h and sigma).
     replicates : int
-        Seeds run at each end of a resolved bracket, the search's own included (1: none more).
+        Seeds per end of a resolved bracket, the search's own included (1: none more): the line's
+        2 (replicates - 1) runs with other seeds, placed where a*_0.5 is least known
+        (:func:`replicate_runs`).
     """
 
     name: str
@@ -243,7 +245,9 @@ class LineResult:
         """The bracket of a* over every seed run [d]: a width where any seed is 2D or bistable is not
         1D (the paper's "2D not observed"); equal to ``a_star`` without replicates against it."""
         states = {w.width: w.state for w in self.widths}
-        states.update({r.width: r.state for r in self.replicates if r.state in ("2D", "bistable")})
+        for r in self.replicates:            # 2D or bistable by any seed wins; a width only replicates measured counts too
+            if states.get(r.width, UNDECIDED) == UNDECIDED or (r.state in ("2D", "bistable") and states[r.width] == "1D"):
+                states[r.width] = r.state
         return bracket(states)
 
     @property
@@ -376,7 +380,7 @@ def search_line(study: Study, b: float, eta: float, g_start: float, runs_root: P
     a_star = bracket({a: w.state for a, w in widths.items()})
     replicates: list[WidthResult] = []
     if not measuring and study.replicates > 1 and 0 < a_star[0] and math.isfinite(a_star[1]):
-        replicates, waiting = replicate_ends(study, b, eta, gravity, a_star, runs_root)
+        replicates, waiting = replicate_runs(study, b, eta, gravity, tuple(widths.values()), a_star, runs_root)
         note += "; " + replicates_note(a_star, replicates, waiting)
         measuring += waiting
     if pending and not measuring:
@@ -386,19 +390,53 @@ def search_line(study: Study, b: float, eta: float, g_start: float, runs_root: P
                       a_star, not pending, note, tuple(pending), found, narrow, tuple(replicates))
 
 
-def replicate_ends(study: Study, b: float, eta: float, gravity: float, a_star: tuple[float, float],
-                   runs_root: Path) -> tuple[list[WidthResult], list[Task]]:
-    """The ends of a resolved bracket [d] run with the ``replicates`` - 1 seeds after the base seed:
-    (their results so far, the tasks of those still running)."""
-    results, waiting = [], []
-    for a in a_star:
-        first = study.point_params(b, eta, gravity, a)
-        for seed in range(first.seed + 1, first.seed + study.replicates):
+def median_crossing(verdicts) -> crossing.Crossing:
+    """a*_0.5 of the decided ones of ``verdicts`` (WidthResults of any seeds)."""
+    decided = [w for w in verdicts if w.state != UNDECIDED]
+    return crossing.crossing([w.width for w in decided], [int(w.state != "1D") for w in decided], 0.5)
+
+
+def replicate_widths(study: Study, verdicts: list[WidthResult], a_star: tuple[float, float]) -> tuple[float, float]:
+    """The two widths [d] where the next seeds go: the bracket's ends while every verdict is separated
+    (every 1D width below every other), else the grid width nearest the current a*_0.5 and its
+    neighbour on the side where a*_0.5's interval reaches further."""
+    found = median_crossing(verdicts)
+    if found.separated or not math.isfinite(found.estimate):
+        return a_star
+    nearest = study.snap(found.estimate)
+    low, high = found.interval
+    side = -1.0 if found.estimate - low > high - found.estimate else 1.0
+    other = study.snap(nearest + side * study.width_step)
+    if other == nearest:
+        other = study.snap(nearest - side * study.width_step)
+    return min(nearest, other), max(nearest, other)
+
+
+def replicate_runs(study: Study, b: float, eta: float, gravity: float, widths: tuple[WidthResult, ...],
+                   a_star: tuple[float, float], runs_root: Path) -> tuple[list[WidthResult], list[Task]]:
+    """The line's 2 (replicates - 1) runs with seeds after the base seed, two a round, each round at
+    :func:`replicate_widths` of the verdicts so far (the first round: the bracket's ends), each width's
+    next seed; stopped early once a*_0.5's 95 % interval is no wider than the search's resolution.
+    Returns (their results so far, by width and seed; the tasks of the round still running)."""
+    results: list[WidthResult] = []
+    budget = 2 * (study.replicates - 1)
+    base = study.point_params(b, eta, gravity, a_star[0]).seed
+    while len(results) < budget:
+        median = median_crossing([*widths, *results])
+        if not median.separated and \
+                median.interval[1] - median.interval[0] <= max(study.resolution, study.rel_resolution * a_star[0]):
+            break
+        round_, waiting = [], []
+        for a in replicate_widths(study, [*widths, *results], a_star)[: budget - len(results)]:
+            seed = base + 1 + sum(r.width == a for r in results)
             try:
-                results.append(judge_width(study, first.replace(seed=seed), runs_root))
+                round_.append(judge_width(study, study.point_params(b, eta, gravity, a).replace(seed=seed), runs_root))
             except Pending as pending:
                 waiting.extend(pending.tasks)
-    return results, waiting
+        results += round_
+        if waiting:
+            return sorted(results, key=lambda r: (r.width, r.seed)), waiting
+    return sorted(results, key=lambda r: (r.width, r.seed)), []
 
 
 def against_bracket(a_star: tuple[float, float], replicates) -> list[WidthResult]:
@@ -444,10 +482,10 @@ def plan(study: Study, root: str | Path) -> dict:
     The estimate: per line, the probes a good first g needs (2) of the narrow pipe (none if g
     is given), the narrow pipe run to its cap (with ``narrow_runs``), and the widths of the
     search from the first guess to the resolution (two steps, then rounds of ``per_round``
-    widths, each round dividing the bracket by per_round + 1), and 2 (replicates - 1) runs at the
-    bracket's ends, each run on average to the middle of [transient_time + min_time, cap_time].
-    Also the **critical path** of each line: its probes and rounds one after another (and one
-    more round for the replicates), each run on one core, at that mean length -- the wall time no
+    widths, each round dividing the bracket by per_round + 1), and 2 (replicates - 1) runs with other
+    seeds, each run on average to the middle of [transient_time + min_time, cap_time].
+    Also the **critical path** of each line: its probes and rounds one after another (and the
+    replicates' rounds of two runs), each run on one core, at that mean length -- the wall time no
     number of cores can beat (the study's is that of its slowest line), in atom-steps.
     """
     directory = study_dir(study, root)
@@ -475,7 +513,7 @@ def plan(study: Study, root: str | Path) -> dict:
         lines[key] = {"bed_height": b, "eta": eta, "g_start": g_start, "first_width": a0,
                       "estimated_widths": widths, "estimated_rounds": rounds, "estimated_replicates": replicates,
                       "estimated_atom_steps": cost,
-                      "critical_path_atom_steps": probe_cost + (rounds + (replicates > 0)) * width_cost}
+                      "critical_path_atom_steps": probe_cost + (rounds + study.replicates - 1) * width_cost}
         atom_steps += cost
     record = {"study": study.name, "lines": lines, "estimated_atom_steps": atom_steps,
               "critical_path_atom_steps": max(line["critical_path_atom_steps"] for line in lines.values())}

@@ -298,12 +298,14 @@ def test_a_width_run_that_a_worker_starts_to_continue_while_it_is_judged_is_pend
 
 
 def test_replicates_rerun_the_bracket_ends_with_other_seeds_and_say_whether_they_agree(monkeypatch):
-    """An oracle judge: 1D up to 20 d, 2D above, for the search's seed; seed 2 at 20 d is 2D (the
-    bracket is narrower than the scatter), seed 3 at 21 d still running, then undecided.  The bracket
-    stays the first seed's; the note says what the replicates found."""
+    """An oracle judge: 1D up to 20 d, 2D above, for every seed but these: seed 2 at 20 d is 2D (the
+    bracket is narrower than the scatter), seed 3 at 20 d still running, then undecided.  The first
+    round runs both ends with seed 2; the verdicts then disagree at 20 d, so the second goes to the
+    GLM's a*_0.5 = 20 d and below it (19 d).  The bracket stays the first seed's; the note says what
+    the replicates found."""
     study = Study(name="reps", lines=((30.0, 1.0),), given_gravity=((30.0, 1.0, 0.002),), replicates=3)
     base_seed = study.point_params(30.0, 1.0, 0.002, 20.0).seed
-    states = {(20.0, base_seed + 1): "2D", (21.0, base_seed + 2): None}      # None: running
+    states = {(20.0, base_seed + 1): "2D", (20.0, base_seed + 2): None}      # None: running
 
     def oracle(study_, params, runs_root):
         state = states.get((params.width, params.seed), "1D" if params.width <= 20.0 else "2D")
@@ -315,23 +317,50 @@ def test_replicates_rerun_the_bracket_ends_with_other_seeds_and_say_whether_they
     line = boundary.search_line(study, 30.0, 1.0, 0.002, Path("runs"))
     assert line.a_star == (20.0, 21.0) and not line.done
     assert line.note == "resolved; replicates running (1)"
-    assert [(t.params.width, t.params.seed) for t in line.pending] == [(21.0, base_seed + 2)]
-    assert f"running 21 seed {base_seed + 2} (queued)" in boundary.progress_text([line], running=set())
-    states[(21.0, base_seed + 2)] = UNDECIDED
+    assert [(t.params.width, t.params.seed) for t in line.pending] == [(20.0, base_seed + 2)]
+    assert f"running 20 seed {base_seed + 2} (queued)" in boundary.progress_text([line], running=set())
+    states[(20.0, base_seed + 2)] = UNDECIDED
     line = boundary.search_line(study, 30.0, 1.0, 0.002, Path("runs"))
     assert line.done and line.a_star == (20.0, 21.0)
     assert [(r.width, r.seed, r.state) for r in line.replicates] == [
-        (20.0, base_seed + 1, "2D"), (20.0, base_seed + 2, "1D"), (21.0, base_seed + 1, "2D"),
-        (21.0, base_seed + 2, UNDECIDED)]
-    assert line.note == f"resolved; replicates disagree: 20 d seed {base_seed + 1} 2D, 21 d seed {base_seed + 2} undecided"
-    # over both seeds 20 d is "2D observed": a* lies below it, above the next width measured 1D (18 d)
+        (19.0, base_seed + 1, "1D"), (20.0, base_seed + 1, "2D"), (20.0, base_seed + 2, UNDECIDED),
+        (21.0, base_seed + 1, "2D")]
+    assert line.note == f"resolved; replicates disagree: 20 d seed {base_seed + 1} 2D, 20 d seed {base_seed + 2} undecided"
+    # over both seeds 20 d is "2D observed": a* lies below it, above the next width measured 1D (19 d,
+    # by a replicate only)
     assert sorted(w.width for w in line.widths) == [18.0, 20.0, 21.0, 22.0, 27.0]
-    assert line.a_star_any_seed == line.to_json()["a_star_any_seed"] == (18.0, 20.0)
-    assert line.to_json()["replicates_against"] == [line.replicates[0].run_id, line.replicates[3].run_id]
-    states[(20.0, base_seed + 1)] = "1D"
+    assert line.a_star_any_seed == line.to_json()["a_star_any_seed"] == (19.0, 20.0)
+    assert line.to_json()["replicates_against"] == [line.replicates[1].run_id, line.replicates[2].run_id]
+    states[(20.0, base_seed + 1)] = "1D"          # now the verdicts stay separated: both rounds at the ends
     line = boundary.search_line(study, 30.0, 1.0, 0.002, Path("runs"))
-    assert line.note == f"resolved; replicates undecided: 21 d seed {base_seed + 2} undecided"
+    assert [(r.width, r.seed) for r in line.replicates] == [(20.0, base_seed + 1), (20.0, base_seed + 2),
+                                                            (21.0, base_seed + 1), (21.0, base_seed + 2)]
+    assert line.note == f"resolved; replicates undecided: 20 d seed {base_seed + 2} undecided"
     assert line.a_star_any_seed == line.a_star == (20.0, 21.0)
+
+
+def test_replicates_after_the_first_round_go_where_a_star_is_least_known(monkeypatch):
+    """An oracle judge: the search's seed is 1D up to 20 d, every other seed up to 18 d.  The first
+    round of replicates runs the bracket's ends (20, 21 d) with the next seed, both 2D; the verdicts
+    are then no longer separated, a*_0.5 of the binomial GLM is 20 d (one verdict each way there) with
+    an interval that reaches further down, and the next round goes there (20 d with its second extra
+    seed, 19 d with its first), not to the ends again."""
+    study = Study(name="reps", lines=((30.0, 1.0),), given_gravity=((30.0, 1.0, 0.002),), replicates=3)
+    base_seed = study.point_params(30.0, 1.0, 0.002, 20.0).seed
+
+    def oracle(study_, params, runs_root):
+        edge = 20.0 if params.seed == base_seed else 18.0
+        state = "1D" if params.width <= edge else "2D"
+        return boundary.WidthResult(params.width, params.run_id, state, 3000.0, {}, 0.0, params.seed)
+
+    monkeypatch.setattr(boundary, "judge_width", oracle)
+    line = boundary.search_line(study, 30.0, 1.0, 0.002, Path("runs"))
+    assert line.a_star == (20.0, 21.0) and line.done
+    assert [(r.width, r.seed, r.state) for r in line.replicates] == [
+        (19.0, base_seed + 1, "2D"), (20.0, base_seed + 1, "2D"), (20.0, base_seed + 2, "2D"),
+        (21.0, base_seed + 1, "2D")]
+    median = line.a_star_p[0]
+    assert not median.separated and 18.0 < median.estimate < 20.5
 
 
 @pytest.mark.lammps
