@@ -500,7 +500,8 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
     colour per b'; a bracket open on one side is an arrow from its known end; an undecided or unfinished
     line's bar is dashed.  A replicate (another seed at an end of the bracket) against it
     (``replicates_against``) is a black cross at its width, and the bracket over every seed
-    (``a_star_any_seed``), where it differs, a pale bar behind."""
+    (``a_star_any_seed``), where it differs, a pale bar behind.  Where seeds disagree, a*_0.5 of the
+    binomial GLM (``a_star_p``) is a black diamond with its 95 % interval beside the bracket."""
     fig, ax = subplots(figsize=(9, 5))
     bed_heights = sorted({line["bed_height"] for line in record["lines"]})
     seen = set()
@@ -528,6 +529,14 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
             ax.plot([x, x], [any_low, any_high], color=colour, alpha=0.3, lw=7, solid_capstyle="butt", zorder=1,
                     transform=shifted)
             seen.add("any seed")
+        median = next((c for c in line.get("a_star_p", []) if c["level"] == 0.5), None)
+        if median is not None and median["estimate"] is not None:
+            low_end, high_end = (v if v is not None else median["estimate"] for v in median["interval"])
+            ax.errorbar([x], [median["estimate"] / b], yerr=[[(median["estimate"] - low_end) / b],
+                                                              [(high_end - median["estimate"]) / b]],
+                        fmt="D", color="black", ms=4, capsize=3, lw=0.8, zorder=5,
+                        transform=_bed_shift(ax, i + 0.3, len(bed_heights)))
+            seen.add("glm")
         against = set(line.get("replicates_against", []))
         for replicate in line.get("replicates", []):
             if replicate["run_id"] in against:
@@ -541,6 +550,9 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
     if "any seed" in seen:
         extra.append(Line2D([], [], color="dimgrey", alpha=0.3, lw=7,
                             label="bracket over both seeds, where it differs"))
+    if "glm" in seen:
+        extra.append(Line2D([], [], marker="D", color="black", ms=4, ls="none",
+                            label="a*_0.5 from a binomial GLM over the seeds, 95 % interval (open ends: none drawn)"))
     if "replicate" in seen:
         extra.append(Line2D([], [], marker="x", color="black", ms=8, ls="none",
                             label="another seed against the bracket"))

@@ -3,6 +3,8 @@
 import subprocess
 import sys
 
+import pytest
+
 
 def test_importing_the_figures_keeps_the_callers_backend():
     # the old module called matplotlib.use("Agg") at import: this printed "agg"
@@ -70,6 +72,29 @@ def test_the_phase_diagram_of_a_study_draws_closed_and_open_brackets(tmp_path, m
     assert "another seed against the bracket" in [text.get_text() for text in ax.get_legend().get_texts()]
     (bar,) = [l for l in ax.get_lines() if l.get_alpha() == 0.3]        # [15, 17) over both seeds
     assert tuple(bar.get_ydata()) == (15.0 / 20.0, 17.0 / 20.0)
+
+
+def test_the_phase_diagram_draws_a_star_p_where_seeds_disagree(tmp_path, monkeypatch):
+    """a*_0.5 = 16.4 d in [15.2, 17.9] at b' = 20 is a diamond at 0.82 with bars to 0.76 and 0.895; a line
+    whose verdicts are separated (no estimate) draws none."""
+    from lmpgran.paper import figures
+
+    def line(b, a_star, median):
+        return {"bed_height": b, "eta": 1.0, "eb": 0.8, "a_star": a_star, "done": True, "note": "resolved",
+                "replicates": [], "replicates_against": [], "a_star_any_seed": a_star,
+                "a_star_p": [median, {**median, "level": 0.1}]}
+
+    record = {"study": "made-up", "lines": [
+        line(20.0, [16.0, 17.0], {"level": 0.5, "estimate": 16.4, "interval": [15.2, 17.9], "separated": False}),
+        line(30.0, [25.0, 26.0], {"level": 0.5, "estimate": None, "interval": [25.0, 26.0], "separated": True})]}
+    drawn, real = [], figures.subplots
+    monkeypatch.setattr(figures, "subplots", lambda *a, **k: drawn.append(real(*a, **k)) or drawn[-1])
+    figures.boundary_phase_diagram(record, tmp_path / "phase_diagram")
+    (_, ax), = drawn
+    (diamond,) = [l for l in ax.get_lines() if l.get_marker() == "D"]
+    assert tuple(diamond.get_ydata()) == pytest.approx((16.4 / 20.0,))
+    (bars,) = [c for c in ax.collections if len(c.get_segments()) == 1]
+    assert bars.get_segments()[0][:, 1] == pytest.approx([15.2 / 20.0, 17.9 / 20.0])
 
 
 def test_the_phase_diagram_of_a_search_draws_its_verdicts(tmp_path, monkeypatch):
