@@ -37,7 +37,8 @@ _EXPORTS = {
     "Calibration": "lmpgran.campaign.calibrate",
     **{name: "lmpgran.errors" for name in (
         "LmpgranError", "ParameterError", "LammpsError", "PluginBuildError", "RunDirectoryError", "SweepError",
-        "SlurmError", "DumpFormatError", "CalibrationError", "MissingDependencyError", "RunInterrupted")},
+        "SlurmError", "DumpFormatError", "CalibrationError", "MissingDependencyError", "RunInterrupted",
+        "InputFileError", "DirectoryBusyError")},
 }
 
 __all__ = ["__version__", *_EXPORTS]

@@ -78,6 +78,15 @@ class RunDirectoryError(LmpgranError, RuntimeError):
     """A run directory is in a state that forbids the requested action."""
 
 
+class InputFileError(LmpgranError, ValueError):
+    """A file lmpgran reads back (a study's, a preset's, an analysis's) cannot be read or holds values of
+    the wrong kind; the message names the file, what is wrong and what to do."""
+
+
+class DirectoryBusyError(LmpgranError, RuntimeError):
+    """A study or preset directory is in use by another lmpgran process (it holds the directory's lock)."""
+
+
 class RunOutputError(LmpgranError, RuntimeError):
     """A run's output stops short of its end step or is missing: a write failed (disk full, the file
     size limit) or the engine ended without writing it.  The run is marked failed."""

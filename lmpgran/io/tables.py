@@ -3,7 +3,8 @@
 Each column's unit is in its Arrow field metadata under ``b"unit"`` (e.g. ``b"d^2/tau"``; ``-``
 for a count or a pure number), in the package's units: LAMMPS ``lj`` with m = 1, lengths in d,
 times in tau.  Text columns and columns of no known unit carry none.  Read them back with
-:func:`read_units` or ``pyarrow.parquet.read_schema(path).field(name).metadata``.
+:func:`read_units` or ``pyarrow.parquet.read_schema(path).field(name).metadata``; tables lmpgran
+reads back go through :func:`read_table`, which refuses one it cannot use in one line.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from lmpgran.errors import InputFileError, one_line
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -81,3 +84,31 @@ def parameter_units() -> dict[str, str]:
     from lmpgran.model.params import field_docs
 
     return {name: unit for name, unit, _, _ in field_docs()}
+
+
+def read_table(path: str | Path, columns: Mapping[str, str], fix: str,
+               error: type[Exception] = InputFileError) -> pd.DataFrame:
+    """The CSV or Parquet table at ``path`` (by its suffix), refused with ``error`` naming the file, what
+    is wrong and ``fix`` when it cannot be read or lacks one of ``columns`` (name -> "number", "text" or
+    "bool", the kind its values must have; other columns are not checked)."""
+    import pandas as pd
+    import pyarrow as pa
+
+    path = Path(path)
+    if path.is_dir():
+        raise error(f"{path}: is a directory, not a table; {fix}")
+    try:
+        frame = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    except (OSError, ValueError, pa.ArrowException) as exc:   # parser, empty-data and decoding errors
+        raise error(f"{path}: cannot be read as a table ({one_line(exc, 200)}); {fix}") from None
+    types = pd.api.types
+    tests = {"number": lambda v: types.is_numeric_dtype(v) and not types.is_bool_dtype(v),
+             "bool": types.is_bool_dtype,
+             "text": lambda v: types.is_object_dtype(v) or types.is_string_dtype(v)}
+    for name, kind in columns.items():
+        if name not in frame.columns:
+            raise error(f"{path}: has no column '{name}'; {fix}")
+        values = frame[name]
+        if not tests[kind](values) or (kind == "text" and not values.map(lambda v: isinstance(v, str)).all()):
+            raise error(f"{path}: column '{name}' holds {values.dtype} values, expected {kind}s; {fix}")
+    return frame

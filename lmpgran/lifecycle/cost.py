@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lmpgran.errors import RunDirectoryError
+from lmpgran.errors import InputFileError
+from lmpgran.io.jsonfile import NUMBER, read_json
 from lmpgran.model.params import SimulationParams
 
 #: atom-steps/s per core assumed for an estimate before a run has measured one [1/s]
@@ -25,17 +26,15 @@ def atom_steps(params: SimulationParams, from_step: int = 0) -> float:
 
 def measured_throughput(root: str | Path) -> tuple[float, bool]:
     """(median atom-steps/s of the newest manifests under ``root``, True), else (:data:`ASSUMED_THROUGHPUT`, False)."""
-    from lmpgran.lifecycle.rundir import RunDirectory
-
     paths = list(Path(root).rglob("manifest.json")) if Path(root).is_dir() else []
     paths.sort(key=lambda path: path.stat().st_mtime, reverse=True)
     rates = []
     for path in paths[:MANIFESTS_READ]:
         try:
-            rate = RunDirectory(path.parent).manifest().get("atom_steps_per_s")
-        except RunDirectoryError:
-            continue
-        if isinstance(rate, (int, float)) and rate > 0:
+            rate = read_json(path, "")["atom_steps_per_s"]
+        except (InputFileError, KeyError):
+            continue                    # an unreadable manifest is refused where its run is read, not here
+        if NUMBER.test(rate) and rate > 0:
             rates.append(float(rate))
     rates.sort()
     return (rates[len(rates) // 2], True) if rates else (ASSUMED_THROUGHPUT, False)

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import errno
 import fcntl
-import json
 import os
 import re
 import resource
@@ -45,8 +44,8 @@ import numpy as np
 
 from lmpgran.errors import LimitError, ParameterError, RunDirectoryError, RunOutputError, path_argument
 from lmpgran.io import dumps, insitu, tables
-from lmpgran.io.directories import ensure_writable
-from lmpgran.io.jsonfile import write_json
+from lmpgran.io.directories import ensure_writable, locked
+from lmpgran.io.jsonfile import NUMBER, WHOLE, one_of, read_json, write_json
 from lmpgran.model.params import SimulationParams
 
 if TYPE_CHECKING:
@@ -66,6 +65,11 @@ FULL_DISK_BYTES = 1 << 20
 CACHED_TABLES = ("series", "profile", "structure", "solid_profile")
 #: the states status.json may hold
 STATES = ("running", "interrupted", "failed", "stopped", "complete")
+#: what status.json holds: the state and the step the run has reached (every state records one)
+STATUS_SCHEMA = {"state": one_of(*STATES), "step": WHOLE}
+#: the parts of manifest.json that are read back: disks, wall time [s] and the segments' steps
+MANIFEST_SCHEMA = {"n_atoms": WHOLE, "wall_time_s": NUMBER,
+                   "segments": [{"start_step": WHOLE, "steps": WHOLE, "wall_time_s": NUMBER}]}
 #: a directory named like a run: run id, then an engine suffix
 _RUN_NAME = re.compile(r"([0-9a-f]{16})(-reference.*)?")
 
@@ -109,17 +113,6 @@ def _has_units(path: Path) -> bool:
         return bool(tables.read_units(path))
     except (OSError, ValueError):
         return True
-
-
-def _read_json_object(path: Path, what_to_do: str) -> dict:
-    """The JSON object in ``path``, or a RunDirectoryError naming the file, the fault and ``what_to_do``."""
-    try:
-        data = json.loads(path.read_bytes())
-    except (OSError, ValueError) as exc:
-        raise RunDirectoryError(f"{path}: not readable as JSON ({exc}); {what_to_do}") from None
-    if not isinstance(data, dict):
-        raise RunDirectoryError(f"{path}: holds a {type(data).__name__}, not a JSON object; {what_to_do}")
-    return data
 
 
 def write_failure(path: Path, error: int | None = None) -> str:
@@ -185,7 +178,7 @@ class RunDirectory:
         """The parameters in params.json, checked against the run id it records and the directory's name."""
         path = self / "params.json"
         fix = "restore it, or start this run afresh in a new directory"
-        data = _read_json_object(path, fix)
+        data = read_json(path, fix, error=RunDirectoryError)
         try:
             params = SimulationParams.from_mapping(data["params"])
         except (KeyError, TypeError) as exc:
@@ -212,10 +205,8 @@ class RunDirectory:
         path = self / "status.json"
         if not path.exists():
             return {"state": "new"}
-        status = _read_json_object(path, "delete it; running the same command again resumes the run")
-        if status.get("state") not in STATES:
-            raise RunDirectoryError(f"{path}: state {status.get('state')!r} is none of {', '.join(STATES)}; "
-                                    "delete it; running the same command again resumes the run")
+        status = read_json(path, "delete it; running the same command again resumes the run", STATUS_SCHEMA,
+                           RunDirectoryError)
         if status["state"] == "running" and not self.is_locked():
             status = {**status, "state": "interrupted", "note": "its process is gone"}
         return status
@@ -231,7 +222,8 @@ class RunDirectory:
         write_json(self / "manifest.json", manifest, sort_keys=True)
 
     def manifest(self) -> dict:
-        return _read_json_object(self / "manifest.json", "delete it; the next invocation writes a new one")
+        return read_json(self / "manifest.json", "delete it; the next invocation writes a new one", MANIFEST_SCHEMA,
+                         RunDirectoryError)
 
     def check_writable(self, purpose: str) -> None:
         """Make the directory if missing; a RunDirectoryError ending in ``purpose`` (what would be written
@@ -248,12 +240,8 @@ class RunDirectory:
         """Exclusive lock of the directory for the duration of a run; yields the lock's file descriptor."""
         self.check_writable("a run writes its outputs there: make it writable, or choose another runs root "
                             "(--runs-root)")
-        with open(self / "run.lock", "a") as fh:            # "a": taking the lock writes nothing
-            try:
-                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                raise RunDirectoryError(f"{self.path} is being run by another process") from None
-            yield fh.fileno()
+        with locked(self / "run.lock", RunDirectoryError(f"{self.path} is being run by another process")) as fd:
+            yield fd
 
     def is_locked(self) -> bool:
         """Whether a process (or a LAMMPS child of one) holds the run lock now."""

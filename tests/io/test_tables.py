@@ -14,6 +14,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from lmpgran.analysis.summary import FIELD, TABLE_COLUMNS, table_row
+from lmpgran.errors import InputFileError
 from lmpgran.campaign import sweep
 from lmpgran.io import insitu, tables
 from lmpgran.lifecycle.rundir import RunDirectory
@@ -48,7 +49,7 @@ def _finished_run(tmp_path) -> RunDirectory:
     positions, velocities = np.array([[0.0, 0.5], [1.0, 1.5]]), np.array([[0.0, 1.0], [0.0, -1.0]])
     (run_dir / "profile.dat").write_text(insitu.PROFILE_HEADER + insitu.format_profile_sample(
         0, positions, velocities, PARAMS.diameter))
-    run_dir.set_status("complete")
+    run_dir.set_status("complete", step=3 * every)
     return run_dir
 
 
@@ -84,3 +85,27 @@ def test_the_sweep_summary_has_parameter_and_summary_units(tmp_path):
     assert "run_id" not in units and "state" not in units                    # texts have no unit
     assert set(units) >= {c for c in TABLE_COLUMNS if c not in ("analysis_dir", "state", "structure_source",
                                                                 "peaks_of_P")}
+
+
+@pytest.mark.parametrize("name,data,expected", [
+    ("t.csv", b"", "cannot be read as a table (No columns to parse from file); fix it"),
+    ("t.csv", b"a,b\n1,2\n", "has no column 'run_id'; fix it"),
+    ("t.csv", b"run_id,eta\nx,abc\n", "values, expected numbers; fix it"),
+    ("t.csv", b"run_id,eta\n1,2.0\n", "column 'run_id' holds int64 values, expected texts; fix it"),
+    ("t.parquet", b"PAR1garbage", "cannot be read as a table ("),
+])
+def test_a_table_that_cannot_be_used_is_refused_in_one_line(tmp_path, name, data, expected):
+    (tmp_path / name).write_bytes(data)
+    with pytest.raises(InputFileError) as refused:
+        tables.read_table(tmp_path / name, {"run_id": "text", "eta": "number"}, "fix it")
+    assert str(refused.value).startswith(f"{tmp_path / name}: ") and expected in str(refused.value)
+    assert "\n" not in str(refused.value)
+
+
+def test_a_table_that_fits_is_read_by_its_suffix(tmp_path):
+    frame = pd.DataFrame({"run_id": ["x", "y"], "eta": [1.0, 2.0], "done": [True, False]})
+    tables.write_parquet(frame, tmp_path / "t.parquet", {"eta": "1/tau"})
+    frame.to_csv(tmp_path / "t.csv", index=False)
+    for path in (tmp_path / "t.parquet", tmp_path / "t.csv"):
+        read = tables.read_table(path, {"run_id": "text", "eta": "number", "done": "bool"}, "fix it")
+        pd.testing.assert_frame_equal(read, frame)
