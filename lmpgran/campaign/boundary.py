@@ -23,17 +23,23 @@ from lmpgran.campaign.stopping import UNDECIDED, StoppingRule, Verdict, judge
 from lmpgran.campaign.sweep import NAME
 from lmpgran.campaign.executors import Executor, LocalWorkers
 from lmpgran.campaign.tasks import Pending, Task, advanced, planned
-from lmpgran.errors import LmpgranError, ParameterError
-from lmpgran.io.jsonfile import write_json
+from lmpgran.errors import DirectoryBusyError, LmpgranError, ParameterError
+from lmpgran.io.directories import locked
+from lmpgran.io.jsonfile import NUMBER, Each, read_json, write_json
 from lmpgran.lifecycle import cost, runner
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
 
 STUDY_FILE, PLAN_FILE, RESULT_FILE, POINTS_FILE = "study.toml", "plan.json", "boundary.json", "points.csv"
-TABLE_FILE, TIMING_FILE = "calibrations.csv", "timing.json"
+TABLE_FILE, TIMING_FILE, LOCK_FILE = "calibrations.csv", "timing.json", "study.lock"
 #: bounds that keep a study's loops finite: probes per calibration, widths per round of a line,
 #: seeds per bracket end (a replicate of each end per seed)
 MAX_PROBES, MAX_PER_ROUND, MAX_REPLICATES = 100, 256, 100
+#: the parts of plan.json and timing.json a study reads back
+PLAN_SCHEMA = {"lines": Each({"g_start": NUMBER})}
+TIMING_SCHEMA = {"invocations": [{"wall_time_s?": NUMBER}]}
+#: what to do about a study file that cannot be read back
+_FIX = "delete it and run the study again (its runs are kept and reused)"
 
 @dataclass(frozen=True)
 class Study:
@@ -431,7 +437,22 @@ def line_key(b: float, eta: float) -> str:
 
 
 def plan(study: Study, root: str | Path) -> dict:
-    """plan.json: each line's first g (fixed once computed) and the estimated cost of the search.
+    """Write plan.json (:func:`planned_record`) and return it."""
+    record = planned_record(study, root)
+    directory = study_dir(study, root)
+    directory.mkdir(parents=True, exist_ok=True)
+    write_json(directory / PLAN_FILE, record)
+    return record
+
+
+def _stored_plan(directory: Path) -> dict:
+    """plan.json's lines as stored (none before the first plan), checked."""
+    path = directory / PLAN_FILE
+    return read_json(path, _FIX, PLAN_SCHEMA)["lines"] if path.exists() else {}
+
+
+def planned_record(study: Study, root: str | Path) -> dict:
+    """plan.json's record: each line's first g (fixed once computed) and the estimated cost of the search.
 
     The estimate: per line, the probes a good first g needs (2) of the narrow pipe (none if g
     is given), the narrow pipe run to its cap (with ``narrow_runs``), and the widths of the
@@ -443,13 +464,12 @@ def plan(study: Study, root: str | Path) -> dict:
     number of cores can beat (the study's is that of its slowest line), in atom-steps.
     """
     directory = study_dir(study, root)
-    path = directory / PLAN_FILE
-    stored = json.loads(path.read_text()) if path.exists() else {"lines": {}}
+    stored = _stored_plan(directory)
     table = directory / TABLE_FILE
     lines, atom_steps = {}, 0.0
     for b, eta in study.lines:
         key = line_key(b, eta)
-        g_start = study.gravity_of(b, eta) or stored["lines"].get(key, {}).get("g_start")
+        g_start = study.gravity_of(b, eta) or stored.get(key, {}).get("g_start")
         if g_start is None:
             g_start = calibrate.gravity_guess(table, study.calibration_base(b, eta, 1e-3), study.cm_rule.target(b))
         probe = study.calibration_base(b, eta, g_start)
@@ -469,11 +489,8 @@ def plan(study: Study, root: str | Path) -> dict:
                       "estimated_atom_steps": cost,
                       "critical_path_atom_steps": probe_cost + (rounds + (replicates > 0)) * width_cost}
         atom_steps += cost
-    record = {"study": study.name, "lines": lines, "estimated_atom_steps": atom_steps,
-              "critical_path_atom_steps": max(line["critical_path_atom_steps"] for line in lines.values())}
-    directory.mkdir(parents=True, exist_ok=True)
-    write_json(path, record)
-    return record
+    return {"study": study.name, "lines": lines, "estimated_atom_steps": atom_steps,
+            "critical_path_atom_steps": max(line["critical_path_atom_steps"] for line in lines.values())}
 
 
 def measured_throughput(directory: Path) -> float:
@@ -481,10 +498,11 @@ def measured_throughput(directory: Path) -> float:
     return cost.measured_throughput(directory / "runs")[0]
 
 
-def replay(study: Study, root: str | Path) -> list[LineResult]:
-    """Every line's search over the runs on disk (nothing is run)."""
+def replay(study: Study, root: str | Path, record: dict | None = None) -> list[LineResult]:
+    """Every line's search over the runs on disk (nothing is run), from the first g of each line in
+    ``record`` (default: plan.json's)."""
     directory = study_dir(study, root)
-    stored = json.loads((directory / PLAN_FILE).read_text())["lines"]
+    stored = _stored_plan(directory) if record is None else record["lines"]
     return [search_line(study, b, eta, stored[line_key(b, eta)]["g_start"], directory / "runs")
             for b, eta in study.lines]
 
@@ -493,7 +511,7 @@ def spent_atom_steps(runs_root: Path) -> float:
     """Atom-steps integrated by every run under ``runs_root`` so far (all segments) [-]."""
     total = 0.0
     for manifest in Path(runs_root).rglob("manifest.json"):
-        record = json.loads(manifest.read_text())
+        record = RunDirectory(manifest.parent).manifest()
         total += record["n_atoms"] * sum(s["steps"] for s in record["segments"])
     return total
 
@@ -566,8 +584,23 @@ def run_study(study: Study, root: str | Path = "studies", executor: Executor = L
     """
     directory = study_dir(study, root)
     directory.mkdir(parents=True, exist_ok=True)
+    with study_lock(directory):
+        return _run_locked(study, root, executor, say, directory)
+
+
+def study_lock(directory: Path):
+    """The lock of a study directory (:func:`lmpgran.io.directories.locked`): one process runs a study."""
+    return locked(directory / LOCK_FILE, DirectoryBusyError(
+        f"{directory}: the study is being run by another process; wait for it to end, or stop it"))
+
+
+def _run_locked(study: Study, root: str | Path, executor: Executor, say: Callable[[str], None],
+                directory: Path) -> list[LineResult]:
+    timing = _Timing(directory, executor.mode, executor.cores)      # reads timing.json and every manifest
+    record = planned_record(study, root)
+    replay(study, root, record)                 # every file of the study read before anything is written
     (directory / STUDY_FILE).write_text(study_toml(study))
-    record = plan(study, root)
+    write_json(directory / PLAN_FILE, record)
     throughput, cores = measured_throughput(directory), executor.cores
     say(f"study {study.name}: {len(study.lines)} lines, ~{record['estimated_atom_steps']:.3g} atom-steps, "
         + (f"~{record['estimated_atom_steps'] / throughput / cores / 3600:.2f} h on {cores} cores at "
@@ -577,7 +610,6 @@ def run_study(study: Study, root: str | Path = "studies", executor: Executor = L
     for key, line in record["lines"].items():
         say(f"  {key}: first g {line['g_start']:.4g}, first width {line['first_width']:g} d, "
             f"~{line['estimated_widths']} widths in ~{line['estimated_rounds']} rounds")
-    timing = _Timing(directory, executor.mode, cores)
     shown = None
 
     def look(running: set[str]) -> list[Task]:
@@ -611,7 +643,7 @@ class _Timing:
 
     def __init__(self, directory: Path, mode: str, workers: int | None):
         self.directory, self.path = directory, directory / TIMING_FILE
-        self.history = json.loads(self.path.read_text()) if self.path.exists() else {"invocations": []}
+        self.history = read_json(self.path, _FIX, TIMING_SCHEMA) if self.path.exists() else {"invocations": []}
         self.waves_before = self._waves()
         self.started, self.before = time.perf_counter(), self._spent()
         self.record = {"started": time.strftime("%Y-%m-%d %H:%M:%S"), "mode": mode, "workers": workers,

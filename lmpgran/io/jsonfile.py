@@ -73,6 +73,11 @@ def _type_name(value) -> str:
         type(value), f"the {type(value).__name__} {value!r}"[:60])
 
 
+def _accepted(schema) -> str:
+    """What a value of ``schema`` is, in words."""
+    return schema.accepted if isinstance(schema, Kind) else "a list" if isinstance(schema, list) else "an object"
+
+
 def _mismatch(value, schema, where: str) -> tuple[str, str, str] | None:
     """(where, what is found, what is expected) of the first place ``value`` breaks ``schema``, else None.
 
@@ -93,7 +98,7 @@ def _mismatch(value, schema, where: str) -> tuple[str, str, str] | None:
         name = key.removesuffix("?")
         if name not in value:
             if not key.endswith("?"):
-                return f"{where}.{name}", "missing", "present"
+                return f"{where}.{name}", "missing", _accepted(item)
             continue
         found = _mismatch(value[name], item, f"{where}.{name}")
         if found:

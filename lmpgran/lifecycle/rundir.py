@@ -222,8 +222,8 @@ class RunDirectory:
         write_json(self / "manifest.json", manifest, sort_keys=True)
 
     def manifest(self) -> dict:
-        return read_json(self / "manifest.json", "delete it; the next invocation writes a new one", MANIFEST_SCHEMA,
-                         RunDirectoryError)
+        return read_json(self / "manifest.json", "restore it, or delete the run directory to run the run again",
+                         MANIFEST_SCHEMA, RunDirectoryError)
 
     def check_writable(self, purpose: str) -> None:
         """Make the directory if missing; a RunDirectoryError ending in ``purpose`` (what would be written

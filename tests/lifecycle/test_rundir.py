@@ -33,7 +33,7 @@ def test_corrupt_status_is_named(run_dir, text):
 @pytest.mark.parametrize("text", [b"garbage", b"[1, 2]"])
 def test_corrupt_manifest_is_named(run_dir, text):
     (run_dir / "manifest.json").write_bytes(text)
-    with pytest.raises(RunDirectoryError, match="manifest.json.*delete it"):
+    with pytest.raises(RunDirectoryError, match="manifest.json.*delete the run directory"):
         run_dir.manifest()
 
 
