@@ -409,7 +409,9 @@ measured eta* (smoke: 0.5 and 2): a grid of widths (smoke, quick) or a search of
 Everything is resumable: transition points, calibration probes and sweep points are runs cached
 by run id, so the same command again skips what is done and resumes what was interrupted.
 --report-only redraws the figures and rewrites the report from the stored analyses without
-running anything.""")
+running anything; it refuses while a run is missing, unfinished or has no readable analysis,
+unless --allow-missing is given (the report then lists them and the claims that lost each).
+One process at a time works in a preset directory.""")
     which = rep.add_mutually_exclusive_group(required=True)
     for name in ("smoke", "quick", "full"):
         which.add_argument("--" + name, dest="preset", action="store_const", const=name,
@@ -422,6 +424,9 @@ running anything.""")
     action.add_argument("--slurm", action="store_true",
                         help="--full: run the runs of the eta*, calibration and search stages as Slurm job arrays, "
                              "one wave at a time (this machine only plans and analyses)")
+    rep.add_argument("--allow-missing", action="store_true",
+                     help="--report-only: report without the runs that are missing, unfinished or not analysed, "
+                          "saying which claims lost which runs")
     rep.add_argument("--root", type=Path, default=Path("reproduce"), metavar="DIR",
                      help="directory of the preset directories (default reproduce)")
     rep.add_argument("--workers", type=int, default=None, metavar="N",
@@ -830,11 +835,14 @@ def _reproduce(args) -> int:
 
     if (args.export or args.collect or args.slurm) and args.preset != "full":
         raise LmpgranError("--export, --collect and --slurm go with --full (the smaller presets run here)")
+    if args.allow_missing and not args.report_only:
+        raise LmpgranError("--allow-missing goes with --report-only (a run reports every point it has, and lists "
+                           "those without an analysis)")
     executor = _executor(args)
     mode = "report" if args.report_only else "export" if args.export else "collect" if args.collect else "run"
     reproduce.reproduce(reproduce.PRESETS[args.preset], args.root, executor, mode, args.export or args.collect,
                         args.lmp, args.srun_mpi, args.partition, args.time_limit,
-                        progress=False if args.no_progress else None)
+                        progress=False if args.no_progress else None, allow_missing=args.allow_missing)
     return 0
 
 

@@ -48,10 +48,11 @@ from lmpgran.analysis.order_parameter import (
 )
 from lmpgran.analysis.packing import PackingProfile, rescaled_lengths
 from lmpgran.analysis.summary import FIELDS, SCHEMA_VERSION
+from lmpgran.analysis.summary import SCHEMA as SUMMARY_SCHEMA
 from lmpgran.analysis.timeseries import mser_truncation
-from lmpgran.errors import LmpgranError
+from lmpgran.errors import InputFileError, LmpgranError
 from lmpgran.io import dumps, tables
-from lmpgran.io.jsonfile import write_json
+from lmpgran.io.jsonfile import read_json, write_json
 from lmpgran.lifecycle.rundir import RunDirectory
 
 #: smallest fraction of a run treated as transient
@@ -328,23 +329,39 @@ def _record_in_index(directory: Path, settings: AnalysisSettings) -> None:
 
 def stored_summary(path: str | Path, settings: AnalysisSettings) -> dict | None:
     """The summary of the analysis of the run at ``path`` with ``settings`` if it is stored and
-    not older than the run's inputs (:data:`INPUT_FILES`), else None."""
+    not older than the run's inputs (:data:`INPUT_FILES`), else None; one stored that cannot be read
+    or holds values of the wrong kind is refused (:class:`~lmpgran.errors.InputFileError`)."""
     directory = analysis_directory(path, settings)
-    try:
-        stored_settings = json.loads((directory / SETTINGS_FILE).read_text())
-        written = (directory / SUMMARY_FILE).stat().st_mtime
-        summary = json.loads((directory / SUMMARY_FILE).read_text())
-    except (OSError, ValueError):
+    if not ((directory / SETTINGS_FILE).exists() and (directory / SUMMARY_FILE).exists()):
         return None
+    fix = f"delete {directory} and analyse the run again (lmpgran analyze)"
+    stored_settings = read_json(directory / SETTINGS_FILE, fix)
+    summary = read_json(directory / SUMMARY_FILE, fix, SUMMARY_SCHEMA)
+    written = (directory / SUMMARY_FILE).stat().st_mtime
     inputs = [Path(path) / name for name in INPUT_FILES]
     if stored_settings != settings.canonical() or any(p.exists() and p.stat().st_mtime > written for p in inputs):
         return None
     return summary
 
 
+def stored_analysis(path: str | Path, settings: AnalysisSettings) -> tuple[str | None, dict | None]:
+    """(None, the stored summary) of the run at ``path`` (:func:`stored_summary`), else (why there is
+    none to use: not analysed, outdated, or the refusal of one that cannot be read, None)."""
+    try:
+        summary = stored_summary(path, settings)
+    except InputFileError as exc:
+        return str(exc), None
+    return (None, summary) if summary is not None else ("not analysed (or its analysis is older than the run)", None)
+
+
 def load_or_analyze(path: str | Path, settings: AnalysisSettings = AnalysisSettings()) -> dict:
-    """The stored analysis of the run at ``path`` with ``settings`` (:func:`stored_summary`), else a new one."""
-    return stored_summary(path, settings) or analyze_run(path, **asdict(settings))
+    """The stored analysis of the run at ``path`` with ``settings`` (:func:`stored_summary`), else (none
+    stored, or one that cannot be read) a new one."""
+    try:
+        stored = stored_summary(path, settings)
+    except InputFileError:
+        stored = None
+    return stored or analyze_run(path, **asdict(settings))
 
 
 def _fmt(value, spec: str) -> str:

@@ -13,6 +13,8 @@ import json
 import math
 from dataclasses import dataclass
 
+from lmpgran.io.jsonfile import BOOL, NUMBER, TEXT, Kind, optional
+
 #: version of the summary and of the settings that address it; part of every settings key.
 #: 2: analysis/<settings key>/ per settings, e' an input, every field always present
 #: 3: h and the flat region from the solid structure of the dump (flat_region.py); solid fraction,
@@ -107,6 +109,15 @@ TABLE_COLUMNS: tuple[str, ...] = tuple(column for field in FIELDS for column in 
 #: the unit of each numeric table column (text and JSON columns have none), for the tables' Parquet schemas
 TABLE_UNITS: dict[str, str] = {column: field.unit for field in FIELDS if field.kind in ("number", "interval")
                                for column in field.columns()}
+
+#: the value of a number field: a number or a boolean (bimodal, flat_region), null where not computed
+_NUMBER_OR_FLAG = Kind("a number, true, false or null", lambda v: v is None or NUMBER.test(v) or BOOL.test(v))
+_INTERVAL = Kind("two numbers or nulls, or null",
+                 lambda v: v is None or (isinstance(v, list) and len(v) == 2 and all(x is None or NUMBER.test(x)
+                                                                                     for x in v)))
+#: what summary.json must hold to be tabulated (:func:`lmpgran.io.jsonfile.read_json`'s schema)
+SCHEMA = {field.name: {"number": _NUMBER_OR_FLAG, "text": optional(TEXT), "interval": _INTERVAL}[field.kind]
+          for field in FIELDS if field.kind in ("number", "text", "interval")}
 
 
 def table_row(summary: dict | None) -> dict:

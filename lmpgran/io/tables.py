@@ -90,7 +90,7 @@ def read_table(path: str | Path, columns: Mapping[str, str], fix: str,
                error: type[Exception] = InputFileError) -> pd.DataFrame:
     """The CSV or Parquet table at ``path`` (by its suffix), refused with ``error`` naming the file, what
     is wrong and ``fix`` when it cannot be read or lacks one of ``columns`` (name -> "number", "text" or
-    "bool", the kind its values must have; other columns are not checked)."""
+    "bool", the kind the values of a table with rows must have; other columns are not checked)."""
     import pandas as pd
     import pyarrow as pa
 
@@ -109,6 +109,6 @@ def read_table(path: str | Path, columns: Mapping[str, str], fix: str,
         if name not in frame.columns:
             raise error(f"{path}: has no column '{name}'; {fix}")
         values = frame[name]
-        if not tests[kind](values) or (kind == "text" and not values.map(lambda v: isinstance(v, str)).all()):
+        if len(values) and not tests[kind](values) or (kind == "text" and not values.map(lambda v: isinstance(v, str)).all()):
             raise error(f"{path}: column '{name}' holds {values.dtype} values, expected {kind}s; {fix}")
     return frame

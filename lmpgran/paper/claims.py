@@ -15,7 +15,7 @@ Units: lengths [d], eta [1/tau], L [d^2/tau], times [tau]; e'b' and the rescaled
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -512,6 +512,28 @@ CHECKS: dict[str, Callable[[ClaimContext], Finding]] = {
     "a_star_sigma": a_star_sigma, "continuous_below": continuous_below, "coexistence_above": coexistence_above,
     "shape_sequence": shape_sequence, "cm_independent_of_a": cm_independent_of_a,
 }
+
+
+def _of_searches(run: dict, preset) -> bool:
+    return run["kind"] == "search"
+
+
+def _of_sweeps(run: dict, preset) -> bool:
+    return run["kind"] == "sweep"
+
+
+#: claim id -> whether a run left out of the report (a record of
+#: :func:`lmpgran.paper.reproduce.lost_runs`) is one of those its check reads
+SCOPES: dict[str, Callable[[dict, Any], bool]] = {
+    "eta_star": _of_searches, "eb_star": _of_searches, "eb_star_size_independent": _of_searches,
+    "plateau_exponent": lambda run, preset: _of_searches(run, preset) or run["width"] == preset.narrow_width,
+    "cluster_coefficients": lambda run, preset: _of_sweeps(run, preset) and run["width"] == preset.narrow_width,
+    "narrow_1d_wide_2d": _of_sweeps, "a_star_sigma": _of_sweeps, "continuous_below": _of_sweeps,
+    "coexistence_above": _of_sweeps,
+    "shape_sequence": lambda run, preset: (_of_sweeps(run, preset) and run["bed_height"] == preset.figure5_bed_height
+                                           and run["eta"] == max(preset.etas)),
+    "cm_independent_of_a": lambda run, preset: _of_sweeps(run, preset) and run["width"] < run["bed_height"],
+}
 #: the finding of every claim when no point was analysed
 NOTHING_ANALYSED = Finding("no analysed run", "not tested", {}, [], "")
 
@@ -523,8 +545,10 @@ def claim_entry(claim_id: str, finding: Finding) -> dict:
             "used": finding.used, "values": finding.values, "runs": list(finding.runs)}
 
 
-def claims(results: pd.DataFrame, preset, measured, search: dict | None = None) -> list[dict]:
-    """One entry per claim of :data:`CLAIMS`: the paper's value, ours, a verdict and the runs used.
+def claims(results: pd.DataFrame, preset, measured, search: dict | None = None,
+           lost: Sequence[dict] = ()) -> list[dict]:
+    """One entry per claim of :data:`CLAIMS`: the paper's value, ours, a verdict, the runs used and
+    ``lost_runs``, the ids of the runs of ``lost`` (runs without an analysis) in its scope (:data:`SCOPES`).
 
     ``measured`` is the transition stage's :class:`~lmpgran.paper.solid_transition.TransitionResults`;
     ``search`` the boundary.json record of a search of a* (its replicates), if one was run.
@@ -532,6 +556,10 @@ def claims(results: pd.DataFrame, preset, measured, search: dict | None = None) 
     """
     analysed = results[results["state"].notna()]
     if analysed.empty:
-        return [claim_entry(claim_id, NOTHING_ANALYSED) for claim_id in CLAIMS]
-    context = ClaimContext.of(analysed, preset, measured, search)
-    return [claim_entry(claim_id, check(context)) for claim_id, check in CHECKS.items()]
+        found = {claim_id: NOTHING_ANALYSED for claim_id in CLAIMS}
+    else:
+        context = ClaimContext.of(analysed, preset, measured, search)
+        found = {claim_id: check(context) for claim_id, check in CHECKS.items()}
+    return [{**claim_entry(claim_id, finding),
+             "lost_runs": [run["run_id"] for run in lost if SCOPES[claim_id](run, preset)]}
+            for claim_id, finding in found.items()]

@@ -292,8 +292,21 @@ def _points_section(results: pd.DataFrame) -> str:
                    "σ [d]", "e'b'", "run"], rows)
 
 
+def _lost_section(found: list[dict], lost: Sequence[dict]) -> str:
+    """The runs left out of the claims (no analysis: missing, unfinished or unreadable), and the
+    claims that lost each."""
+    if not lost:
+        return ""
+    rows = [[f"`{r['run_id']}`", r["kind"], f"{r['bed_height']:g}", f"{r['eta']:g}", f"{r['width']:g}", r["reason"]]
+            for r in lost]
+    hit = [f"- {c['claim']}: lost " + ", ".join(f"`{run}`" for run in c["lost_runs"]) for c in found if c["lost_runs"]]
+    return (f"{len(lost)} runs have no analysis (missing, unfinished, or none that can be read) and are left out "
+            "of every claim:\n\n" + _table(["run", "kind", "b [d]", "eta [1/τ]", "a [d]", "why"], rows)
+            + "\n\nClaims that lost runs (`lost_runs` in `claims.json`):\n\n" + ("\n".join(hit) or "None."))
+
+
 def write_report(results: pd.DataFrame, preset, directory: str | Path,
-                 figures: Mapping[str, tuple[str, Sequence[Path]]], measured) -> Path:
+                 figures: Mapping[str, tuple[str, Sequence[Path]]], measured, lost: Sequence[dict] = ()) -> Path:
     """Write ``report.md`` and ``claims.json`` into ``directory``; returns the report's path.
 
     Parameters
@@ -303,12 +316,15 @@ def write_report(results: pd.DataFrame, preset, directory: str | Path,
         :func:`lmpgran.paper.figures.draw_all` returns them.
     measured : TransitionResults
         The transition stage's searches and points (:mod:`lmpgran.paper.solid_transition`).
+    lost : sequence of dict
+        The runs without an analysis (:func:`lmpgran.paper.reproduce.lost_runs`): the report
+        lists them and the claims that lost each.
     """
     directory = Path(directory)
     if results.empty:
         raise LmpgranError(f"no points in the results of {directory}")
     search = _search_record(directory)
-    found = claims(results, preset, measured, search)
+    found = claims(results, preset, measured, search, lost)
     write_json(directory / "claims.json", found, default=float)
     claim_rows = [[c["claim"], c["paper"], c["ours"], c["verdict"], c["used"]] for c in found]
     disagreements = [c for c in found if not c["verdict"].startswith("agrees")]
@@ -327,6 +343,7 @@ def write_report(results: pd.DataFrame, preset, directory: str | Path,
           "`analysis/<settings key>/summary.json` (its `analysis_dir` in `results.csv`) holds its analysis.",
         "### Disagreements and untested claims\n\n" + ("\n".join(_md(f"- {c['claim']}: {c['verdict']}. Ours: {c['ours']}.")
                                                                  for c in disagreements) or "None."),
+        ("### Runs left out\n\n" + section) if (section := _lost_section(found, lost)) else "",
         "## Solid transition\n\n" + _solid_transition_section(preset, measured, found),
         ("## The search of a*\n\n" + section) if (section := _search_section(directory, search)) else "",
         "## Figures\n\n" + figure_text,

@@ -29,7 +29,6 @@ later (``collect_full``).
 
 from __future__ import annotations
 
-import json
 import math
 import threading
 import time
@@ -45,9 +44,10 @@ from lmpgran.campaign import boundary, calibrate, slurm, sweep
 from lmpgran.campaign.executors import Executor, LocalWorkers
 from lmpgran.campaign.tasks import Pending, Task, planned
 from lmpgran.engines.lammps import restitution
-from lmpgran.errors import LmpgranError
+from lmpgran.errors import DirectoryBusyError, InputFileError, LmpgranError
 from lmpgran.io import tables
-from lmpgran.io.jsonfile import write_json
+from lmpgran.io.directories import ensure_writable, locked
+from lmpgran.io.jsonfile import NUMBER, TEXT, WHOLE, Each, one_of, optional, read_json, write_json
 from lmpgran.lifecycle import cost
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
@@ -56,6 +56,16 @@ from lmpgran.paper.constants import PAPER_WIDTHS
 from lmpgran.paper.solid_transition import TransitionSettings
 
 RESULTS_FILE, TIMING_FILE, LAYOUT_FILE, TABLE_FILE = "results.parquet", "timing.json", "layout.json", "calibrations.csv"
+REPORT_FILE, CLAIMS_FILE, FIGURES_DIR, LOCK_FILE = "report.md", "claims.json", "figures", "preset.lock"
+#: the files every invocation may (re)write in a preset directory, besides FIGURES_DIR
+OUTPUT_FILES = (RESULTS_FILE, RESULTS_FILE.replace(".parquet", ".csv"), solid_transition.POINTS_TABLE, TIMING_FILE,
+                "preset.json", LAYOUT_FILE, REPORT_FILE, CLAIMS_FILE)
+#: the parts of layout.json and timing.json that are read back
+LAYOUT_SCHEMA = {"mode": one_of("local", "exported", "search"), "export_dir?": TEXT}
+TIMING_SCHEMA = {"invocations": [{"started": TEXT, "mode": TEXT, "workers": optional(WHOLE), "stages": Each(NUMBER),
+                                  "total_s?": NUMBER, "unfinished_stage?": TEXT}]}
+#: what to do about a preset file that cannot be read back
+_FIX = "delete it and run the preset again (its runs are kept and reused)"
 #: name of a preset's search of a* (its directory under the preset's)
 SEARCH_NAME = "search"
 
@@ -286,10 +296,6 @@ def preset_dir(preset: Preset, root: str | Path) -> Path:
     return Path(root) / preset.name
 
 
-def _read_json(path: Path, default):
-    return json.loads(path.read_text()) if path.exists() else default
-
-
 def _write_json(path: Path, data) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     write_json(path, data, default=str)
@@ -308,7 +314,7 @@ class StageTimer:
         self.path = directory / TIMING_FILE
         self.heartbeat = heartbeat
         self.record = {"started": time.strftime("%Y-%m-%d %H:%M:%S"), "mode": mode, "workers": workers, "stages": {}}
-        self.history = _read_json(self.path, {"invocations": []})
+        self.history = read_json(self.path, _FIX, TIMING_SCHEMA) if self.path.exists() else {"invocations": []}
         self.history["invocations"].append(self.record)
         self._lock = threading.Lock()
 
@@ -401,7 +407,7 @@ def stored_gravities(preset: Preset, root: str | Path) -> dict[tuple[float, floa
     table = preset_dir(preset, root) / TABLE_FILE
     if not table.exists():
         raise LmpgranError(f"no calibration table {table}: run the preset (or its --export) first")
-    frame = pd.read_csv(table)
+    frame = tables.read_table(table, calibrate.TABLE_COLUMNS, _FIX)
     found = {}
     for b, eta in preset.sweep_keys():
         rows = frame[(frame["eta"] == eta) & (frame["bed_height"] == b) & (frame["k"] == preset.k)
@@ -443,15 +449,19 @@ def run_search(preset: Preset, root: str | Path, gravities: dict, executor: Exec
 
 def _layout(preset: Preset, root: str | Path) -> dict:
     directory = preset_dir(preset, root)
-    layout = _read_json(directory / LAYOUT_FILE, None)
-    if layout is None:
+    path = directory / LAYOUT_FILE
+    if not path.exists():
         raise LmpgranError(f"{directory} holds no sweeps or search yet (no {LAYOUT_FILE}): run the preset first")
+    layout = read_json(path, _FIX, LAYOUT_SCHEMA)
+    if layout["mode"] == "exported" and "export_dir" not in layout:
+        raise InputFileError(f"{path}: an exported layout without its 'export_dir'; collect it again "
+                             f"(lmpgran reproduce --{preset.name} --collect DIR)")
     return layout
 
 
-def _search_points(preset: Preset, root: str | Path, gravities: dict) -> list[tuple[SimulationParams, Path, str, str]]:
-    """(params, run directory, status, the search's state) of every run of the search: per (b, eta)
-    its narrow pipe, then its widths."""
+def _search_points(preset: Preset, root: str | Path, gravities: dict) -> list[tuple[SimulationParams, Path, str]]:
+    """(params, run directory, the search's state) of every run of the search: per (b, eta) its
+    narrow pipe, then its widths."""
     study = preset.search_study(gravities)
     runs = boundary.study_dir(study, preset_dir(preset, root)) / "runs"
     points = []
@@ -460,9 +470,8 @@ def _search_points(preset: Preset, root: str | Path, gravities: dict) -> list[tu
             if result is None:
                 continue
             path = runs / "narrow" / result.run_id if kind == "narrow" else runs / result.run_id
-            status = RunDirectory(path).status()["state"]
             params = study.point_params(line.bed_height, line.eta, line.gravity, result.width)
-            points.append((params, path, status, result.state))
+            points.append((params, path, result.state))
     return points
 
 
@@ -510,58 +519,92 @@ def collect_full(preset: Preset, root: str | Path, collect_dir: str | Path) -> N
 
 # ----- results -----------------------------------------------------------------------------
 
-def _grid_points(preset: Preset, root: str | Path, gravities: dict) -> list[tuple[SimulationParams, Path, str, None]]:
-    """(params, run directory, status, None) of every point of the grid's sweeps."""
-    points = []
-    for (b, eta), (sweep_dir, runs_root) in _locations(preset, root).items():
-        summary_file = sweep_dir / sweep.SUMMARY_FILE
-        status = (pd.read_parquet(summary_file).set_index("run_id")["status"].to_dict()
-                  if summary_file.exists() else {})
-        points += [(params, runs_root / params.run_id, status.get(params.run_id, "missing"), None)
-                   for params in preset.sweep_at(b, eta, gravities[(b, eta)]).points]
-    return points
+def _grid_points(preset: Preset, root: str | Path, gravities: dict) -> list[tuple[SimulationParams, Path, None]]:
+    """(params, run directory, None) of every point of the grid's sweeps."""
+    return [(params, runs_root / params.run_id, None) for (b, eta), (_, runs_root) in _locations(preset, root).items()
+            for params in preset.sweep_at(b, eta, gravities[(b, eta)]).points]
 
 
 def collect_results(preset: Preset, root: str | Path, analyse: bool = True) -> pd.DataFrame:
     """One row per point: b, eta, a, g, run_id, run_path, status, the search's state (``search_state``,
-    empty for a grid), analysis fields (also results.parquet).
+    empty for a grid), analysis fields, ``analysis_error`` (why a point has no analysis, None if it has one).
 
     The points are the grid's sweep points, or the search's runs (each narrow pipe and every
-    width measured).  Each run's analysis is the default one with e' measured in LAMMPS (cached
-    per k, eta, dt, d), over the run as far as it went (a search's width run stops once its
-    state is decided).  With ``analyse``, complete or stopped runs without an up-to-date
-    analysis are analysed (:func:`lmpgran.analysis.run_analysis.load_or_analyze`); otherwise
-    only stored summaries are read.  The analysis columns are those of
-    :func:`lmpgran.analysis.summary.table_row`.
+    width measured); a point's status is its run directory's (``missing`` without one).  Each
+    run's analysis is the default one with e' measured in LAMMPS (cached per k, eta, dt, d), over
+    the run as far as it went (a search's width run stops once its state is decided).  With
+    ``analyse``, complete or stopped runs without an up-to-date analysis are analysed
+    (:func:`lmpgran.analysis.run_analysis.load_or_analyze`); otherwise only stored summaries are
+    read (:func:`lmpgran.analysis.run_analysis.stored_analysis`).  The
+    analysis columns are those of :func:`lmpgran.analysis.summary.table_row`.  Nothing is written:
+    :func:`write_results` writes the table.
     """
-    directory = preset_dir(preset, root)
     gravities = stored_gravities(preset, root)
     searched = _layout(preset, root)["mode"] == "search"
     rows = []
-    for params, run_path, status, search_state in (_search_points if searched else _grid_points)(preset, root, gravities):
+    for params, run_path, search_state in (_search_points if searched else _grid_points)(preset, root, gravities):
+        run_dir = RunDirectory(run_path)
+        status = run_dir.status()["state"] if run_path.is_dir() else "missing"
         row = {"bed_height": params.bed_height, "eta": params.eta, "width": params.width, "gravity": params.gravity,
                "run_id": params.run_id, "run_path": str(run_path.absolute()),
                "status": status, "search_state": search_state, "n_atoms": params.n_columns * params.n_rows,
                "inelasticity_closed_form": params.inelasticity, "analysis_error": None}
         summary = None
-        if row["status"] in ("complete", "stopped"):
-            try:
-                settings = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(params))
-                summary = (run_analysis.load_or_analyze(run_path, settings) if analyse
-                           else run_analysis.stored_summary(run_path, settings))
-            except (LmpgranError, ValueError) as exc:
-                row["analysis_error"] = str(exc)
+        if status in ("complete", "stopped"):
+            settings = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(params))
+            if analyse:
+                try:
+                    summary = run_analysis.load_or_analyze(run_path, settings)
+                except (LmpgranError, ValueError) as exc:
+                    row["analysis_error"] = str(exc)
+            else:
+                row["analysis_error"], summary = run_analysis.stored_analysis(run_path, settings)
+        else:
+            row["analysis_error"] = f"its run is {status}"
         row.update(table_row(summary))
-        manifest = _read_json(run_path / "manifest.json", None)
+        manifest = run_dir.manifest() if (run_path / "manifest.json").exists() else None
         row["wall_time_s"] = manifest["wall_time_s"] if manifest else math.nan
         row["steps"] = sum(s["steps"] for s in manifest["segments"]) if manifest else 0     # integrated so far
         rows.append(row)
-    frame = pd.DataFrame(rows)
+    return pd.DataFrame(rows)
+
+
+def write_results(frame: pd.DataFrame, directory: Path) -> None:
+    """results.parquet (with units) and results.csv of :func:`collect_results`' table."""
     units = {**tables.parameter_units(), **TABLE_UNITS, "n_atoms": "-", "inelasticity_closed_form": "-",
              "wall_time_s": "s", "steps": "-"}
     tables.write_parquet(frame, directory / RESULTS_FILE, units)
     frame.to_csv(directory / RESULTS_FILE.replace(".parquet", ".csv"), index=False)
-    return frame
+
+
+def lost_runs(results: pd.DataFrame, points: pd.DataFrame) -> list[dict]:
+    """Every point of the results and of the transition searches without an analysis: its kind
+    ("search" for a transition point, else "sweep"), run id, b, eta, a and why."""
+    return [{"kind": kind, "run_id": row["run_id"], "bed_height": row["bed_height"], "eta": row["eta"],
+             "width": row["width"], "reason": row["analysis_error"]}
+            for kind, table in (("search", points), ("sweep", results)) if "analysis_error" in table
+            for row in table[table["analysis_error"].notna()].to_dict("records")]
+
+
+def _check_outputs(directory: Path) -> None:
+    """Refuse a preset directory whose outputs cannot be written: not writable, or a file where a
+    directory goes (figures/) or a directory where a file goes (report.md, ...)."""
+    try:
+        ensure_writable(directory)
+    except OSError as exc:
+        raise InputFileError(f"{exc.filename}: cannot be written ({exc.strerror}); the preset writes its report "
+                             "there: make it writable") from None
+    for name in OUTPUT_FILES:
+        if (directory / name).exists() and not (directory / name).is_file():
+            raise InputFileError(f"{directory / name}: is a directory, not a file; the preset rewrites it: "
+                                 "move it away")
+    figures = directory / FIGURES_DIR
+    if figures.exists() and not figures.is_dir():
+        raise InputFileError(f"{figures}: is a file, not the directory of the figures; move it away")
+    for path in sorted(figures.iterdir()) if figures.is_dir() else []:
+        if not path.is_file():
+            raise InputFileError(f"{path}: is a directory, not a figure; the preset redraws its figures there: "
+                                 "move it away")
 
 
 # ----- the whole pipeline ------------------------------------------------------------------
@@ -579,11 +622,38 @@ def run_transition_stage(preset: Preset, root: str | Path, executor: Executor) -
              + ("" if search.monotonic else " (NOT monotonic)") + ("" if search.converged else " (not converged)"))
 
 
+def read_inputs(preset: Preset, root: str | Path, analyse: bool, allow_missing: bool
+                ) -> tuple[pd.DataFrame, solid_transition.TransitionResults, list[dict]]:
+    """(results, the transition stage's results, the lost runs) of a preset whose sweep etas are set,
+    read (and with ``analyse`` analysed where needed) without writing any of the preset's tables.
+
+    Without ``allow_missing``, lost runs (:func:`lost_runs`) are refused in one line.
+    """
+    directory = preset_dir(preset, root)
+    results = collect_results(preset, root, analyse)
+    searches = solid_transition.stored_searches(preset, directory)
+    measured = solid_transition.TransitionResults(
+        searches, solid_transition.points_table(preset, directory, searches, analyse))
+    lost = lost_runs(results, measured.points)
+    if lost and not allow_missing:
+        first = lost[0]
+        raise InputFileError(
+            f"{directory}: {len(lost)} of {len(results) + len(measured.points)} runs have no analysis to report "
+            f"(first: {first['kind']} run {first['run_id']} at b = {first['bed_height']:g}, eta = {first['eta']:g}, "
+            f"a = {first['width']:g}: {first['reason']}); run lmpgran reproduce --{preset.name} without --report-only "
+            "to run and analyse them, or give --allow-missing to report without them")
+    return results, measured, lost
+
+
 def reproduce(preset: Preset, root: str | Path = "reproduce", executor: Executor = LocalWorkers(2), mode: str = "run",
               cluster_dir: str | Path | None = None, lmp_command: str = "lmp", srun_mpi: str | None = "pmi2",
               partition: str | None = None, time_limit: str | None = "04:00:00",
-              progress: bool | None = None) -> Path:
+              progress: bool | None = None, allow_missing: bool = False) -> Path:
     """Run one preset's stages and write its report; returns the report's path (or the export directory).
+
+    One process at a time works in a preset directory (its lock, preset.lock); every file a stage
+    reads back is checked, and a report from stored results ("report") reads all of them before
+    it writes anything.
 
     Parameters
     ----------
@@ -601,11 +671,28 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", executor: Executor
         For "export": as for ``lmpgran sweep export``.
     progress : bool, optional
         Progress bars of the sweeps (default: only on a terminal).
+    allow_missing : bool
+        Report even when runs are missing, incomplete or have no readable analysis: the report
+        says which claims lost which runs.  Otherwise such a report is refused.
     """
     directory = preset_dir(preset, root)
+    if mode == "report" and not directory.is_dir():
+        raise InputFileError(f"{directory}: no such preset directory; run lmpgran reproduce --{preset.name} first "
+                             "(--root says where)")
     directory.mkdir(parents=True, exist_ok=True)
+    with locked(directory / LOCK_FILE, DirectoryBusyError(
+            f"{directory}: the preset is being reproduced by another process; wait for it to end, or stop it")):
+        _check_outputs(directory)
+        timer = StageTimer(directory, mode, executor.cores)
+        return _reproduce_locked(preset, root, executor, mode, cluster_dir, lmp_command, srun_mpi, partition,
+                                 time_limit, progress, allow_missing, timer)
+
+
+def _reproduce_locked(preset: Preset, root: str | Path, executor: Executor, mode: str, cluster_dir, lmp_command: str,
+                      srun_mpi: str | None, partition: str | None, time_limit: str | None, progress: bool | None,
+                      allow_missing: bool, timer: StageTimer) -> Path:
+    directory = preset_dir(preset, root)
     workers = executor.cores or 2
-    timer = StageTimer(directory, mode, executor.cores)
     if mode in ("run", "export"):
         _say(f"preset {preset.name}: locating eta* at b = " + ", ".join(f"{b:g}" for b in preset.transition.bed_heights)
              + f" d, a = {preset.narrow_width:g} d")
@@ -615,6 +702,8 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", executor: Executor
         with timer.stage("transition"):
             run_transition_stage(preset, root, executor)
     preset = preset.with_sweep_etas(solid_transition.stored_searches(preset, directory))
+    if mode == "report":             # every input read before anything is written
+        inputs = read_inputs(preset, root, analyse=False, allow_missing=allow_missing)
     _write_json(directory / "preset.json", asdict(preset))
     if mode in ("run", "export"):
         searched = preset.search is not None and mode == "run"
@@ -645,19 +734,20 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", executor: Executor
         with timer.stage("collect"):
             collect_full(preset, root, cluster_dir)
     with timer.stage("results"):
-        results = collect_results(preset, root, analyse=mode != "report")
-        searches = solid_transition.stored_searches(preset, directory)
-        measured = solid_transition.TransitionResults(
-            searches, solid_transition.points_table(preset, directory, searches, analyse=mode != "report"))
+        if mode != "report":
+            inputs = read_inputs(preset, root, analyse=True, allow_missing=True)
+        results, measured, lost = inputs
+        write_results(results, directory)
+        solid_transition.write_points_table(measured.points, directory)
     from lmpgran.paper import figures  # matplotlib only once there is something to draw
 
     with timer.stage("figures"):
         drawn = figures.draw_all(results, preset, directory / "figures", measured)
         searched = directory / SEARCH_NAME / boundary.RESULT_FILE
         if _layout(preset, root)["mode"] == "search" and searched.exists():
-            paths = figures.boundary_phase_diagram(json.loads(searched.read_text()), directory / "figures" / "fig7_search")
+            paths = figures.boundary_phase_diagram(read_json(searched, _FIX), directory / "figures" / "fig7_search")
             drawn["fig7_search"] = figures.DrawnFigure("Fig. 7 by search: the a* bracket of each (b, eta)", tuple(paths))
     with timer.stage("report"):
-        path = report.write_report(results, preset, directory, drawn, measured)
+        path = report.write_report(results, preset, directory, drawn, measured, lost)
     _say(f"report: {path} ({timer.record['total_s']:.0f} s in this invocation)")
     return path

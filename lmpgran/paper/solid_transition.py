@@ -29,11 +29,17 @@ from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
 from lmpgran.campaign import calibrate, transition
 from lmpgran.errors import LmpgranError, ParameterError
 from lmpgran.io import tables
-from lmpgran.io.jsonfile import write_json
+from lmpgran.io.jsonfile import BOOL, NUMBER, OBJECT, PAIR, TEXT, read_json, write_json
+from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
 
 STAGE_DIR = "transition"
 POINTS_TABLE = "transition_results.parquet"
+#: the parts of a search's transition.json that the report reads back
+SEARCH_SCHEMA = {"target_cm": NUMBER, "eta_bracket": PAIR, "eb_bracket": PAIR, "monotonic": BOOL, "converged": BOOL,
+                 "settings?": OBJECT,
+                 "points": [{"eta": NUMBER, "gravity": NUMBER, "inelasticity": NUMBER, "eb": NUMBER, "h": NUMBER,
+                             "h_over_b2": NUMBER, "flat": BOOL, "run_id": TEXT, "run_cm?": NUMBER}]}
 
 
 @dataclass(frozen=True)
@@ -153,7 +159,8 @@ def stored_searches(preset, directory: str | Path) -> dict[float, dict]:
         path = search_dir(directory, b) / transition.RESULT_FILE
         if not path.exists():
             raise LmpgranError(f"no transition search {path}: run the preset first (the transition stage)")
-        record = json.loads(path.read_text())
+        record = read_json(path, "delete it and run the preset again (its runs are kept and reused)",
+                           SEARCH_SCHEMA)
         if record.get("settings") != _stored_settings(preset):
             raise LmpgranError(f"{path} was run with other transition settings than the preset's: run the preset "
                                "again (its runs are reused where they match)")
@@ -188,9 +195,12 @@ def points_table(preset, directory: str | Path, searches: dict[float, dict], ana
     """One row per measured point of every search: b, eta, a, g, run_id, run_path, the search's flat verdict
     and its h, the target CM and the CM its averaged window had (NaN for searches stored before it was
     recorded), and the analysis columns of :func:`lmpgran.analysis.summary.table_row` (the window after the
-    search's transient); also ``transition_results.parquet``."""
+    search's transient); ``analysis_error`` says why a point has no analysis (None if it has one).  With
+    ``analyse``, points without an analysis are analysed; otherwise stored analyses are read
+    (:func:`lmpgran.analysis.run_analysis.stored_analysis`).  Nothing is written:
+    :func:`write_points_table` writes the table."""
     from lmpgran.analysis import run_analysis
-    from lmpgran.analysis.summary import TABLE_UNITS, table_row
+    from lmpgran.analysis.summary import table_row
 
     runs_root = stage_dir(directory) / "runs"
     rows = []
@@ -205,18 +215,27 @@ def points_table(preset, directory: str | Path, searches: dict[float, dict], ana
             settings = run_analysis.AnalysisSettings(discard=preset.transition.transient_time,
                                                      inelasticity=point["inelasticity"])
             summary = None
-            try:
-                summary = (run_analysis.load_or_analyze(run_path, settings) if analyse
-                           else run_analysis.stored_summary(run_path, settings))
-            except (LmpgranError, ValueError) as exc:
-                row["analysis_error"] = str(exc)
+            if not analyse:
+                state = RunDirectory(run_path).status()["state"] if run_path.is_dir() else "missing"
+                row["analysis_error"], summary = (run_analysis.stored_analysis(run_path, settings) if state == "complete"
+                                                  else (f"its run is {state}", None))
+            else:
+                try:
+                    summary = run_analysis.load_or_analyze(run_path, settings)
+                except (LmpgranError, ValueError) as exc:
+                    row["analysis_error"] = str(exc)
             row.update(table_row(summary))
             rows.append(row)
-    frame = pd.DataFrame(rows)
+    return pd.DataFrame(rows)
+
+
+def write_points_table(frame: pd.DataFrame, directory: str | Path) -> None:
+    """transition_results.parquet, with units, of :func:`points_table`'s table."""
+    from lmpgran.analysis.summary import TABLE_UNITS
+
     units = {**tables.parameter_units(), **TABLE_UNITS, "search_h": "d", "search_h_over_b2": "-", "search_eb": "-",
              "target_cm": "d", "search_run_cm": "d"}
     tables.write_parquet(frame, Path(directory) / POINTS_TABLE, units)
-    return frame
 
 
 @dataclass(frozen=True, eq=False)

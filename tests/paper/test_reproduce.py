@@ -25,12 +25,9 @@ def _status_mtimes(root: Path) -> dict[str, int]:
 
 
 @pytest.fixture(scope="module")
-def smoke(tmp_path_factory):
+def smoke(smoke_preset):
     """The smoke preset run once through the command line: (preset directory, its report text)."""
-    root = tmp_path_factory.mktemp("reproduce")
-    assert cli.main(["reproduce", "--smoke", "--root", str(root), "--no-progress"]) == 0
-    directory = root / "smoke"
-    return directory, (directory / "report.md").read_text()
+    return smoke_preset, (smoke_preset / "report.md").read_text()
 
 
 def _claims_table(text: str) -> list[list[str]]:
@@ -147,7 +144,7 @@ def _stored_search(directory: Path, preset, bed_height: float, eta_bracket, eb_b
     """A transition.json as the transition stage writes it, without its points."""
     path = solid_transition.search_dir(directory, bed_height) / "transition.json"
     path.parent.mkdir(parents=True)
-    path.write_text(json.dumps({"eta_bracket": eta_bracket, "eb_bracket": eb_bracket, "points": [],
+    path.write_text(json.dumps({"target_cm": 7.5, "eta_bracket": eta_bracket, "eb_bracket": eb_bracket, "points": [],
                                 "monotonic": True, "converged": True,
                                 "settings": solid_transition._stored_settings(preset)}))
 
@@ -173,7 +170,7 @@ def test_export_writes_one_job_array_per_sweep_and_collect_reads_them_back(tmp_p
                                   tmp_path / "root" / "smoke" / reproduce.TABLE_FILE)
     reproduce.collect_full(smoke, tmp_path / "root", export)
     results = reproduce.collect_results(smoke, tmp_path / "root")
-    assert len(results) == smoke.n_points() and set(results["status"]) == {"missing"}
+    assert len(results) == smoke.n_points() and set(results["status"]) == {"new"}    # exported, not run
     assert all(Path(p).parent.parent.parent == export for p in results["run_path"])
     # nothing ran yet: every figure is still drawn and every claim is "not tested"
     directory = tmp_path / "root" / "smoke"
