@@ -561,12 +561,18 @@ def write_results(study: Study, directory: Path, lines: list[LineResult]) -> Pat
     return path
 
 
+def _calibrated_lines(directory: Path) -> set[tuple[float, float]]:
+    """(b, eta) of every line in the study's calibration table (refused if it is not one)."""
+    table = directory / TABLE_FILE
+    if not (table.exists() and table.stat().st_size):
+        return set()
+    return {(float(r.bed_height), float(r.eta)) for r in calibrate.read_table(table).itertuples()}
+
+
 def _record_calibrations(lines: list[LineResult], directory: Path) -> None:
     """Add every finished calibration to the study's table (once per line)."""
     table = directory / TABLE_FILE
-    present = set()
-    if table.exists() and table.stat().st_size:
-        present = {(float(r.bed_height), float(r.eta)) for r in calibrate.read_table(table).itertuples()}
+    present = _calibrated_lines(directory)
     for line in lines:
         if line.calibration is not None and (line.bed_height, line.eta) not in present:
             calibrate.append_to_table(line.calibration, table)
@@ -599,6 +605,7 @@ def _run_locked(study: Study, root: str | Path, executor: Executor, say: Callabl
     timing = _Timing(directory, executor.mode, executor.cores)      # reads timing.json and every manifest
     record = planned_record(study, root)
     replay(study, root, record)                 # every file of the study read before anything is written
+    _calibrated_lines(directory)
     (directory / STUDY_FILE).write_text(study_toml(study))
     write_json(directory / PLAN_FILE, record)
     throughput, cores = measured_throughput(directory), executor.cores
