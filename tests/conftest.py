@@ -21,6 +21,17 @@ def plugin_file() -> Path:
     return plugin.ensure_wheel_plugin()
 
 
+@pytest.fixture(scope="session")
+def smoke_preset(tmp_path_factory) -> Path:
+    """The smoke preset reproduced once through the command line: its preset directory.  Tests that
+    change it work on a copy."""
+    from lmpgran import cli
+
+    root = tmp_path_factory.mktemp("reproduce")
+    assert cli.main(["reproduce", "--smoke", "--root", str(root), "--no-progress"]) == 0
+    return root / "smoke"
+
+
 def hand_bed(positions, velocities) -> Bed:
     return Bed(positions=np.asarray(positions, float), velocities=np.asarray(velocities, float))
 
