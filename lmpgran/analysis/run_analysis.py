@@ -19,10 +19,12 @@ Nothing here runs a simulation: e' (for e'b') is an input, which callers take fr
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import itertools
 import json
 import math
+import shutil
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -50,10 +52,10 @@ from lmpgran.analysis.packing import PackingProfile, rescaled_lengths
 from lmpgran.analysis.summary import FIELDS, SCHEMA_VERSION
 from lmpgran.analysis.summary import SCHEMA as SUMMARY_SCHEMA
 from lmpgran.analysis.timeseries import mser_truncation
-from lmpgran.errors import InputFileError, LmpgranError
+from lmpgran.errors import InputFileError, LmpgranError, RunDirectoryError
 from lmpgran.io import dumps, tables
 from lmpgran.io.jsonfile import read_json, write_json
-from lmpgran.lifecycle.rundir import RunDirectory
+from lmpgran.lifecycle.rundir import RunDirectory, write_failure
 
 #: smallest fraction of a run treated as transient
 MIN_DISCARD = 0.1
@@ -234,12 +236,28 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     series = run_dir.series()
     check_discard(path, series, settings.discard)
     start = discard_time(series, settings.discard)
-    window = series[series["time"] >= start].reset_index(drop=True)
     out = analysis_directory(run_dir.path, settings)
     run_dir.check_writable("the analysis writes analysis/ there: make it writable, or analyse a copy of the run")
     out.mkdir(parents=True, exist_ok=True)
-    write_json(out / SETTINGS_FILE, settings.canonical())
+    try:
+        summary = _analysed(run_dir, params, series, settings, start, out)
+    except OSError as exc:
+        if exc.errno not in (errno.EFBIG, errno.ENOSPC, errno.EDQUOT):
+            raise
+        shutil.rmtree(out, ignore_errors=True)      # tables and figures cut short are no analysis
+        raise RunDirectoryError(f"{out}: the analysis could not be written ({exc.strerror}): "
+                                f"{write_failure(out / SUMMARY_FILE, exc.errno)}, then analyse the run again; "
+                                "what it had written is removed") from None
+    _record_in_index(run_dir.path / ANALYSIS_DIR, settings)
+    return summary
 
+
+def _analysed(run_dir: RunDirectory, params, series: pd.DataFrame, settings: AnalysisSettings, start: float,
+              out: Path) -> dict:
+    """The analysis of :func:`analyze_run` of ``series`` from ``start`` [tau], its tables, figures and
+    summary.json (last) written to ``out``; returns the summary."""
+    write_json(out / SETTINGS_FILE, settings.canonical())
+    window = series[series["time"] >= start].reset_index(drop=True)
     samples = OrderParameterSeries(window, definition=settings.definition).run().results
     density = smoothed_density(samples.L, tau_int=samples.tau_int)          # once, for P(L) and the state
     order = distribution_of_L(samples.L, tau_int=samples.tau_int, density=density, n_bootstrap=settings.n_bootstrap)
@@ -312,7 +330,6 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     summary["not_computed"] = not_computed
     summary = {field.name: summary[field.name] for field in FIELDS}
     write_json(out / SUMMARY_FILE, summary)
-    _record_in_index(run_dir.path / ANALYSIS_DIR, settings)
     return summary
 
 
