@@ -602,6 +602,7 @@ def study_lock(directory: Path):
 
 def _run_locked(study: Study, root: str | Path, executor: Executor, say: Callable[[str], None],
                 directory: Path) -> list[LineResult]:
+    """:func:`run_study` under the study's lock: every file read back first, then the study run."""
     timing = _Timing(directory, executor.mode, executor.cores)      # reads timing.json and every manifest
     record = planned_record(study, root)
     replay(study, root, record)                 # every file of the study read before anything is written

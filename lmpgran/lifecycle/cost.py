@@ -31,10 +31,10 @@ def measured_throughput(root: str | Path) -> tuple[float, bool]:
     rates = []
     for path in paths[:MANIFESTS_READ]:
         try:
-            rate = read_json(path, "")["atom_steps_per_s"]
-        except (InputFileError, KeyError):
+            rate = read_json(path, "", {"atom_steps_per_s": NUMBER})["atom_steps_per_s"]
+        except InputFileError:
             continue                    # an unreadable manifest is refused where its run is read, not here
-        if NUMBER.test(rate) and rate > 0:
+        if rate > 0:
             rates.append(float(rate))
     rates.sort()
     return (rates[len(rates) // 2], True) if rates else (ASSUMED_THROUGHPUT, False)

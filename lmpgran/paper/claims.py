@@ -515,11 +515,11 @@ CHECKS: dict[str, Callable[[ClaimContext], Finding]] = {
 
 
 def _of_searches(run: dict, preset) -> bool:
-    return run["kind"] == "search"
+    return run["kind"] == "transition"
 
 
-def _of_sweeps(run: dict, preset) -> bool:
-    return run["kind"] == "sweep"
+def _of_widths(run: dict, preset) -> bool:
+    return run["kind"] == "width"
 
 
 #: claim id -> whether a run left out of the report (a record of
@@ -527,12 +527,12 @@ def _of_sweeps(run: dict, preset) -> bool:
 SCOPES: dict[str, Callable[[dict, Any], bool]] = {
     "eta_star": _of_searches, "eb_star": _of_searches, "eb_star_size_independent": _of_searches,
     "plateau_exponent": lambda run, preset: _of_searches(run, preset) or run["width"] == preset.narrow_width,
-    "cluster_coefficients": lambda run, preset: _of_sweeps(run, preset) and run["width"] == preset.narrow_width,
-    "narrow_1d_wide_2d": _of_sweeps, "a_star_sigma": _of_sweeps, "continuous_below": _of_sweeps,
-    "coexistence_above": _of_sweeps,
-    "shape_sequence": lambda run, preset: (_of_sweeps(run, preset) and run["bed_height"] == preset.figure5_bed_height
+    "cluster_coefficients": lambda run, preset: _of_widths(run, preset) and run["width"] == preset.narrow_width,
+    "narrow_1d_wide_2d": _of_widths, "a_star_sigma": _of_widths, "continuous_below": _of_widths,
+    "coexistence_above": _of_widths,
+    "shape_sequence": lambda run, preset: (_of_widths(run, preset) and run["bed_height"] == preset.figure5_bed_height
                                            and run["eta"] == max(preset.etas)),
-    "cm_independent_of_a": lambda run, preset: _of_sweeps(run, preset) and run["width"] < run["bed_height"],
+    "cm_independent_of_a": lambda run, preset: _of_widths(run, preset) and run["width"] < run["bed_height"],
 }
 #: the finding of every claim when no point was analysed
 NOTHING_ANALYSED = Finding("no analysed run", "not tested", {}, [], "")

@@ -579,10 +579,10 @@ def write_results(frame: pd.DataFrame, directory: Path) -> None:
 
 def lost_runs(results: pd.DataFrame, points: pd.DataFrame) -> list[dict]:
     """Every point of the results and of the transition searches without an analysis: its kind
-    ("search" for a transition point, else "sweep"), run id, b, eta, a and why."""
+    ("transition" for a point of an eta* search, else "width"), run id, b, eta, a and why."""
     return [{"kind": kind, "run_id": row["run_id"], "bed_height": row["bed_height"], "eta": row["eta"],
              "width": row["width"], "reason": row["analysis_error"]}
-            for kind, table in (("search", points), ("sweep", results)) if "analysis_error" in table
+            for kind, table in (("transition", points), ("width", results)) if "analysis_error" in table
             for row in table[table["analysis_error"].notna()].to_dict("records")]
 
 

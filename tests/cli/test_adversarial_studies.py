@@ -295,17 +295,17 @@ PRESET_CASES = [
     ("summary-field-missing", lambda d: _edit(_summary(_sweep_run(d)), lambda r: r.pop("mean_L")),
      "summary.json: 'mean_L' is missing"),
     ("summary-of-a-transition-run", lambda d: _write(_summary(_transition_run(d)), b"{"),
-     "search run "),
+     "transition run "),
     ("analysis-settings-garbage", lambda d: _write(_summary(_sweep_run(d), "settings.json"), b"garbage"),
      "settings.json: not readable as JSON"),
     ("summary-a-directory", lambda d: _a_directory(_summary(_sweep_run(d))), "summary.json: is a directory"),
     ("analysis-deleted", lambda d: shutil.rmtree(_sweep_run(d) / "analysis"),
      "not analysed (or its analysis is older than the run)); run lmpgran reproduce --smoke without --report-only"),
-    ("run-deleted", lambda d: shutil.rmtree(_sweep_run(d)), "1 of 7 runs have no analysis to report (first: sweep run"),
+    ("run-deleted", lambda d: shutil.rmtree(_sweep_run(d)), "1 of 7 runs have no analysis to report (first: width run"),
     ("every-run-deleted", lambda d: [shutil.rmtree(run) for run in _runs(d / "runs")],
      "4 of 7 runs have no analysis to report"),
     ("transition-run-deleted", lambda d: shutil.rmtree(_transition_run(d)),
-     "have no analysis to report (first: search run "),
+     "have no analysis to report (first: transition run "),
     ("run-failed", lambda d: _edit(_sweep_run(d) / "status.json", lambda r: r.update(state="failed")),
      ": its run is failed); run lmpgran reproduce --smoke without --report-only to run and analyse them, or give "
      "--allow-missing to report without them"),
@@ -365,8 +365,8 @@ def test_with_allow_missing_the_report_says_which_claims_lost_which_runs(capsys,
     text = (preset_copy / "report.md").read_text()
     section = text.split("### Runs left out\n\n")[1].split("\n## ")[0]
     assert section.startswith("2 runs have no analysis")
-    assert f"| `{deleted.name}` | sweep |" in section and "its run is missing" in section
-    assert f"| `{corrupt.name}` | sweep |" in section and "summary.json: not readable as JSON" in section
+    assert f"| `{deleted.name}` | width |" in section and "its run is missing" in section
+    assert f"| `{corrupt.name}` | width |" in section and "summary.json: not readable as JSON" in section
     found = {c["id"]: c for c in json.loads((preset_copy / "claims.json").read_text())}
     assert sorted(found["a_star_sigma"]["lost_runs"]) == sorted([deleted.name, corrupt.name])
     assert found["eta_star"]["lost_runs"] == [] and found["eb_star"]["lost_runs"] == []
