@@ -124,6 +124,6 @@ def read_json(path: str | Path, fix: str, schema=OBJECT, error: type[Exception] 
     found = _mismatch(data, schema, "")
     if found:
         where, what, accepted = found
-        place = f"'{where.lstrip('.')}'" if where else "the record"
-        raise error(f"{path}: {place} is {what}, expected {accepted}; {fix}")
+        place = f"'{where.lstrip('.')}' is" if where else "holds"
+        raise error(f"{path}: {place} {what}, expected {accepted}; {fix}")
     return data

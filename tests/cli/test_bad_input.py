@@ -266,7 +266,7 @@ CASES = [
     # ---- corrupt or edited files of the finished run copied to run/ ------------------------------
     ("status-garbage", ["analyze", "run"], {"run/status.json": b"{not json"}, {}, "run/status.json: not readable"),
     ("status-list", ["run", "run"], {"run/status.json": b"[]"}, {}, "run/status.json: holds a list"),
-    ("status-empty-object", ["run", "run"], {"run/status.json": b"{}"}, {}, "run/status.json: state None"),
+    ("status-empty-object", ["run", "run"], {"run/status.json": b"{}"}, {}, "run/status.json: 'state' is missing, expected one of 'running'"),
     ("status-binary", ["analyze", "run"], {"run/status.json": b"\xff\xfe\x00\x01"}, {}, "run/status.json"),
     ("manifest-garbage", ["run", "run"], {"run/manifest.json": b"garbage"}, {}, "run/manifest.json: not readable"),
     ("params-edited", ["analyze", "run"], {"run/params.json": "EDITED"}, {}, "was edited after the run started"),

@@ -31,7 +31,7 @@ GOOD = {"lines": {"b1": {"g_start": 0.5}}, "mode": "a", "runs": [{"steps": 3}]}
     (b"", "x.json: is empty, not a JSON record; fix it"),
     (b"{garbage", "x.json: not readable as JSON (Expecting property name"),
     (b"\xff\xfe", "x.json: not readable as JSON ("),
-    (b"[]", "x.json: the record is a list, expected an object; fix it"),
+    (b"[]", "x.json: holds a list, expected an object; fix it"),
     (b"{}", "x.json: 'lines' is missing, expected an object; fix it"),
     (json.dumps({**GOOD, "lines": {"b1": {"g_start": "0.5"}}}).encode(),
      "x.json: 'lines.b1.g_start' is a string, expected a number; fix it"),
