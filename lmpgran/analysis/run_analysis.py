@@ -19,10 +19,12 @@ Nothing here runs a simulation: e' (for e'b') is an input, which callers take fr
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import itertools
 import json
 import math
+import shutil
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -48,12 +50,13 @@ from lmpgran.analysis.order_parameter import (
 )
 from lmpgran.analysis.packing import PackingProfile, rescaled_lengths
 from lmpgran.analysis.summary import FIELDS, SCHEMA_VERSION
+from lmpgran.analysis.summary import SCHEMA as SUMMARY_SCHEMA
 from lmpgran.analysis.timeseries import mser_truncation
 from lmpgran.analysis.two_state import state_means
-from lmpgran.errors import LmpgranError
+from lmpgran.errors import InputFileError, LmpgranError, RunDirectoryError
 from lmpgran.io import dumps, tables
-from lmpgran.io.jsonfile import write_json
-from lmpgran.lifecycle.rundir import RunDirectory
+from lmpgran.io.jsonfile import read_json, write_json
+from lmpgran.lifecycle.rundir import RunDirectory, write_failure
 
 #: smallest fraction of a run treated as transient
 MIN_DISCARD = 0.1
@@ -250,12 +253,28 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     series = run_dir.series()
     check_discard(path, series, settings.discard)
     start = discard_time(series, settings.discard)
-    window = series[series["time"] >= start].reset_index(drop=True)
     out = analysis_directory(run_dir.path, settings)
     run_dir.check_writable("the analysis writes analysis/ there: make it writable, or analyse a copy of the run")
     out.mkdir(parents=True, exist_ok=True)
-    write_json(out / SETTINGS_FILE, settings.canonical())
+    try:
+        summary = _analysed(run_dir, params, series, settings, start, out)
+    except OSError as exc:
+        if exc.errno not in (errno.EFBIG, errno.ENOSPC, errno.EDQUOT):
+            raise
+        shutil.rmtree(out, ignore_errors=True)      # tables and figures cut short are no analysis
+        raise RunDirectoryError(f"{out}: the analysis could not be written ({exc.strerror}): "
+                                f"{write_failure(out / SUMMARY_FILE, exc.errno)}, then analyse the run again; "
+                                "what it had written is removed") from None
+    _record_in_index(run_dir.path / ANALYSIS_DIR, settings)
+    return summary
 
+
+def _analysed(run_dir: RunDirectory, params, series: pd.DataFrame, settings: AnalysisSettings, start: float,
+              out: Path) -> dict:
+    """The analysis of :func:`analyze_run` of ``series`` from ``start`` [tau], its tables, figures and
+    summary.json (last) written to ``out``; returns the summary."""
+    write_json(out / SETTINGS_FILE, settings.canonical())
+    window = series[series["time"] >= start].reset_index(drop=True)
     samples = OrderParameterSeries(window, definition=settings.definition).run().results
     density = smoothed_density(samples.L, tau_int=samples.tau_int)          # once, for P(L) and the state
     order = distribution_of_L(samples.L, tau_int=samples.tau_int, density=density, n_bootstrap=settings.n_bootstrap)
@@ -334,7 +353,6 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     summary["not_computed"] = not_computed
     summary = {field.name: summary[field.name] for field in FIELDS}
     write_json(out / SUMMARY_FILE, summary)
-    _record_in_index(run_dir.path / ANALYSIS_DIR, settings)
     return summary
 
 
@@ -351,23 +369,39 @@ def _record_in_index(directory: Path, settings: AnalysisSettings) -> None:
 
 def stored_summary(path: str | Path, settings: AnalysisSettings) -> dict | None:
     """The summary of the analysis of the run at ``path`` with ``settings`` if it is stored and
-    not older than the run's inputs (:data:`INPUT_FILES`), else None."""
+    not older than the run's inputs (:data:`INPUT_FILES`), else None; one stored that cannot be read
+    or holds values of the wrong kind is refused (:class:`~lmpgran.errors.InputFileError`)."""
     directory = analysis_directory(path, settings)
-    try:
-        stored_settings = json.loads((directory / SETTINGS_FILE).read_text())
-        written = (directory / SUMMARY_FILE).stat().st_mtime
-        summary = json.loads((directory / SUMMARY_FILE).read_text())
-    except (OSError, ValueError):
+    if not ((directory / SETTINGS_FILE).exists() and (directory / SUMMARY_FILE).exists()):
         return None
+    fix = f"delete {directory} and analyse the run again (lmpgran analyze)"
+    stored_settings = read_json(directory / SETTINGS_FILE, fix)
+    summary = read_json(directory / SUMMARY_FILE, fix, SUMMARY_SCHEMA)
+    written = (directory / SUMMARY_FILE).stat().st_mtime
     inputs = [Path(path) / name for name in INPUT_FILES]
     if stored_settings != settings.canonical() or any(p.exists() and p.stat().st_mtime > written for p in inputs):
         return None
     return summary
 
 
+def stored_analysis(path: str | Path, settings: AnalysisSettings) -> tuple[str | None, dict | None]:
+    """(None, the stored summary) of the run at ``path`` (:func:`stored_summary`), else (why there is
+    none to use: not analysed, outdated, or the refusal of one that cannot be read, None)."""
+    try:
+        summary = stored_summary(path, settings)
+    except InputFileError as exc:
+        return str(exc), None
+    return (None, summary) if summary is not None else ("not analysed (or its analysis is older than the run)", None)
+
+
 def load_or_analyze(path: str | Path, settings: AnalysisSettings = AnalysisSettings()) -> dict:
-    """The stored analysis of the run at ``path`` with ``settings`` (:func:`stored_summary`), else a new one."""
-    return stored_summary(path, settings) or analyze_run(path, **asdict(settings))
+    """The stored analysis of the run at ``path`` with ``settings`` (:func:`stored_summary`), else (none
+    stored, or one that cannot be read) a new one."""
+    try:
+        stored = stored_summary(path, settings)
+    except InputFileError:
+        stored = None
+    return stored or analyze_run(path, **asdict(settings))
 
 
 def _fmt(value, spec: str) -> str:
