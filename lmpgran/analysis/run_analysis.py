@@ -255,6 +255,7 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     start = discard_time(series, settings.discard)
     out = analysis_directory(run_dir.path, settings)
     run_dir.check_writable("the analysis writes analysis/ there: make it writable, or analyse a copy of the run")
+    made = [d for d in (out.parent, out) if not d.exists()]
     out.mkdir(parents=True, exist_ok=True)
     try:
         summary = _analysed(run_dir, params, series, settings, start, out)
@@ -265,6 +266,10 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
         raise RunDirectoryError(f"{out}: the analysis could not be written ({exc.strerror}): "
                                 f"{write_failure(out / SUMMARY_FILE, exc.errno)}, then analyse the run again; "
                                 "what it had written is removed") from None
+    except LmpgranError:                            # a refusal (a damaged input) leaves nothing it made
+        for directory in reversed(made):
+            shutil.rmtree(directory, ignore_errors=True)
+        raise
     _record_in_index(run_dir.path / ANALYSIS_DIR, settings)
     return summary
 

@@ -9,6 +9,8 @@ reads back go through :func:`read_table`, which refuses one it cannot use in one
 
 from __future__ import annotations
 
+import json
+
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -20,6 +22,8 @@ from lmpgran.errors import InputFileError, one_line
 if TYPE_CHECKING:
     import pandas as pd
 
+#: the key of what a table was made from in its Arrow schema metadata
+SOURCE_KEY = b"lmpgran_source"
 #: the key of a column's unit in its Arrow field metadata
 UNIT_KEY = b"unit"
 #: the NumPy column types :func:`write_parquet` takes without pandas
@@ -47,7 +51,7 @@ def _arrow_table(table):
 
 
 def write_parquet(table: Mapping[str, np.ndarray] | pd.DataFrame, path: str | Path,
-                  units: Mapping[str, str]) -> None:
+                  units: Mapping[str, str], source: Mapping[str, int] | None = None) -> None:
     """Write ``table`` to ``path`` as Parquet, each column named in ``units`` with its unit.
 
     Parameters
@@ -60,6 +64,9 @@ def write_parquet(table: Mapping[str, np.ndarray] | pd.DataFrame, path: str | Pa
     units : mapping of str to str
         Column name -> unit text (``"d^2/tau"``, ``"-"`` for a pure number); names that are no
         column of ``table`` are ignored, so one mapping may serve several tables.
+    source : mapping of str to int, optional
+        What the table was made from (e.g. the size and mtime of a raw file), kept in the schema's
+        metadata for :func:`read_source`.
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -67,8 +74,19 @@ def write_parquet(table: Mapping[str, np.ndarray] | pd.DataFrame, path: str | Pa
     arrow = _arrow_table(table)
     fields = [field.with_metadata({**(field.metadata or {}), UNIT_KEY: units[field.name].encode()})
               if field.name in units else field for field in arrow.schema]
-    schema = pa.schema(fields, metadata=arrow.schema.metadata)
+    metadata = dict(arrow.schema.metadata or {})
+    if source is not None:
+        metadata[SOURCE_KEY] = json.dumps(dict(source), sort_keys=True).encode()
+    schema = pa.schema(fields, metadata=metadata or None)
     pq.write_table(pa.Table.from_arrays(arrow.columns, schema=schema), path)
+
+
+def read_source(path: str | Path) -> dict | None:
+    """The ``source`` :func:`write_parquet` recorded in the Parquet table at ``path``, None without one."""
+    import pyarrow.parquet as pq
+
+    recorded = (pq.read_schema(path).metadata or {}).get(SOURCE_KEY)
+    return None if recorded is None else json.loads(recorded)
 
 
 def read_units(path: str | Path) -> dict[str, str]:

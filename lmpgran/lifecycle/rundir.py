@@ -57,6 +57,8 @@ _RESTART = re.compile(r"restart\.(\d+)\.(bin|npz)")
 
 #: the in-situ text files a resume cuts back and appends to
 INSITU_TEXT_FILES = ("series.dat", "profile.dat", "structure.dat", "solid_profile.dat")
+#: what to do about an in-situ file that is damaged
+DAMAGED = ("the in-situ file is damaged: restore it from a copy, or delete the run directory and run it again")
 
 #: free space below which a file system counts as full when an output stops short [bytes]
 FULL_DISK_BYTES = 1 << 20
@@ -105,12 +107,18 @@ def _read_parquet_columns(path: Path) -> insitu.Columns:
     return columns
 
 
-def _has_units(path: Path) -> bool:
-    """Whether the Parquet table at ``path`` carries units (a cache written before they were added
-    does not: it is read from the text again and rewritten); an unreadable one counts as having them,
-    so that reading it reports the fault."""
+def _source_of(text: Path) -> dict:
+    """What a Parquet cache of the raw file ``text`` records of it: its size [bytes] and mtime [ns]."""
+    stat = text.stat()
+    return {"size": stat.st_size, "mtime_ns": stat.st_mtime_ns}
+
+
+def _cache_matches(parquet: Path, text: Path) -> bool:
+    """Whether the Parquet cache ``parquet`` was made from ``text`` as it is now (the size and mtime it
+    recorded, and units; a cache without them is read from the text again and rewritten); an
+    unreadable one counts as matching, so that reading it reports the fault."""
     try:
-        return bool(tables.read_units(path))
+        return bool(tables.read_units(parquet)) and tables.read_source(parquet) == _source_of(text)
     except (OSError, ValueError):
         return True
 
@@ -346,21 +354,57 @@ class RunDirectory:
         ``cache``, cached when the run is finished: :meth:`_cache`), each read through a checked path."""
         parquet = self / parquet_name
         text = parquet.with_suffix(".dat")
-        fresh = parquet.exists() and (not text.exists() or (parquet.stat().st_mtime_ns >= text.stat().st_mtime_ns
-                                                            and _has_units(parquet)))
+        fresh = parquet.exists() and (not text.exists() or _cache_matches(parquet, text))
         try:
             columns = _read_parquet_columns(parquet) if fresh else read_text()
         except FileNotFoundError as exc:
             raise RunDirectoryError(f"{self.path}: no {Path(exc.filename).name} (the run has not written any "
                                     "samples yet)") from None
         except (OSError, ValueError) as exc:        # pyarrow's ArrowInvalid is a ValueError
-            raise RunDirectoryError(f"{parquet if parquet.exists() else self.path}: unreadable ({exc}); delete "
-                                    "the Parquet file to fall back on the raw in-situ file") from None
+            if fresh:
+                raise RunDirectoryError(f"{parquet}: unreadable ({exc}); delete the Parquet file to fall back on "
+                                        f"the raw in-situ file {text.name}") from None
+            raise RunDirectoryError(f"{text}: unreadable ({exc}); {DAMAGED}") from None
         if not columns or len(next(iter(columns.values()))) == 0:
             raise RunDirectoryError(f"{self.path}: {parquet_name.split('.')[0]} holds no samples yet")
+        problem = self._impossible(text.stem, columns)
+        if problem:
+            raise RunDirectoryError(f"{parquet if fresh else text}: {problem}, which the run cannot have written; "
+                                    + (f"delete the Parquet file to fall back on the raw in-situ file {text.name}"
+                                       if fresh and text.exists() else DAMAGED)) from None
         if cache and not fresh:
             self._cache(columns, parquet)
         return columns
+
+    def _impossible(self, stem: str, columns: insitu.Columns) -> str:
+        """What in-situ samples (``stem``: series, profile, structure, solid_profile) hold that a run of
+        this directory's parameters cannot have written: steps out of order or past the end step,
+        counts above the run's disks, rows outside the profile's height, or (a complete run) a last
+        sample short of the end step; "" when nothing."""
+        params = self.params()
+        step = columns["step"]
+        rows = "y" in columns                        # a chunk file: several rows per step
+        if np.any(np.diff(step) < 0) or (not rows and np.any(np.diff(step) == 0)):
+            first = int(np.flatnonzero(np.diff(step) < (0 if rows else 1))[0]) + 1
+            return f"samples out of order (step {int(step[first])} after step {int(step[first - 1])})"
+        if step[-1] > params.n_steps or step[0] < 0:
+            return f"a sample at step {int(step[-1] if step[-1] > params.n_steps else step[0])}, outside the run's " \
+                   f"steps 0-{params.n_steps}"
+        for name in ("n_solid", "largest_cluster", "count"):
+            if name in columns and (np.any(columns[name] > params.n_disks) or np.any(columns[name] < 0)):
+                bad = columns[name][(columns[name] > params.n_disks) | (columns[name] < 0)][0]
+                return f"{name} = {int(bad)} in a sample, outside 0-{params.n_disks} (the run's disks)"
+        if rows:
+            top = params.profile_top + params.diameter
+            outside = ~np.isfinite(columns["y"]) | (columns["y"] < 0) | (columns["y"] > top)
+            if np.any(outside):
+                return f"a row at y = {float(columns['y'][outside][0])!r}, outside the profile's 0-{top:g} d"
+        every = {"series": params.sample_every, "profile": params.profile_every,
+                 "structure": params.structure_every, "solid_profile": params.structure_every}[stem]
+        due = params.n_steps - params.n_steps % every if every else 0
+        if self.status().get("state") == "complete" and step[-1] < due:
+            return f"a last sample at step {int(step[-1])}, short of the complete run's last one due at step {due}"
+        return ""
 
     def _cache(self, columns: insitu.Columns, parquet: Path) -> None:
         """Write ``columns`` as the Parquet cache ``parquet`` if the run is stopped or complete and no
@@ -376,7 +420,7 @@ class RunDirectory:
             return
         partial = parquet.with_name(f".{parquet.name}.{os.getpid()}.tmp")
         try:
-            tables.write_parquet(columns, partial, insitu.UNITS[parquet.stem])
+            tables.write_parquet(columns, partial, insitu.UNITS[parquet.stem], _source_of(parquet.with_suffix(".dat")))
             os.replace(partial, parquet)
         except OSError:
             partial.unlink(missing_ok=True)
