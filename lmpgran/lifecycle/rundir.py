@@ -379,8 +379,8 @@ class RunDirectory:
     def _impossible(self, stem: str, columns: insitu.Columns) -> str:
         """What in-situ samples (``stem``: series, profile, structure, solid_profile) hold that a run of
         this directory's parameters cannot have written: steps out of order or past the end step,
-        counts above the run's disks, rows outside the profile's height, or (a complete run) a last
-        sample short of the end step; "" when nothing."""
+        counts above the run's disks, rows outside the profile's height, or (a complete or stopped
+        run) a last sample short of the step it reached; "" when nothing."""
         params = self.params()
         step = columns["step"]
         rows = "y" in columns                        # a chunk file: several rows per step
@@ -401,9 +401,13 @@ class RunDirectory:
                 return f"a row at y = {float(columns['y'][outside][0])!r}, outside the profile's 0-{top:g} d"
         every = {"series": params.sample_every, "profile": params.profile_every,
                  "structure": params.structure_every, "solid_profile": params.structure_every}[stem]
-        due = params.n_steps - params.n_steps % every if every else 0
-        if self.status().get("state") == "complete" and step[-1] < due:
-            return f"a last sample at step {int(step[-1])}, short of the complete run's last one due at step {due}"
+        status = self.status()
+        reached = status.get("step")
+        if status.get("state") in ("complete", "stopped") and isinstance(reached, int) and every:
+            due = reached - reached % every
+            if step[-1] < due:
+                return (f"a last sample at step {int(step[-1])}, short of the one due at step {due} of a run "
+                        f"{status['state']} at step {reached}")
         return ""
 
     def _cache(self, columns: insitu.Columns, parquet: Path) -> None:
