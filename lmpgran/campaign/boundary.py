@@ -130,9 +130,11 @@ class Study:
                       lambda v: pair(v, lambda t: t >= 0, lambda t: t > 0))
         check_setting("base", self.base, "a table of SimulationParams fields", lambda v: isinstance(v, dict))
         object.__setattr__(self, "lines", tuple((float(b), float(eta)) for b, eta in self.lines))
-        check_setting("given_gravity", self.given_gravity, "a list of [b, eta, g > 0] of lines of the study",
+        check_setting("given_gravity", self.given_gravity, "a list of [b, eta, g > 0] of lines of the study, "
+                      "one g a line",
                       lambda v: all(len(x) == 3 and all(is_number(y) for y in x) and x[2] > 0
-                                    and (float(x[0]), float(x[1])) in self.lines for x in v))
+                                    and (float(x[0]), float(x[1])) in self.lines for x in v)
+                      and len({(float(x[0]), float(x[1])) for x in v}) == len(v))
         object.__setattr__(self, "given_gravity", tuple((float(b), float(eta), float(g))
                                                         for b, eta, g in self.given_gravity))
         check_setting("narrow_runs", self.narrow_runs, "true or false", lambda v: isinstance(v, bool))

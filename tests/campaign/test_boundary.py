@@ -107,6 +107,8 @@ def test_gravity_guess_fits_the_table_and_falls_back_on_the_measured_fit(tmp_pat
                                           ("base", 3), ("name", "../up"), ("segment_time", float("nan")),
                                           ("given_gravity", [[30.0, 2.0, 0.001]]), ("given_gravity", [[30.0, 1.0]]),
                                           ("given_gravity", [[30.0, 1.0, -0.001]]), ("narrow_runs", "yes"),
+                                          # two g for one line (issue #23: accepted, the first one used)
+                                          ("given_gravity", [[30.0, 1.0, 0.001], [30.0, 1.0, 0.002]]),
                                           ("replicates", 0), ("replicates", 1.5),
                                           # bounds that keep the search finite (issue #23: these were
                                           # accepted and the search then looped over 2^31 seeds or 1e9 widths)
