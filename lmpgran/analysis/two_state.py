@@ -124,7 +124,9 @@ def ashman_d(a: np.ndarray, b: np.ndarray) -> float:
     if min(len(a), len(b)) < 2:
         return math.nan
     spread = math.sqrt(a.var(ddof=1) + b.var(ddof=1))
-    return math.sqrt(2.0) * abs(b.mean() - a.mean()) / spread if spread > 0 else math.inf
+    if spread == 0:
+        return math.inf if a.mean() != b.mean() else 0.0
+    return math.sqrt(2.0) * abs(b.mean() - a.mean()) / spread
 
 
 def mean_interval(values: np.ndarray) -> tuple[float, float]:
@@ -170,13 +172,13 @@ def fit_two_states(time, L, *, min_dwells: int = MIN_DWELLS, solid=None) -> Resu
     solid : tuple of array_like, optional
         (times, solid fractions) of the run's structure samples, ascending in time: the model's second
         signal (the 1D state carries the solid block), its blocks then no shorter than the samples'
-        median spacing.  The criteria are those of L.
+        median spacing (and at most a quarter of the series); criterion 3 may rest on it.
 
     Returns
     -------
     Results
         ``switching`` (bool: criteria 1-3 of the module notes hold) and ``reason`` (which fails, or
-        ""); ``block`` [samples] and ``block_time`` of the final fit, ``block_start``, ``states``
+        ""); ``block`` [samples] and ``block_time`` of the fit, ``block_start``, ``states``
         (per block: 0 low, 1 high); ``level`` (mean L of each state) [d^2/tau], ``separation`` (Ashman's D);
         ``dwell_low``, ``dwell_high`` (complete dwells), ``mean_dwell_low``, ``mean_dwell_high``
         and their ``..._interval`` (95 %); ``occupancy_low`` (share of the blocks in the low state)
@@ -193,7 +195,7 @@ def fit_two_states(time, L, *, min_dwells: int = MIN_DWELLS, solid=None) -> Resu
     if solid is not None:
         solid = tuple(np.asarray(v, dtype=np.float64).reshape(-1) for v in solid)
         if len(solid[0]) >= 2 and len(time) > 1:
-            size = max(size, int(round(float(np.median(np.diff(solid[0]))) / step)))
+            size = min(max(size, int(round(float(np.median(np.diff(solid[0]))) / step))), max(1, len(L) // 4))
         else:
             solid = None
     start, signals, r_states, within = _fit(time, L, size, solid)

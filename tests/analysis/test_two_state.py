@@ -109,6 +109,8 @@ def test_dwells_and_rates_by_hand():
     # Ashman's D of two samples a known distance apart: sqrt(2) * 4 / sqrt(1 + 1) = 4
     a, b = np.array([-1.0, 1.0]), np.array([3.0, 5.0])
     assert ts.ashman_d(a, b) == pytest.approx(4.0 * math.sqrt(2) / math.sqrt(2 + 2))
+    # no spread: apart if the means differ, else not at all (a solid fraction 0 in both states)
+    assert ts.ashman_d(np.zeros(3), np.ones(3)) == math.inf and ts.ashman_d(np.zeros(3), np.zeros(3)) == 0.0
     # solid fraction of samples by the state of the block they fall in
     assert ts.state_means(np.array([0.0, 10.0, 20.0]), np.array([0, 1, 0]), [1.0, 5.0, 12.0, 25.0],
                           [0.4, 0.6, 0.1, 0.5]) == pytest.approx((0.5, 0.1))
