@@ -90,7 +90,8 @@ start() {
     AUTH=none
   fi
   write_conf
-  alive /run/slurmctld.pid || /usr/sbin/slurmctld
+  # -c: no job state from an earlier cluster on this machine (a leftover job keeps the node from idle)
+  alive /run/slurmctld.pid || /usr/sbin/slurmctld -c
   alive /run/slurmd.pid || /usr/sbin/slurmd
   for _ in $(seq 1 100); do
     scontrol ping >/dev/null 2>&1 &&
