@@ -501,7 +501,7 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
     line's bar is dashed.  A replicate (another seed at an end of the bracket) against it
     (``replicates_against``) is a black cross at its width, and the bracket over every seed
     (``a_star_any_seed``), where it differs, a pale bar behind.  Where seeds disagree, a*_0.5 of the
-    binomial GLM (``a_star_p``) is a black diamond with its 95 % interval beside the bracket."""
+    binomial GLM (``a_star_p``) is a grey diamond with its 95 % interval beside the bracket."""
     fig, ax = subplots(figsize=(9, 5))
     bed_heights = sorted({line["bed_height"] for line in record["lines"]})
     seen = set()
@@ -534,7 +534,7 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
             low_end, high_end = (v if v is not None else median["estimate"] for v in median["interval"])
             ax.errorbar([x], [median["estimate"] / b], yerr=[[(median["estimate"] - low_end) / b],
                                                               [(high_end - median["estimate"]) / b]],
-                        fmt="D", color="black", ms=4, capsize=3, lw=0.8, zorder=5,
+                        fmt="D", color="dimgrey", ms=4, capsize=3, lw=0.8, zorder=5,
                         transform=_bed_shift(ax, i + 0.3, len(bed_heights)))
             seen.add("glm")
         against = set(line.get("replicates_against", []))
@@ -551,7 +551,7 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
         extra.append(Line2D([], [], color="dimgrey", alpha=0.3, lw=7,
                             label="bracket over both seeds, where it differs"))
     if "glm" in seen:
-        extra.append(Line2D([], [], marker="D", color="black", ms=4, ls="none",
+        extra.append(Line2D([], [], marker="D", color="dimgrey", ms=4, ls="none",
                             label="a*_0.5 from a binomial GLM over the seeds, 95 % interval (open ends: none drawn)"))
     if "replicate" in seen:
         extra.append(Line2D([], [], marker="x", color="black", ms=8, ls="none",
