@@ -30,7 +30,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from lmpgran.campaign import boundary, stopping
+from lmpgran.campaign import boundary, stopping, store
 from lmpgran.lifecycle import runner
 
 STUDY_FILE = Path(__file__).resolve().parents[1] / "examples" / "boundary-reduced.toml"
@@ -61,8 +61,8 @@ def main() -> None:
     lines = boundary.run_study(study, args.root / "adaptive", args.workers, say=lambda text: None)
     adaptive_wall = time.perf_counter() - started
     directory = boundary.study_dir(study, args.root / "adaptive")
-    adaptive_steps = boundary.spent_atom_steps(directory / "runs")
-    calibration_steps = boundary.spent_atom_steps(directory / "runs" / "calibration")
+    adaptive_steps = store.spent_atom_steps(directory / "runs")
+    calibration_steps = store.spent_atom_steps(directory / "runs" / "calibration")
 
     tasks = [(study.point_params(line.bed_height, line.eta, line.gravity, width).to_dict(),
               str(args.root / "grid" / "runs")) for line in lines for width in args.widths]

@@ -554,7 +554,7 @@ def _run(args, base: dict | None = None) -> int:
                 args.plot)
     else:
         params = _params_from_args(args, base)
-        _print_run_plan(RunDirectory(Path(args.runs_root) / (params.run_id + engine.directory_suffix)), engine,
+        _print_run_plan(RunDirectory.for_params(params, args.runs_root, engine), engine,
                         args.until, params)
         _report(runner.run(params, args.runs_root, engine=engine, progress=progress, until=args.until), args.plot)
     return 0
@@ -664,7 +664,7 @@ def _boundary(args) -> int:
     import time
 
     require_extra("analysis")
-    from lmpgran.campaign import boundary
+    from lmpgran.campaign import boundary, executors
 
     _check_directory_option("--root", args.root)
     executor = _executor(args)
@@ -672,7 +672,7 @@ def _boundary(args) -> int:
     if args.plan:
         record = boundary.plan(study, args.root)
         rate = boundary.measured_throughput(boundary.study_dir(study, args.root))
-        cores = executor.cores or 2
+        cores = executors.cores_of(executor)
         print(json.dumps(record, indent=2))
         print(f"~{record['estimated_atom_steps'] / rate / cores / 3600:.2f} h on {cores} cores at "
               f"{rate:.3g} atom-steps/s each; on any number of cores (Slurm) >= ~"
@@ -693,7 +693,7 @@ def _boundary(args) -> int:
 def _transition(args) -> int:
     require_extra("analysis")
     from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
-    from lmpgran.campaign import transition
+    from lmpgran.campaign import executors, store, transition
     from lmpgran.lifecycle import cost
 
     _refuse_overridden_flags(args, "transition")
@@ -717,9 +717,9 @@ def _transition(args) -> int:
                                              args.average_time, seeds=args.seeds)
     except ParameterError as exc:
         raise ParameterError("--eta-high", args.eta_high, f"an eta the model accepts ({exc})") from None
-    rate, measured = cost.measured_throughput(args.root / "runs")
+    rate, measured = cost.measured_throughput(args.root / store.RUNS_DIR)
     print(cost.plan_text(f"up to {args.max_points} etas, each calibrated and run {args.seeds} time(s) for "
-                         f"{args.transient_time + args.average_time:g} tau", planned, executor.cores or 2, rate,
+                         f"{args.transient_time + args.average_time:g} tau", planned, executors.cores_of(executor), rate,
                          measured, bound=True), flush=True)
 
     def show(p: transition.TransitionPoint) -> None:
@@ -734,7 +734,7 @@ def _transition(args) -> int:
 
     search = transition.locate_transition(
         base, args.eta_low, args.eta_high, cm_rule, args.rel_tolerance, args.max_points, executor,
-        args.root / "runs", show, transient_time=args.transient_time, average_time=args.average_time,
+        args.root / store.RUNS_DIR, show, transient_time=args.transient_time, average_time=args.average_time,
         dump_interval=args.dump_interval or TRANSITION_DUMP_INTERVAL, seeds=args.seeds,
         min_flat_length=MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length)
     path = transition.write_search(search, args.root / label)
@@ -833,8 +833,9 @@ def _reproduce(args) -> int:
     if args.export:                          # before the calibrations that precede the export
         slurm.check_settings(args.lmp, args.srun_mpi, 1, args.partition, args.time_limit)
 
-    if (args.export or args.collect or args.slurm) and args.preset != "full":
-        raise LmpgranError("--export, --collect and --slurm go with --full (the smaller presets run here)")
+    if (args.export or args.collect) and args.preset != "full":
+        raise LmpgranError("--export and --collect go with --full (the smaller presets run their grids here, "
+                           "or with --slurm as job arrays)")
     if args.allow_missing and not args.report_only:
         raise LmpgranError("--allow-missing goes with --report-only (a run reports every point it has, and lists "
                            "those without an analysis)")

@@ -11,17 +11,16 @@ from __future__ import annotations
 
 import json
 import math
-import time
 import tomllib
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 from lmpgran.analysis.base import check_setting, is_number
-from lmpgran.campaign import calibrate, crossing
+from lmpgran.campaign import calibrate, crossing, store
 from lmpgran.campaign.stopping import UNDECIDED, StoppingRule, Verdict, judge
 from lmpgran.campaign.sweep import NAME
-from lmpgran.campaign.executors import Executor, LocalWorkers
+from lmpgran.campaign.executors import Executor, LocalWorkers, failed
 from lmpgran.campaign.tasks import Pending, Task, advanced, planned
 from lmpgran.errors import DirectoryBusyError, LmpgranError, ParameterError
 from lmpgran.io.directories import locked
@@ -30,14 +29,13 @@ from lmpgran.lifecycle import cost, runner
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
 
-STUDY_FILE, PLAN_FILE, RESULT_FILE, POINTS_FILE = "study.toml", "plan.json", "boundary.json", "points.csv"
-TABLE_FILE, TIMING_FILE, LOCK_FILE = "calibrations.csv", "timing.json", "study.lock"
+STUDY_FILE, PLAN_FILE, RESULT_FILE, POINTS_FILE = store.STUDY_FILE, store.PLAN_FILE, store.BOUNDARY_FILE, store.POINTS_FILE
+TABLE_FILE, LOCK_FILE = store.TABLE_FILE, store.STUDY_LOCK
 #: bounds that keep a study's loops finite: probes per calibration, widths per round of a line,
 #: seeds per bracket end (a replicate of each end per seed)
 MAX_PROBES, MAX_PER_ROUND, MAX_REPLICATES = 100, 256, 100
-#: the parts of plan.json and timing.json a study reads back
+#: the part of plan.json a study reads back
 PLAN_SCHEMA = {"lines": Each({"g_start": NUMBER})}
-TIMING_SCHEMA = {"invocations": [{"wall_time_s?": NUMBER}]}
 #: what to do about a study file that cannot be read back
 _FIX = "delete it and run the study again (its runs are kept and reused)"
 
@@ -305,15 +303,15 @@ def judge_width(study: Study, params: SimulationParams, runs_root: Path) -> Widt
 def narrow_result(study: Study, params: SimulationParams, runs_root: Path) -> WidthResult:
     """The narrow pipe's run once it has reached its cap, with the rule's verdict on its whole
     series; raise Pending before."""
-    run_dir, reached = advanced(params, runs_root / "narrow", None, "narrow")
-    return _judged(study, params, run_dir, reached, Task(params, str(runs_root / "narrow"), None, "narrow"))
+    run_dir, reached = advanced(params, runs_root / store.NARROW_RUNS, None, "narrow")
+    return _judged(study, params, run_dir, reached, Task(params, str(runs_root / store.NARROW_RUNS), None, "narrow"))
 
 
 def line_gravity(study: Study, b: float, eta: float, g_start: float, runs_root: Path) -> calibrate.Calibration:
     """The line's calibration, replayed over its cached probes; raise Pending for the next probe."""
     return calibrate.calibrate(study.calibration_base(b, eta, g_start), study.cm_rule.target(b), g_start,
                                *study.calibration_times, study.calibration_tolerance, study.max_probes,
-                               runs_root / "calibration", advance=planned("calibration"))
+                               runs_root / store.CALIBRATION_RUNS, advance=planned("calibration"))
 
 
 def bracket(known: dict[float, str]) -> tuple[float, float]:
@@ -543,7 +541,7 @@ def planned_record(study: Study, root: str | Path) -> dict:
 
 def measured_throughput(directory: Path) -> float:
     """Median atom-steps/s of the study's finished run segments [1/s per core], else the assumed one."""
-    return cost.measured_throughput(directory / "runs")[0]
+    return cost.measured_throughput(directory / store.RUNS_DIR)[0]
 
 
 def replay(study: Study, root: str | Path, record: dict | None = None) -> list[LineResult]:
@@ -551,17 +549,8 @@ def replay(study: Study, root: str | Path, record: dict | None = None) -> list[L
     ``record`` (default: plan.json's)."""
     directory = study_dir(study, root)
     stored = _stored_plan(directory) if record is None else record["lines"]
-    return [search_line(study, b, eta, stored[line_key(b, eta)]["g_start"], directory / "runs")
+    return [search_line(study, b, eta, stored[line_key(b, eta)]["g_start"], directory / store.RUNS_DIR)
             for b, eta in study.lines]
-
-
-def spent_atom_steps(runs_root: Path) -> float:
-    """Atom-steps integrated by every run under ``runs_root`` so far (all segments) [-]."""
-    total = 0.0
-    for manifest in Path(runs_root).rglob("manifest.json"):
-        record = RunDirectory(manifest.parent).manifest()
-        total += record["n_atoms"] * sum(s["steps"] for s in record["segments"])
-    return total
 
 
 def progress_text(lines: list[LineResult], running: set[str]) -> str:
@@ -651,7 +640,8 @@ def study_lock(directory: Path):
 def _run_locked(study: Study, root: str | Path, executor: Executor, say: Callable[[str], None],
                 directory: Path) -> list[LineResult]:
     """:func:`run_study` under the study's lock: every file read back first, then the study run."""
-    timing = _Timing(directory, executor.mode, executor.cores)      # reads timing.json and every manifest
+    timing = store.Timing(directory, executor.mode, executor.cores, _FIX,      # reads timing.json and every manifest
+                          spent=lambda: spent_by_kind(directory / store.RUNS_DIR))
     record = planned_record(study, root)
     replay(study, root, record)                 # every file of the study read before anything is written
     _calibrated_lines(directory)
@@ -675,7 +665,7 @@ def _run_locked(study: Study, root: str | Path, executor: Executor, say: Callabl
         write_results(study, directory, lines)
         view = progress_text(lines, running)
         if view != shown:
-            spent = spent_atom_steps(directory / "runs")
+            spent = store.spent_atom_steps(directory / store.RUNS_DIR)
             say(f"{sum(line.done for line in lines)}/{len(lines)} lines done, {len(running)} runs given to the "
                 f"workers, atom-steps {spent:.3g} spent of ~{max(record['estimated_atom_steps'], spent):.3g} planned\n{view}")
             shown = view
@@ -684,61 +674,23 @@ def _run_locked(study: Study, root: str | Path, executor: Executor, say: Callabl
 
     def done(task: Task, error: str | None) -> None:
         if error:
-            raise LmpgranError(f"run {task.params.run_id} ({task.kind}, a = {task.params.width:g} d, eta = "
-                               f"{task.params.eta:g}) failed: {error}; fix it and run the study again to resume")
-        timing.add([task])
+            raise failed(task, error, "fix it and run the study again to resume")
+        timing.count(task.kind)
 
-    executor.run(look, done, directory, say)
-    timing.add([])
+    with timing.stage("search"):
+        executor.run(look, done, directory, say)
     return look.lines
 
 
-class _Timing:
-    """timing.json: per invocation its wall time, atom-steps by stage (calibration, narrow pipes, widths), tasks
-    and waves."""
-
-    def __init__(self, directory: Path, mode: str, workers: int | None):
-        self.directory, self.path = directory, directory / TIMING_FILE
-        self.history = read_json(self.path, _FIX, TIMING_SCHEMA) if self.path.exists() else {"invocations": []}
-        self.waves_before = self._waves()
-        self.started, self.before = time.perf_counter(), self._spent()
-        self.record = {"started": time.strftime("%Y-%m-%d %H:%M:%S"), "mode": mode, "workers": workers,
-                       "tasks": {"calibration": 0, "narrow": 0, "width": 0}, "waves": 0}
-        self.history["invocations"].append(self.record)
-
-    def _spent(self) -> dict[str, float]:
-        runs = self.directory / "runs"
-        spent = {kind: spent_atom_steps(runs / kind) for kind in ("calibration", "narrow")}
-        return {**spent, "width": spent_atom_steps(runs) - sum(spent.values())}
-
-    def _waves(self) -> int:
-        """Slurm waves in the study directory (SlurmWaves numbers them on from these)."""
-        waves = self.directory / "waves"
-        return sum(1 for p in waves.iterdir() if p.name.isdigit()) if waves.is_dir() else 0
-
-    def add(self, tasks: list[Task]) -> None:
-        for task in tasks:
-            self.record["tasks"][task.kind] += 1
-        self.record["waves"] = self._waves() - self.waves_before
-        spent = self._spent()
-        self.record["wall_time_s"] = round(time.perf_counter() - self.started, 1)
-        self.record["atom_steps"] = {kind: spent[kind] - self.before[kind] for kind in spent}
-        self.history["total_wall_time_s"] = round(sum(i.get("wall_time_s", 0.0) for i in self.history["invocations"]), 1)
-        self.history["atom_steps"] = spent
-        write_json(self.path, self.history)
+def spent_by_kind(runs_root: Path) -> dict[str, float]:
+    """Atom-steps integrated so far under a study's runs/, by kind of run: calibration, narrow, width [-]."""
+    spent = {kind: store.spent_atom_steps(runs_root / directory)
+             for kind, directory in (("calibration", store.CALIBRATION_RUNS), ("narrow", store.NARROW_RUNS))}
+    return {**spent, "width": store.spent_atom_steps(runs_root) - sum(spent.values())}
 
 
 def study_toml(study: Study) -> str:
-    """The study as a study file (what from_toml reads)."""
-    def value(v) -> str:
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, (list, tuple)):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        return repr(float(v)) if isinstance(v, float) else str(v).lower() if isinstance(v, bool) else str(v)
-
-    data = {k: v for k, v in asdict(study).items() if v is not None}      # the calibration rule's one name
+    """The study as a study file (what from_toml reads): its settings, then [base] and [rule]."""
+    data = asdict(study)              # cm or cm_ratio is None: the calibration rule's one name is written
     rule, base = data.pop("rule"), data.pop("base")
-    text = "".join(f"{k} = {value(v)}\n" for k, v in data.items())
-    text += "[base]\n" + "".join(f"{k} = {value(v)}\n" for k, v in base.items())
-    return text + "[rule]\n" + "".join(f"{k} = {value(v)}\n" for k, v in rule.items())
+    return store.toml_text({**data, "base": base, "rule": rule})

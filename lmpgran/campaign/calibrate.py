@@ -306,14 +306,22 @@ def _misfit(p: Probe, target_cm: float) -> float:
     return math.log(p.cm / target_cm)
 
 
+def _secant_slope(a: Probe, b: Probe) -> float | None:
+    """d log CM / d log g between two probes, if CM falls between them [-]; else None."""
+    if a.gravity == b.gravity or a.cm == b.cm:
+        return None
+    slope = math.log(a.cm / b.cm) / math.log(a.gravity / b.gravity)
+    return slope if slope < 0 else None
+
+
 def _log_slope(probes: list[Probe], best: Probe) -> float:
-    """d log CM / d log g between ``best`` and the probe nearest to it in log g, if CM falls there [-]."""
+    """d log CM / d log g between ``best`` and the probe nearest to it in log g (of another g and CM),
+    if CM falls there; else DEFAULT_LOG_SLOPE [-]."""
     others = [p for p in probes if p.gravity != best.gravity and p.cm != best.cm]
     if not others:
         return DEFAULT_LOG_SLOPE
     near = min(others, key=lambda p: abs(math.log(p.gravity / best.gravity)))
-    slope = math.log(near.cm / best.cm) / math.log(near.gravity / best.gravity)
-    return slope if slope < 0 else DEFAULT_LOG_SLOPE
+    return _secant_slope(near, best) or DEFAULT_LOG_SLOPE
 
 
 def _hold_search(hold: Callable[[float], Probe], target_cm: float, g: float, tolerance: float, slope: float,
@@ -325,8 +333,7 @@ def _hold_search(hold: Callable[[float], Probe], target_cm: float, g: float, tol
         last = held[-1]
         earlier = [p for p in held[:-1] if p.gravity != last.gravity and p.cm != last.cm]
         if earlier:
-            measured = math.log(last.cm / earlier[-1].cm) / math.log(last.gravity / earlier[-1].gravity)
-            slope = measured if measured < 0 else slope
+            slope = _secant_slope(last, earlier[-1]) or slope
         step = max(-MAX_LOG_STEP, min(MAX_LOG_STEP, -_misfit(last, target_cm) / slope))
         held.append(hold(last.gravity * math.exp(step)))
     return held

@@ -24,8 +24,9 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
+from lmpgran.campaign import store
 from lmpgran.campaign.tasks import Task
-from lmpgran.errors import ParameterError
+from lmpgran.errors import LmpgranError, ParameterError
 from lmpgran.lifecycle.workers import run_task, worker_pool
 
 #: the error of a task whose worker process died under it
@@ -67,7 +68,7 @@ class JobSteps:
 
     def run(self, look: Look, on_done: OnDone, directory: Path, say: Callable[[str], None] = print) -> None:
         """As LocalWorkers.run; each step's output goes to ``directory``/steps/<run id>.out."""
-        _run_loop(look, on_done, _StepLauncher(self.ntasks, self.lmpgran_command, Path(directory) / "steps"), say)
+        _run_loop(look, on_done, _StepLauncher(self.ntasks, self.lmpgran_command, Path(directory) / store.STEPS_DIR), say)
 
     @classmethod
     def of_allocation(cls) -> "JobSteps | None":
@@ -95,9 +96,8 @@ class SlurmWaves:
     def run(self, look: Look, on_done: OnDone, directory: Path, say: Callable[[str], None] = print) -> None:
         """Waves into ``directory``/waves/<n>, numbered on from those already there; each task is
         judged by its run (Task.shortfall), whatever the array's exit codes."""
-        waves = Path(directory) / "waves"
-        before = sum(1 for p in waves.iterdir() if p.name.isdigit()) if waves.is_dir() else 0
-        for wave in itertools.count(before):
+        waves = Path(directory) / store.WAVES_DIR
+        for wave in itertools.count(store.waves_in(directory)):
             tasks = look(set())
             if not tasks:
                 return
@@ -254,3 +254,18 @@ def _mtime(path: Path) -> int | None:
 
 #: one of the executors above
 Executor = LocalWorkers | JobSteps | SlurmWaves
+
+#: the cores a plan counts on for Slurm waves (the queue gives as many as it has)
+WAVE_CORES = 2
+
+
+def cores_of(executor: Executor) -> int:
+    """The runs ``executor`` runs at once, as a plan counts them: its workers or tasks, WAVE_CORES for waves."""
+    return executor.cores or WAVE_CORES
+
+
+def failed(task: Task, error: str, fix: str = "fix it and run the same command again to resume") -> LmpgranError:
+    """The error of a stage whose run ``task`` failed with ``error``: the run, what it is, and ``fix``."""
+    p = task.params
+    return LmpgranError(f"{task.kind} run {p.run_id} (b = {p.bed_height:g} d, a = {p.width:g} d, eta = {p.eta:g}, "
+                        f"g = {p.gravity:.4g}) failed: {error}; {fix}")

@@ -34,7 +34,7 @@ from typing import Sequence
 import pandas as pd
 
 from lmpgran import __version__
-from lmpgran.campaign import wheel
+from lmpgran.campaign import store, wheel
 from lmpgran.campaign.sweep import (
     SUMMARIES,
     SWEEP_FILE,
@@ -109,10 +109,10 @@ def export_slurm(sweep: Sweep, directory: str | Path, lmp_command: str = "lmp", 
     directory = prepare_directory(sweep, directory)
     run_paths = []
     for params in sweep.points:
-        run_dir = RunDirectory(directory / "runs" / params.run_id)
+        run_dir = RunDirectory.for_params(params, directory / store.RUNS_DIR)
         run_dir.write_params(params)
         deck.write_deck_files(run_dir.path, params, DECK_PLUGIN_PATH)
-        run_paths.append(f"runs/{params.run_id}")
+        run_paths.append(str(run_dir.path.relative_to(directory.absolute())))
     (directory / POINTS_LIST).write_text("\n".join(run_paths) + "\n")
     plugin_dir = directory / PLUGIN_DIR
     plugin_dir.mkdir(exist_ok=True)
@@ -191,7 +191,7 @@ def run_wave(tasks: Sequence, wave_dir: str | Path, wave: int, lmpgran_command: 
     (wave_dir / LOG_DIR).mkdir(parents=True, exist_ok=True)
     lines = []
     for task in tasks:
-        run_dir = RunDirectory(Path(task.runs_root).absolute() / task.params.run_id)
+        run_dir = RunDirectory(task.run_dir.path.absolute())
         run_dir.write_params(task.params)            # lmpgran run <directory> reads what to run from it
         lines.append(f"{run_dir.path} {'end' if task.until is None else repr(float(task.until))}")
     (wave_dir / WAVE_TASKS).write_text("\n".join(lines) + "\n")
@@ -213,7 +213,7 @@ def collect(directory: str | Path, summaries: Sequence[RunSummary] = SUMMARIES) 
     """The summary table of an exported sweep from what its tasks left; also written to ``directory``."""
     directory = Path(directory)
     sweep = Sweep.from_toml(directory / SWEEP_FILE)
-    run_dirs = [RunDirectory(directory / "runs" / p.run_id) for p in sweep.points]
+    run_dirs = [RunDirectory.for_params(p, directory / store.RUNS_DIR) for p in sweep.points]
     states = [_task_state(run_dir, params, task)
               for task, (run_dir, params) in enumerate(zip(run_dirs, sweep.points))]
     frame = summary_table(sweep, run_dirs, states, summaries)

@@ -34,9 +34,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import itertools
-import json
 import math
-import numbers
 import os
 import re
 import tomllib
@@ -46,30 +44,27 @@ from typing import Any, Callable, Sequence
 
 import pandas as pd
 
-from lmpgran.analysis.summary import TABLE_COLUMNS, TABLE_UNITS, table_row
+from lmpgran.analysis.summary import TABLE_COLUMNS, TABLE_UNITS
+from lmpgran.campaign import store
 from lmpgran.campaign.calibrate import CmRule, lookup_gravity
-from lmpgran.campaign.executors import LocalWorkers
+from lmpgran.campaign.executors import Executor, LocalWorkers, cores_of
 from lmpgran.campaign.tasks import Task
 from lmpgran.engines.lammps import plugin, restitution
-from lmpgran.errors import MAX_VALUE_TEXT, CalibrationError, LmpgranError, ParameterError, SweepError, one_line
+from lmpgran.errors import MAX_VALUE_TEXT, CalibrationError, ParameterError, SweepError, one_line
 from lmpgran.io import tables
 from lmpgran.lifecycle import cost, runner
 from lmpgran.lifecycle.progress import ProgressView
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams, limit_from_environment, read_input_text
 
-SWEEP_FILE = "sweep.toml"
-POINTS_FILE = "points.csv"
-SUMMARY_FILE = "sweep_summary.parquet"
-SUMMARY_CSV = "sweep_summary.csv"
+SWEEP_FILE, POINTS_FILE = store.SWEEP_FILE, store.SWEEP_POINTS_FILE
+SUMMARY_FILE, SUMMARY_CSV = store.SUMMARY_FILE, store.SUMMARY_CSV
 #: a sweep's or study's name, matched whole (fullmatch): a directory name
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,99}")
 #: default most points of one sweep (the paper's full study has ~300, in 18 sweeps)
 DEFAULT_MAX_POINTS = 10_000
 #: environment variable overriding DEFAULT_MAX_POINTS
 MAX_POINTS_VARIABLE = "LMPGRAN_MAX_SWEEP_POINTS"
-#: error recorded for a point whose worker process died (crash, out of memory, kill)
-
 
 #: the gravity value that asks for the calibrated g of each point's (eta, b, k, V, d)
 CALIBRATED = "calibrated"
@@ -240,16 +235,13 @@ ANALYSIS_COLUMNS = TABLE_COLUMNS
 
 
 def analysis_results(run_dir: RunDirectory) -> tuple:
-    """The table columns of the run's default analysis with the measured e' (``run_analysis.load_or_analyze``;
+    """The table columns of the run's default analysis with the measured e' (:func:`lmpgran.campaign.store.result_row`;
     NaN where a run is too short), and the reason in the last column when the analysis could not be made."""
-    try:
-        from lmpgran.analysis import run_analysis  # here: sweep workers import no analysis (nor matplotlib)
+    from lmpgran.analysis.run_analysis import AnalysisSettings  # here: sweep workers import no analysis (nor matplotlib)
 
-        settings = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(run_dir.params()))
-        row, error = table_row(run_analysis.load_or_analyze(run_dir.path, settings)), None
-    except (LmpgranError, ValueError) as exc:
-        row, error = table_row(None), str(exc)
-    return tuple(row[name] for name in ANALYSIS_COLUMNS) + (error,)
+    params = run_dir.params()
+    row = store.result_row(params, run_dir, AnalysisSettings(inelasticity=restitution.cached_inelasticity(params)))
+    return tuple(row[name] for name in ANALYSIS_COLUMNS) + (row["analysis_error"],)
 
 
 #: analyses that fill the summary table's result columns; append a RunSummary to add columns
@@ -308,8 +300,9 @@ def prepare_directory(sweep: Sweep, directory: str | Path) -> Path:
 
 def run_sweep(sweep: Sweep, sweeps_root: str | Path = "sweeps", runs_root: str | Path | None = None,
               workers: int | None = None, engine: str = "python", progress: bool | None = None,
-              say: Callable[[str], None] | None = None) -> pd.DataFrame:
-    """Run every point not yet complete, in parallel worker processes, and write the summary.
+              say: Callable[[str], None] | None = None, executor: Executor | None = None) -> pd.DataFrame:
+    """Run every point not yet complete, in parallel worker processes (or as Slurm tasks), and write
+    the summary.
 
     Each point is ``runner.run`` in a fresh process of its own, so complete points are
     skipped, interrupted ones resume from their latest restart file, and failed ones are tried
@@ -325,6 +318,8 @@ def run_sweep(sweep: Sweep, sweeps_root: str | Path = "sweeps", runs_root: str |
     progress : progress over the points: True a bar, False none, None (default) a bar on a terminal
         and lines elsewhere.
     say : where the plan (points to run, atom-steps, estimated time) goes before anything runs.
+    executor : what runs the points (:mod:`lmpgran.campaign.executors`: job steps inside a Slurm
+        allocation, Slurm waves); None (default): ``workers`` local processes.
 
     Returns
     -------
@@ -333,12 +328,14 @@ def run_sweep(sweep: Sweep, sweeps_root: str | Path = "sweeps", runs_root: str |
     if engine not in runner.ENGINES:
         raise ParameterError("engine", engine, "one of " + ", ".join(runner.ENGINES))
     if workers is None:
-        workers = os.cpu_count() or 1
+        workers = (os.cpu_count() or 1) if executor is None else cores_of(executor)
     if not isinstance(workers, int) or workers < 1:
         raise ParameterError("workers", workers, "a whole number >= 1")
+    if executor is not None and workers != cores_of(executor):
+        raise ParameterError("workers", workers, f"no value beside an executor (it runs {cores_of(executor)} at once)")
     directory = prepare_directory(sweep, Path(sweeps_root) / sweep.name)
-    runs_root = Path(runs_root) if runs_root is not None else directory / "runs"
-    run_dirs = [RunDirectory.for_params(p, runs_root, reference=engine == "reference") for p in sweep.points]
+    runs_root = Path(runs_root) if runs_root is not None else directory / store.RUNS_DIR
+    run_dirs = [RunDirectory.for_params(p, runs_root, engine) for p in sweep.points]
     pending = [i for i, run_dir in enumerate(run_dirs) if not run_dir.is_complete]
     if say is not None:
         rate, measured = cost.measured_throughput(runs_root)
@@ -361,7 +358,7 @@ def run_sweep(sweep: Sweep, sweeps_root: str | Path = "sweeps", runs_root: str |
             bar.update()
 
         ended: set[int] = set()          # points that ended, complete or failed: not given out again
-        LocalWorkers(min(workers, max(len(pending), 1))).run(look, done, directory)
+        (executor or LocalWorkers(min(workers, max(len(pending), 1)))).run(look, done, directory)
     states = [_local_state(run_dir, errors.get(i)) for i, run_dir in enumerate(run_dirs)]
     frame = summary_table(sweep, run_dirs, states)
     write_summary(frame, directory)
@@ -378,25 +375,11 @@ def _local_state(run_dir: RunDirectory, worker_error: str | None) -> tuple[str, 
 def sweep_file_text(name: str, base: dict[str, Any], grid: dict[str, Sequence],
                     calibration: dict[str, Any] | None = None) -> str:
     """The sweep file (TOML) of a name, [base] values, [grid] lists and an optional [calibration] table."""
-    lines = [f"name = {_toml_value(name)}", "[base]"] + [f"{key} = {_toml_value(v)}" for key, v in base.items()]
-    lines += ["[grid]"] + [f"{key} = {_toml_value(list(v))}" for key, v in grid.items()]
-    if calibration is not None:
-        lines += ["[calibration]"] + [f"{key} = {_toml_value(v)}" for key, v in calibration.items()]
-    return "\n".join(lines) + "\n"
-
-
-def _toml_value(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, numbers.Integral):
-        return str(int(value))
-    if isinstance(value, numbers.Real):
-        return repr(float(value))           # inf and nan are TOML too
-    if isinstance(value, str):
-        return json.dumps(value)            # a TOML basic string
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise SweepError(f"{value!r} ({type(value).__name__}) cannot be written to a sweep file")
+    document = {"name": name, "base": base, "grid": {key: list(values) for key, values in grid.items()}}
+    try:
+        return store.toml_text(document if calibration is None else {**document, "calibration": calibration})
+    except TypeError as exc:           # a value TOML has no type for
+        raise SweepError(f"sweep {name}: {exc}; a sweep file holds numbers, strings, booleans and lists") from None
 
 
 def _describe(values: dict[str, Any]) -> str:

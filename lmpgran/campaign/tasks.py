@@ -28,13 +28,17 @@ class Task:
 
     @property
     def run_dir(self) -> RunDirectory:
-        return RunDirectory.for_params(self.params, self.runs_root, reference=self.engine == "reference")
+        return RunDirectory.for_params(self.params, self.runs_root, self.engine)
+
+    def end_reached(self) -> int | None:
+        """The step the run has reached, if that is the task's end or beyond; else None."""
+        reached = runner.reached_step(self.run_dir)
+        return reached if reached is not None and reached >= runner.stop_step(self.params, self.until) else None
 
     def shortfall(self) -> str | None:
         """None if the run has reached the task's end, else what its status says instead (the test
         an executor makes of a task, whatever its launcher reported)."""
-        reached = runner.reached_step(self.run_dir)
-        if reached is not None and reached >= runner.stop_step(self.params, self.until):
+        if self.end_reached() is not None:
             return None
         status = self.run_dir.status()
         return (f"its run is {status['state']} at step {status.get('step', 0)} of "
@@ -52,11 +56,11 @@ class Pending(Exception):
 def advanced(params: SimulationParams, runs_root: str | Path, until: float | None, kind: str) -> tuple[RunDirectory, int]:
     """The run directory of ``params`` and the step it has reached, if that is ``until`` [tau] (None:
     its end), else raise Pending with its task."""
-    run_dir = RunDirectory(Path(runs_root) / params.run_id)
-    reached = runner.reached_step(run_dir)
-    if reached is None or reached < runner.stop_step(params, until):
-        raise Pending(Task(params, str(runs_root), until, kind))
-    return run_dir, reached
+    task = Task(params, str(runs_root), until, kind)
+    reached = task.end_reached()
+    if reached is None:
+        raise Pending(task)
+    return task.run_dir, reached
 
 
 def planned(kind: str) -> Callable[[SimulationParams, Path, float | None], RunDirectory]:

@@ -19,9 +19,9 @@ import pandas as pd
 
 from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, check_min_flat_length
 from lmpgran.campaign import calibrate
-from lmpgran.errors import CalibrationError, LmpgranError, ParameterError
+from lmpgran.errors import CalibrationError, ParameterError
 from lmpgran.io.jsonfile import write_json
-from lmpgran.campaign.executors import Executor, LocalWorkers
+from lmpgran.campaign.executors import Executor, LocalWorkers, cores_of, failed
 from lmpgran.campaign.tasks import Pending, Task, planned
 from lmpgran.lifecycle import cost
 from lmpgran.lifecycle.rundir import RunDirectory
@@ -374,15 +374,14 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, c
     def look(running: set[str]) -> list[Task]:
         try:
             result.append(k_section(measure, eta_low, eta_high, rel_tolerance, max_points,
-                                    per_round or executor.cores or 2))
+                                    per_round or cores_of(executor)))
         except Pending as pending:
             return [task for task in pending.tasks if task.params.run_id not in running]
         return []
 
     def done(task: Task, error: str | None) -> None:
         if error:
-            raise LmpgranError(f"run {task.params.run_id} (eta = {task.params.eta:g}, g = {task.params.gravity:.4g}) "
-                               f"failed: {error}; fix it and run the same command again to resume")
+            raise failed(task, error)
 
     measured: dict[float, TransitionPoint] = {}
     result: list[list[TransitionPoint]] = []

@@ -121,6 +121,12 @@ def read_json(path: str | Path, fix: str, schema=OBJECT, error: type[Exception] 
         raise error(f"{path}: not readable as JSON ({reason}); {fix}") from None
     if data is None and not text.strip():
         raise error(f"{path}: is empty, not a JSON record; {fix}")
+    return checked(data, path, fix, schema, error)
+
+
+def checked(data, path: str | Path, fix: str, schema, error: type[Exception] = InputFileError):
+    """``data``, a record read from ``path``, if it fits ``schema``; else ``error`` naming the file,
+    the first place it breaks the schema and ``fix``."""
     found = _mismatch(data, schema, "")
     if found:
         where, what, accepted = found

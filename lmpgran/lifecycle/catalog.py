@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from lmpgran.errors import ParameterError, RunDirectoryError
-from lmpgran.lifecycle.rundir import _RUN_NAME, RunDirectory
+from lmpgran.lifecycle.rundir import RUN_NAME, RunDirectory
 from lmpgran.model.params import SimulationParams
 
 if TYPE_CHECKING:
@@ -156,7 +156,7 @@ def find_runs(root: str | Path = "runs") -> list[RunEntry]:
     entries = []
     for directory, subdirectories, files in os.walk(root):
         here = Path(directory)
-        if "params.json" in files or _RUN_NAME.fullmatch(here.name):
+        if "params.json" in files or RUN_NAME.fullmatch(here.name):
             entries.append(_entry(here))
             subdirectories.clear()                  # a run's analysis/ is no run
         else:

@@ -49,6 +49,7 @@ from lmpgran.io.jsonfile import NUMBER, WHOLE, one_of, read_json, write_json
 from lmpgran.model.params import SimulationParams
 
 if TYPE_CHECKING:
+    from lmpgran.lifecycle.engine import Engine
     import pandas as pd
 
 #: LAMMPS restart files (.bin) and reference-engine checkpoints (.npz)
@@ -73,7 +74,7 @@ STATUS_SCHEMA = {"state": one_of(*STATES), "step": WHOLE}
 MANIFEST_SCHEMA = {"n_atoms": WHOLE, "wall_time_s": NUMBER,
                    "segments": [{"start_step": WHOLE, "steps": WHOLE, "wall_time_s": NUMBER}]}
 #: a directory named like a run: run id, then an engine suffix
-_RUN_NAME = re.compile(r"([0-9a-f]{16})(-reference.*)?")
+RUN_NAME = re.compile(r"([0-9a-f]{16})(-reference.*)?")
 
 
 def _frame(columns: insitu.Columns) -> pd.DataFrame:
@@ -155,9 +156,19 @@ class RunDirectory:
 
     @classmethod
     def for_params(cls, params: SimulationParams, runs_root: str | Path = "runs",
-                   reference: bool = False) -> "RunDirectory":
-        """``<root>/<run id>`` for LAMMPS, ``<root>/<run id>-reference`` for the NumPy reference engine."""
-        return cls(Path(runs_root) / (params.run_id + ("-reference" if reference else "")))
+                   engine: str | Engine = "python") -> "RunDirectory":
+        """The one name of a run's directory: ``<root>/<run id><the engine's directory_suffix>``
+        (``<run id>`` for LAMMPS, ``<run id>-reference`` for the NumPy reference engine); ``engine`` a
+        name of :data:`lmpgran.lifecycle.engine.ENGINES` or an engine."""
+        return cls.for_run_id(params.run_id, runs_root, engine)
+
+    @classmethod
+    def for_run_id(cls, run_id: str, runs_root: str | Path = "runs", engine: str | Engine = "python") -> "RunDirectory":
+        """As :meth:`for_params`, from the run id alone."""
+        if isinstance(engine, str):
+            from lmpgran.lifecycle.engine import make_engine
+            engine = make_engine(engine)
+        return cls(Path(runs_root) / (run_id + engine.directory_suffix))
 
     def __truediv__(self, name: str) -> Path:
         return self.path / name
@@ -196,7 +207,7 @@ class RunDirectory:
                                     "raise the limit (or unset its variable) to read the run") from None
         except ParameterError as exc:
             raise RunDirectoryError(f"{path}: {exc}; {fix}") from None
-        named = _RUN_NAME.fullmatch(self.path.name)
+        named = RUN_NAME.fullmatch(self.path.name)
         for source, recorded in (("its 'run_id'", data.get("run_id")), ("the directory's name", named and named[1])):
             if recorded is not None and recorded != params.run_id:
                 raise RunDirectoryError(

@@ -108,7 +108,7 @@ def run(params: SimulationParams, runs_root: str | Path = "runs", engine: str | 
     runs_root = path_argument("runs_root", runs_root, "the directory of run directories")
     if isinstance(engine, str):
         engine = make_engine(engine, n_procs)
-    run_dir = RunDirectory(runs_root / (params.run_id + engine.directory_suffix))
+    run_dir = RunDirectory.for_params(params, runs_root, engine)
     return _live(run_dir, params, engine, getattr(engine, "n_procs", 1), progress, stop_step(params, until))
 
 

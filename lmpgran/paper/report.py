@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from lmpgran.campaign import store
 from lmpgran.campaign.calibrate import KEY_FIELDS
 from lmpgran.errors import LmpgranError
 from lmpgran.io.jsonfile import write_json
@@ -36,6 +37,9 @@ from lmpgran.paper.estimators import (
     narrowest_point,
 )
 from lmpgran.paper.formatting import number, plus_minus
+
+#: what to do about a timing.json that cannot be read back
+_FIX = "delete it and run the preset again (its runs are kept and reused)"
 
 # ----- Markdown ----------------------------------------------------------------------------
 
@@ -70,7 +74,8 @@ CANNOT_SHOW = {
 
 
 def _timing_section(directory: Path, results: pd.DataFrame) -> str:
-    timing = json.loads((directory / "timing.json").read_text()) if (directory / "timing.json").exists() else {}
+    path = directory / store.TIMING_FILE
+    timing = store.read_timing(path, _FIX) if path.exists() else {}
     runs = [i for i in timing.get("invocations", []) if i["mode"] in ("run", "collect") and i["stages"]]
     lines = []
     if runs:
@@ -129,7 +134,7 @@ def _search_section(directory: Path, record: dict | None) -> str:
                      "running" if narrow is None else f"{narrow['state']} ({narrow['run_time']:.0f} τ)",
                      " ".join(f"{r['width']:g} seed {r['seed']}: {r['state']} ({r['run_time']:.0f} τ)"
                               for r in line.get("replicates", [])) or "-"])
-    timing = json.loads((directory / "search" / "timing.json").read_text())
+    timing = store.read_timing(directory / "search" / store.TIMING_FILE, _FIX)
     spent = ", ".join(f"{k} {v:.3g}" for k, v in timing["atom_steps"].items())
     return ("Each (b, eta) was searched for a*, the widest pipe whose state is 1D (bracket: widest 1D width, "
             "narrowest 2D or bistable one), from a first width of 0.9 b' to 1 d or 5 %; each width's run "
@@ -145,7 +150,7 @@ def _search_section(directory: Path, record: dict | None) -> str:
             "Details: `search/boundary.json`, `search/points.csv`.\n\n"
             + _table(["b [d]", "eta [1/τ]", "e'b'", "a* [d]", "a*/b'", "a* [d], any seed", "a*_p [d] (95 %)", "search",
                       "widths: state (run time)", "narrow pipe", "replicates"], rows)
-            + f"\n\nThe search's cost: {timing['total_wall_time_s'] / 3600:.2f} h of wall time over "
+            + f"\n\nThe search's cost: {timing['total_s'] / 3600:.2f} h of wall time over "
               f"{len(timing['invocations'])} invocation(s); atom-steps {spent}.")
 
 

@@ -30,24 +30,22 @@ later (``collect_full``).
 from __future__ import annotations
 
 import math
-import threading
 import time
-from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import pandas as pd
 
 from lmpgran.analysis import run_analysis
-from lmpgran.analysis.summary import TABLE_UNITS, table_row
-from lmpgran.campaign import boundary, calibrate, slurm, sweep
-from lmpgran.campaign.executors import Executor, LocalWorkers
+from lmpgran.analysis.summary import TABLE_UNITS
+from lmpgran.campaign import boundary, calibrate, slurm, store, sweep
+from lmpgran.campaign.executors import Executor, LocalWorkers, cores_of, failed
 from lmpgran.campaign.tasks import Pending, Task, planned
 from lmpgran.engines.lammps import restitution
 from lmpgran.errors import DirectoryBusyError, InputFileError, LmpgranError
 from lmpgran.io import tables
 from lmpgran.io.directories import ensure_writable, locked
-from lmpgran.io.jsonfile import NUMBER, TEXT, WHOLE, Each, one_of, optional, read_json, write_json
+from lmpgran.io.jsonfile import TEXT, one_of, read_json, write_json
 from lmpgran.lifecycle import cost
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
@@ -55,15 +53,13 @@ from lmpgran.paper import report, solid_transition
 from lmpgran.paper.constants import PAPER_WIDTHS
 from lmpgran.paper.solid_transition import TransitionSettings
 
-RESULTS_FILE, TIMING_FILE, LAYOUT_FILE, TABLE_FILE = "results.parquet", "timing.json", "layout.json", "calibrations.csv"
-REPORT_FILE, CLAIMS_FILE, FIGURES_DIR, LOCK_FILE = "report.md", "claims.json", "figures", "preset.lock"
+RESULTS_FILE, LAYOUT_FILE, TABLE_FILE = store.RESULTS_FILE, store.LAYOUT_FILE, store.TABLE_FILE
+REPORT_FILE, CLAIMS_FILE, FIGURES_DIR, LOCK_FILE = store.REPORT_FILE, store.CLAIMS_FILE, store.FIGURES_DIR, store.PRESET_LOCK
 #: the files every invocation may (re)write in a preset directory, besides FIGURES_DIR
-OUTPUT_FILES = (RESULTS_FILE, RESULTS_FILE.replace(".parquet", ".csv"), solid_transition.POINTS_TABLE, TIMING_FILE,
-                "preset.json", LAYOUT_FILE, REPORT_FILE, CLAIMS_FILE)
-#: the parts of layout.json and timing.json that are read back
+OUTPUT_FILES = (RESULTS_FILE, store.RESULTS_CSV, solid_transition.POINTS_TABLE, store.TIMING_FILE,
+                store.PRESET_FILE, LAYOUT_FILE, REPORT_FILE, CLAIMS_FILE)
+#: the part of layout.json that is read back
 LAYOUT_SCHEMA = {"mode": one_of("local", "exported", "search"), "export_dir?": TEXT}
-TIMING_SCHEMA = {"invocations": [{"started": TEXT, "mode": TEXT, "workers": optional(WHOLE), "stages": Each(NUMBER),
-                                  "total_s?": NUMBER, "unfinished_stage?": TEXT}]}
 #: what to do about a preset file that cannot be read back
 _FIX = "delete it and run the preset again (its runs are kept and reused)"
 #: name of a preset's search of a* (its directory under the preset's)
@@ -301,53 +297,6 @@ def _write_json(path: Path, data) -> None:
     write_json(path, data, default=str)
 
 
-class StageTimer:
-    """Wall time of each stage of one invocation, appended to timing.json as it goes.
-
-    ``with timer.stage(name):`` records the stage's time every ``heartbeat`` seconds while it runs
-    and when it ends, with ``unfinished_stage`` set to its name until it ends normally: an
-    invocation killed or failed in a stage keeps its time (to the last heartbeat) and says where
-    it stopped.
-    """
-
-    def __init__(self, directory: Path, mode: str, workers: int, heartbeat: float = 30.0):
-        self.path = directory / TIMING_FILE
-        self.heartbeat = heartbeat
-        self.record = {"started": time.strftime("%Y-%m-%d %H:%M:%S"), "mode": mode, "workers": workers, "stages": {}}
-        self.history = read_json(self.path, _FIX, TIMING_SCHEMA) if self.path.exists() else {"invocations": []}
-        self.history["invocations"].append(self.record)
-        self._lock = threading.Lock()
-
-    def _set(self, name: str, seconds: float, finished: bool) -> None:
-        with self._lock:
-            self.record["stages"][name] = round(seconds, 1)
-            self.record["total_s"] = round(sum(self.record["stages"].values()), 1)
-            if finished:
-                self.record.pop("unfinished_stage", None)
-            else:
-                self.record["unfinished_stage"] = name
-            _write_json(self.path, self.history)
-
-    @contextmanager
-    def stage(self, name: str):
-        started, finished = time.perf_counter(), False
-        done = threading.Event()
-
-        def beat() -> None:
-            while not done.wait(self.heartbeat):
-                self._set(name, time.perf_counter() - started, finished=False)
-
-        beating = threading.Thread(target=beat, name=f"timing {name}", daemon=True)
-        beating.start()
-        try:
-            yield
-            finished = True
-        finally:
-            done.set()
-            beating.join()
-            self._set(name, time.perf_counter() - started, finished)
-
-
 def _say(message: str) -> None:
     print(f"[{time.strftime('%H:%M:%S')}] {message}", flush=True)
 
@@ -370,7 +319,7 @@ def run_calibrations(preset: Preset, root: str | Path, executor: Executor) -> di
     Probes are cached runs, so a repeated call only reads them.  Results go to calibrations.csv.
     """
     directory = preset_dir(preset, root)
-    runs_root = directory / "calibration"
+    runs_root = directory / store.CALIBRATION_RUNS
     results: dict[tuple[float, float], calibrate.Calibration] = {}
 
     def look(running: set[str]) -> list[Task]:
@@ -386,7 +335,7 @@ def run_calibrations(preset: Preset, root: str | Path, executor: Executor) -> di
     def done(task: Task, error: str | None) -> None:
         p = task.params
         if error:
-            raise LmpgranError(f"calibration probe {p.run_id} (b = {p.bed_height:g} d, eta = {p.eta:g}) failed: {error}")
+            raise failed(task, error, f"fix it and run lmpgran reproduce --{preset.name} again to resume")
         probe = calibrate.probe_of(task.run_dir, p, preset.calibration_transient, task.until, task.until is None)
         _say(f"  calibration b = {p.bed_height:g} d, eta = {p.eta:g}: g = {p.gravity:.5g} -> CM_y"
              f"{f' to {preset.run_time:g} tau' if probe.held else ''} = {probe.cm:.2f} +- {probe.cm_error:.2f} d"
@@ -425,14 +374,14 @@ def sweeps_of(preset: Preset, gravities: dict[tuple[float, float], float]) -> di
     return {key: preset.sweep_at(*key, g) for key, g in gravities.items()}
 
 
-def run_sweeps(preset: Preset, root: str | Path, gravities: dict, workers: int, progress: bool | None) -> None:
-    """Run every (b, eta) sweep locally, ``workers`` points at a time; complete points are skipped."""
+def run_sweeps(preset: Preset, root: str | Path, gravities: dict, executor: Executor, progress: bool | None) -> None:
+    """Run every (b, eta) sweep, its points given to ``executor``; complete points are skipped."""
     directory = preset_dir(preset, root)
     _write_json(directory / LAYOUT_FILE, {"mode": "local"})
     for (b, eta), swept in sweeps_of(preset, gravities).items():
         _say(f"sweep {swept.name}: {len(swept.points)} widths at g = {gravities[(b, eta)]:.5g}")
-        summary = sweep.run_sweep(swept, sweeps_root=directory / "sweeps", runs_root=directory / "runs",
-                                  workers=workers, progress=progress)
+        summary = sweep.run_sweep(swept, sweeps_root=directory / store.SWEEPS_DIR, runs_root=directory / store.RUNS_DIR,
+                                  progress=progress, executor=executor)
         counts = ", ".join(f"{n} {state}" for state, n in summary["status"].value_counts().items())
         _say(f"sweep {swept.name}: {counts}")
 
@@ -459,19 +408,19 @@ def _layout(preset: Preset, root: str | Path) -> dict:
     return layout
 
 
-def _search_points(preset: Preset, root: str | Path, gravities: dict) -> list[tuple[SimulationParams, Path, str]]:
+def _search_points(preset: Preset, root: str | Path, gravities: dict) -> list[tuple[SimulationParams, RunDirectory, str]]:
     """(params, run directory, the search's state) of every run of the search: per (b, eta) its
     narrow pipe, then its widths."""
     study = preset.search_study(gravities)
-    runs = boundary.study_dir(study, preset_dir(preset, root)) / "runs"
+    runs = boundary.study_dir(study, preset_dir(preset, root)) / store.RUNS_DIR
     points = []
     for line in boundary.replay(study, preset_dir(preset, root)):
         for kind, result in [("narrow", line.narrow), *(("width", w) for w in line.widths)]:
             if result is None:
                 continue
-            path = runs / "narrow" / result.run_id if kind == "narrow" else runs / result.run_id
             params = study.point_params(line.bed_height, line.eta, line.gravity, result.width)
-            points.append((params, path, result.state))
+            points.append((params, RunDirectory.for_params(params, runs / store.NARROW_RUNS if kind == "narrow" else runs),
+                           result.state))
     return points
 
 
@@ -481,9 +430,9 @@ def _locations(preset: Preset, root: str | Path) -> dict[tuple[float, float], tu
     layout = _layout(preset, root)
     keys = preset.sweep_keys()
     if layout["mode"] == "local":
-        return {k: (directory / "sweeps" / preset.sweep_name(*k), directory / "runs") for k in keys}
+        return {k: (directory / store.SWEEPS_DIR / preset.sweep_name(*k), directory / store.RUNS_DIR) for k in keys}
     export = Path(layout["export_dir"])
-    return {k: (export / preset.sweep_name(*k), export / preset.sweep_name(*k) / "runs") for k in keys}
+    return {k: (export / preset.sweep_name(*k), export / preset.sweep_name(*k) / store.RUNS_DIR) for k in keys}
 
 
 # ----- cluster: export and collect ---------------------------------------------------------
@@ -519,62 +468,37 @@ def collect_full(preset: Preset, root: str | Path, collect_dir: str | Path) -> N
 
 # ----- results -----------------------------------------------------------------------------
 
-def _grid_points(preset: Preset, root: str | Path, gravities: dict) -> list[tuple[SimulationParams, Path, None]]:
+def _grid_points(preset: Preset, root: str | Path, gravities: dict) -> list[tuple[SimulationParams, RunDirectory, None]]:
     """(params, run directory, None) of every point of the grid's sweeps."""
-    return [(params, runs_root / params.run_id, None) for (b, eta), (_, runs_root) in _locations(preset, root).items()
+    return [(params, RunDirectory.for_params(params, runs_root), None) for (b, eta), (_, runs_root) in _locations(preset, root).items()
             for params in preset.sweep_at(b, eta, gravities[(b, eta)]).points]
 
 
 def collect_results(preset: Preset, root: str | Path, analyse: bool = True) -> pd.DataFrame:
-    """One row per point: b, eta, a, g, run_id, run_path, status, the search's state (``search_state``,
-    empty for a grid), analysis fields, ``analysis_error`` (why a point has no analysis, None if it has one).
+    """One row per point: its :func:`lmpgran.campaign.store.result_row` and the search's state
+    (``search_state``, empty for a grid).
 
     The points are the grid's sweep points, or the search's runs (each narrow pipe and every
-    width measured); a point's status is its run directory's (``missing`` without one).  Each
-    run's analysis is the default one with e' measured in LAMMPS (cached per k, eta, dt, d), over
-    the run as far as it went (a search's width run stops once its state is decided).  With
-    ``analyse``, complete or stopped runs without an up-to-date analysis are analysed
-    (:func:`lmpgran.analysis.run_analysis.load_or_analyze`); otherwise only stored summaries are
-    read (:func:`lmpgran.analysis.run_analysis.stored_analysis`).  The
-    analysis columns are those of :func:`lmpgran.analysis.summary.table_row`.  Nothing is written:
+    width measured).  Each run's analysis is the default one with e' measured in LAMMPS (cached
+    per k, eta, dt, d), over the run as far as it went (a search's width run stops once its state
+    is decided); with ``analyse`` False only stored summaries are read.  Nothing is written:
     :func:`write_results` writes the table.
     """
     gravities = stored_gravities(preset, root)
     searched = _layout(preset, root)["mode"] == "search"
     rows = []
-    for params, run_path, search_state in (_search_points if searched else _grid_points)(preset, root, gravities):
-        run_dir = RunDirectory(run_path)
-        status = run_dir.status()["state"] if run_path.is_dir() else "missing"
-        row = {"bed_height": params.bed_height, "eta": params.eta, "width": params.width, "gravity": params.gravity,
-               "run_id": params.run_id, "run_path": str(run_path.absolute()),
-               "status": status, "search_state": search_state, "n_atoms": params.n_columns * params.n_rows,
-               "inelasticity_closed_form": params.inelasticity, "analysis_error": None}
-        summary = None
-        if status in ("complete", "stopped"):
-            settings = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(params))
-            if analyse:
-                try:
-                    summary = run_analysis.load_or_analyze(run_path, settings)
-                except (LmpgranError, ValueError) as exc:
-                    row["analysis_error"] = str(exc)
-            else:
-                row["analysis_error"], summary = run_analysis.stored_analysis(run_path, settings)
-        else:
-            row["analysis_error"] = f"its run is {status}"
-        row.update(table_row(summary))
-        manifest = run_dir.manifest() if (run_path / "manifest.json").exists() else None
-        row["wall_time_s"] = manifest["wall_time_s"] if manifest else math.nan
-        row["steps"] = sum(s["steps"] for s in manifest["segments"]) if manifest else 0     # integrated so far
-        rows.append(row)
+    for params, run_dir, search_state in (_search_points if searched else _grid_points)(preset, root, gravities):
+        settings = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(params))
+        row = store.result_row(params, run_dir, settings, analyse)
+        rows.append({**row, "search_state": search_state})
     return pd.DataFrame(rows)
 
 
 def write_results(frame: pd.DataFrame, directory: Path) -> None:
     """results.parquet (with units) and results.csv of :func:`collect_results`' table."""
-    units = {**tables.parameter_units(), **TABLE_UNITS, "n_atoms": "-", "inelasticity_closed_form": "-",
-             "wall_time_s": "s", "steps": "-"}
+    units = {**tables.parameter_units(), **TABLE_UNITS, **store.RESULT_UNITS}
     tables.write_parquet(frame, directory / RESULTS_FILE, units)
-    frame.to_csv(directory / RESULTS_FILE.replace(".parquet", ".csv"), index=False)
+    frame.to_csv(directory / store.RESULTS_CSV, index=False)
 
 
 def lost_runs(results: pd.DataFrame, points: pd.DataFrame) -> list[dict]:
@@ -666,7 +590,7 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", executor: Executor
     executor : Executor
         What runs the runs of the transition, calibration and search stages
         (:mod:`lmpgran.campaign.executors`: local workers, job steps inside a Slurm allocation,
-        Slurm waves); a grid's sweeps run on its cores here (2 for Slurm waves).
+        Slurm waves), the grid's sweeps too.
     lmp_command, srun_mpi, partition, time_limit
         For "export": as for ``lmpgran sweep export``.
     progress : bool, optional
@@ -683,16 +607,16 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", executor: Executor
     with locked(directory / LOCK_FILE, DirectoryBusyError(
             f"{directory}: the preset is being reproduced by another process; wait for it to end, or stop it")):
         _check_outputs(directory)
-        timer = StageTimer(directory, mode, executor.cores)
+        timer = store.Timing(directory, mode, executor.cores, _FIX)
         return _reproduce_locked(preset, root, executor, mode, cluster_dir, lmp_command, srun_mpi, partition,
                                  time_limit, progress, allow_missing, timer)
 
 
 def _reproduce_locked(preset: Preset, root: str | Path, executor: Executor, mode: str, cluster_dir, lmp_command: str,
                       srun_mpi: str | None, partition: str | None, time_limit: str | None, progress: bool | None,
-                      allow_missing: bool, timer: StageTimer) -> Path:
+                      allow_missing: bool, timer: store.Timing) -> Path:
     directory = preset_dir(preset, root)
-    workers = executor.cores or 2
+    workers = cores_of(executor)
     if mode in ("run", "export"):
         _say(f"preset {preset.name}: locating eta* at b = " + ", ".join(f"{b:g}" for b in preset.transition.bed_heights)
              + f" d, a = {preset.narrow_width:g} d")
@@ -704,7 +628,7 @@ def _reproduce_locked(preset: Preset, root: str | Path, executor: Executor, mode
     preset = preset.with_sweep_etas(solid_transition.stored_searches(preset, directory))
     if mode == "report":             # every input read before anything is written
         inputs = read_inputs(preset, root, analyse=False, allow_missing=allow_missing)
-    _write_json(directory / "preset.json", asdict(preset))
+    _write_json(directory / store.PRESET_FILE, asdict(preset))
     if mode in ("run", "export"):
         searched = preset.search is not None and mode == "run"
         etas = "; ".join(f"b = {b:g}: " + ", ".join(f"{e:g}" for e in preset.etas_for(b)) for b in preset.bed_heights)
@@ -729,7 +653,7 @@ def _reproduce_locked(preset: Preset, root: str | Path, executor: Executor, mode
                 run_search(preset, root, gravities, executor)
         else:
             with timer.stage("sweeps"):
-                run_sweeps(preset, root, gravities, workers, progress)
+                run_sweeps(preset, root, gravities, executor, progress)
     elif mode == "collect":
         with timer.stage("collect"):
             collect_full(preset, root, cluster_dir)

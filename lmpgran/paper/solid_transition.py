@@ -26,8 +26,8 @@ from pathlib import Path
 import pandas as pd
 
 from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH
-from lmpgran.campaign import calibrate, transition
-from lmpgran.errors import LmpgranError, ParameterError
+from lmpgran.campaign import calibrate, store, transition
+from lmpgran.errors import LmpgranError, ParameterError, RunDirectoryError
 from lmpgran.io import tables
 from lmpgran.io.jsonfile import BOOL, NUMBER, OBJECT, PAIR, TEXT, read_json, write_json
 from lmpgran.lifecycle.rundir import RunDirectory
@@ -141,7 +141,7 @@ def run_searches(preset, directory: str | Path, executor, progress=None, say=pri
     for b, eta_low, eta_high in settings.start_brackets:
         search = transition.locate_transition(
             search_base(preset, b, math.sqrt(eta_low * eta_high)), eta_low, eta_high, preset.cm_rule,
-            settings.rel_tolerance, settings.max_points, executor, stage_dir(directory) / "runs", progress,
+            settings.rel_tolerance, settings.max_points, executor, stage_dir(directory) / store.RUNS_DIR, progress,
             settings.per_round, say, **settings.measurement())
         path = transition.write_search(search, search_dir(directory, b))
         record = json.loads(path.read_text())
@@ -192,40 +192,28 @@ def sweep_etas(search, multiples: tuple[float, ...]) -> tuple[float, ...]:
 
 
 def points_table(preset, directory: str | Path, searches: dict[float, dict], analyse: bool = True) -> pd.DataFrame:
-    """One row per measured point of every search: b, eta, a, g, run_id, run_path, the search's flat verdict
-    and its h, the target CM and the CM its averaged window had (NaN for searches stored before it was
-    recorded), and the analysis columns of :func:`lmpgran.analysis.summary.table_row` (the window after the
-    search's transient); ``analysis_error`` says why a point has no analysis (None if it has one).  With
-    ``analyse``, points without an analysis are analysed; otherwise stored analyses are read
-    (:func:`lmpgran.analysis.run_analysis.stored_analysis`).  Nothing is written:
-    :func:`write_points_table` writes the table."""
+    """One row per measured point of every search: its :func:`lmpgran.campaign.store.result_row` (the
+    window after the search's transient analysed; with ``analyse`` False only stored analyses are
+    read), the search's flat verdict and its h, the target CM and the CM its averaged window had (NaN
+    for searches stored before it was recorded).  Nothing is written: :func:`write_points_table`
+    writes the table."""
     from lmpgran.analysis import run_analysis
-    from lmpgran.analysis.summary import table_row
 
-    runs_root = stage_dir(directory) / "runs"
+    runs_root = stage_dir(directory) / store.RUNS_DIR
     rows = []
     for b, search in searches.items():
         for point in search["points"]:
-            run_path = runs_root / point["run_id"]
-            row = {"bed_height": b, "eta": point["eta"], "width": preset.narrow_width, "gravity": point["gravity"],
-                   "run_id": point["run_id"], "run_path": str(run_path.absolute()), "search_flat": point["flat"],
-                   "search_h": point["h"], "search_h_over_b2": point["h_over_b2"], "search_eb": point["eb"],
-                   "target_cm": search["target_cm"], "search_run_cm": point.get("run_cm", math.nan),
-                   "analysis_error": None}
+            run_dir = RunDirectory.for_run_id(point["run_id"], runs_root)
+            try:
+                params = run_dir.params()
+            except RunDirectoryError:          # a lost run: the point's own values, its row says why
+                params = search_base(preset, b, point["eta"]).replace(gravity=point["gravity"])
             settings = run_analysis.AnalysisSettings(discard=preset.transition.transient_time,
                                                      inelasticity=point["inelasticity"])
-            summary = None
-            if not analyse:
-                state = RunDirectory(run_path).status()["state"] if run_path.is_dir() else "missing"
-                row["analysis_error"], summary = (run_analysis.stored_analysis(run_path, settings) if state == "complete"
-                                                  else (f"its run is {state}", None))
-            else:
-                try:
-                    summary = run_analysis.load_or_analyze(run_path, settings)
-                except (LmpgranError, ValueError) as exc:
-                    row["analysis_error"] = str(exc)
-            row.update(table_row(summary))
-            rows.append(row)
+            row = {**store.result_row(params, run_dir, settings, analyse), "run_id": point["run_id"]}
+            rows.append({**row, "search_flat": point["flat"], "search_h": point["h"],
+                         "search_h_over_b2": point["h_over_b2"], "search_eb": point["eb"],
+                         "target_cm": search["target_cm"], "search_run_cm": point.get("run_cm", math.nan)})
     return pd.DataFrame(rows)
 
 
@@ -233,7 +221,7 @@ def write_points_table(frame: pd.DataFrame, directory: str | Path) -> None:
     """transition_results.parquet, with units, of :func:`points_table`'s table."""
     from lmpgran.analysis.summary import TABLE_UNITS
 
-    units = {**tables.parameter_units(), **TABLE_UNITS, "search_h": "d", "search_h_over_b2": "-", "search_eb": "-",
+    units = {**tables.parameter_units(), **TABLE_UNITS, **store.RESULT_UNITS, "search_h": "d", "search_h_over_b2": "-", "search_eb": "-",
              "target_cm": "d", "search_run_cm": "d"}
     tables.write_parquet(frame, Path(directory) / POINTS_TABLE, units)
 

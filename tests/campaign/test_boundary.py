@@ -14,7 +14,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lmpgran.campaign import boundary, calibrate
+from lmpgran.campaign import boundary, calibrate, store
 from lmpgran.campaign.boundary import Study, bracket, next_widths
 from lmpgran.campaign.stopping import UNDECIDED, StoppingRule
 from lmpgran.campaign.tasks import Pending, Task
@@ -179,9 +179,9 @@ def test_a_tiny_study_runs_in_waves_records_its_cost_and_a_rerun_runs_nothing(tm
     timing = json.loads((directory / "timing.json").read_text())
     (first,) = timing["invocations"]
     assert first["mode"] == "local" and first["tasks"]["calibration"] >= 1 and first["tasks"]["width"] >= len(line.widths)
-    assert sum(first["atom_steps"].values()) == boundary.spent_atom_steps(directory / "runs") \
+    assert sum(first["atom_steps"].values()) == store.spent_atom_steps(directory / "runs") \
         == sum(timing["atom_steps"].values())
-    assert first["atom_steps"]["calibration"] == boundary.spent_atom_steps(directory / "runs" / "calibration") > 0
+    assert first["atom_steps"]["calibration"] == store.spent_atom_steps(directory / "runs" / "calibration") > 0
     result = json.loads((directory / "boundary.json").read_text())["lines"][0]
     assert result["a_star"][0] == line.a_star[0] and len(result["widths"]) == len(line.widths)
     assert len(pd.read_csv(directory / "points.csv")) == len(line.widths)
@@ -244,7 +244,7 @@ def test_a_line_at_a_given_g_is_not_calibrated_and_its_narrow_pipe_runs_to_its_c
     assert list(points.loc[points["kind"] == "narrow", "run_id"]) == [line.narrow.run_id]
     timing = json.loads((directory / "timing.json").read_text())["invocations"][0]
     assert timing["tasks"]["calibration"] == 0 and timing["tasks"]["narrow"] == 1
-    assert timing["atom_steps"]["narrow"] == boundary.spent_atom_steps(directory / "runs" / "narrow") > 0
+    assert timing["atom_steps"]["narrow"] == store.spent_atom_steps(directory / "runs" / "narrow") > 0
     record = json.loads((directory / "boundary.json").read_text())["lines"][0]
     assert record["narrow"]["run_id"] == line.narrow.run_id
 

@@ -4,9 +4,11 @@ import os
 import signal
 import threading
 import time
+import tomllib
 from pathlib import Path
 
 import pandas as pd
+
 import pytest
 
 from lmpgran.campaign import executors, sweep
@@ -152,12 +154,11 @@ def test_calibrated_gravity_comes_from_the_table(tmp_path):
 def test_a_sweep_built_from_its_parts_writes_the_file_it_is_read_back_from():
     base, grid = {"width": 9, "bed_height": 5, "run_time": 2.0}, {"eta": (0.25, 1.0), "seed": [1, 2]}
     built = Sweep.from_grid("tiny", base, grid)
-    assert built.text == ('name = "tiny"\n[base]\nwidth = 9\nbed_height = 5\nrun_time = 2.0\n'
-                          "[grid]\neta = [0.25, 1.0]\nseed = [1, 2]\n")
+    assert tomllib.loads(built.text) == {"name": "tiny", "base": base, "grid": {"eta": [0.25, 1.0], "seed": [1, 2]}}
     assert Sweep.from_text(built.text) == built
     assert built.points == Sweep.from_text('name = "tiny"\n' + TINY + "[grid]\neta = [0.25, 1.0]\nseed = [1, 2]\n").points
     calibrated = Sweep.from_grid("tiny", base, grid, calibration={"table": "t.csv", "cm_ratio": 2.0})
-    assert calibrated.text.endswith('[calibration]\ntable = "t.csv"\ncm_ratio = 2.0\n')
+    assert tomllib.loads(calibrated.text)["calibration"] == {"table": "t.csv", "cm_ratio": 2.0}
     with pytest.raises(SweepError, match=r"grid point 0 \(etta=1.0\): parameter 'etta'"):    # checked like a file
         Sweep.from_grid("tiny", base, {"etta": [1.0]})
     with pytest.raises(SweepError, match=r"\[base\] eta = \(0.25, 1.0\) is a list"):

@@ -148,7 +148,7 @@ CASES = [
      r"parameter 'time_limit' = '4h\n'"),
     ("reproduce-slurm-time", ["reproduce", "--full", "--slurm", "--time", "4h\n"], {}, {},
      r"parameter 'time_limit' = '4h\n'"),
-    ("reproduce-slurm-quick", ["reproduce", "--quick", "--slurm"], {}, {}, "go with --full"),
+    ("reproduce-collect-quick", ["reproduce", "--quick", "--collect", "x"], {}, {}, "go with --full"),
     ("sweep-name-number", ["sweep", "run", "s.toml"], _sweep_file("name = 5\n"), {}, "name = 5"),
     ("sweep-9e6-points", ["sweep", "run", "s.toml"], BIG_GRID, {}, "9000000 points"),
     ("sweep-max-points-env", ["sweep", "run", "sweep.toml"], {}, {MAX_POINTS_VARIABLE: "1"}, "2 points"),

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lmpgran.campaign import boundary
+from lmpgran.campaign import boundary, store
 from lmpgran.campaign.stopping import StoppingRule
 from lmpgran.engines.lammps import restitution
 from lmpgran.lifecycle import runner
@@ -101,14 +101,14 @@ def test_an_analysis_on_a_full_disk_is_refused_and_leaves_no_analysis(tmp_path):
 
 # ----- kill -9 at each stage of reproduce --smoke ---------------------------------------------
 
-#: the stages of a run of a preset, in order (reproduce.reproduce's StageTimer names)
+#: the stages of a run of a preset, in order (the stages of reproduce.reproduce)
 STAGES = ("transition", "calibrations", "sweeps", "results", "figures", "report")
 
 
 def _finished_stages(directory: Path, invocations_before: int) -> list[str]:
     """The stages the current invocation has finished, as timing.json records them (at each stage's end)."""
     try:
-        invocations = json.loads((directory / reproduce.TIMING_FILE).read_text())["invocations"]
+        invocations = json.loads((directory / store.TIMING_FILE).read_text())["invocations"]
     except (OSError, ValueError):
         return []
     if len(invocations) <= invocations_before:
@@ -121,7 +121,7 @@ def _killed_in(stage: str, root: Path, cwd: Path) -> None:
     """Run reproduce --smoke in its own process group and kill the group with SIGKILL once ``stage`` has
     begun: the first transition point measured, or the stage before it finished."""
     directory = root / "smoke"
-    path = directory / reproduce.TIMING_FILE
+    path = directory / store.TIMING_FILE
     before = len(json.loads(path.read_text())["invocations"]) if path.exists() else 0
     process = subprocess.Popen(LMPGRAN + ["reproduce", "--smoke", "--root", str(root), "--no-progress"], cwd=cwd,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)

@@ -121,5 +121,5 @@ def test_a_manifest_that_cannot_be_written_fails_the_run_in_one_line(tmp_path, m
     assert len(message.splitlines()) == 1
     assert message.startswith(f"{tmp_path / (params.run_id + '-reference')}/manifest.json: No space left on device: "
                               "the file system of the run is full or over quota")
-    status = RunDirectory.for_params(params, tmp_path, reference=True).status()
+    status = RunDirectory.for_params(params, tmp_path, engine="reference").status()
     assert status["state"] == "failed" and status["error"] == message

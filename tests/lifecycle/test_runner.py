@@ -174,7 +174,7 @@ def test_killed_run_is_readable_and_resumes(tmp_path, engine):
     root = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-c", _KILLABLE_RUN.format(params=values, root=str(root), engine=engine)],
                             cwd=tmp_path)      # not the checkout: import the installed package
-    run_dir = RunDirectory.for_params(params, root, reference=engine == "reference")
+    run_dir = RunDirectory.for_params(params, root, engine)
     deadline = time.time() + 120
     while len(run_dir.restart_files()) < 2 and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)

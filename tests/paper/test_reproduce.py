@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from lmpgran import cli
-from lmpgran.campaign import calibrate, sweep
+from lmpgran.campaign import calibrate, store, sweep
 from lmpgran.campaign.stopping import StoppingRule
 from lmpgran.errors import LmpgranError
 from lmpgran.paper import claims, figures, report, reproduce, solid_transition
@@ -135,7 +135,7 @@ def test_rerun_skips_everything_and_report_only_runs_nothing(smoke):
     assert cli.main(["reproduce", "--smoke", "--report-only", "--root", str(directory.parent)]) == 0
     assert _status_mtimes(directory) == before     # no transition point, probe or sweep point was started again
     assert (directory / "report.md").exists() and len(list((directory / "figures").iterdir())) == 14
-    invocations = json.loads((directory / reproduce.TIMING_FILE).read_text())["invocations"]
+    invocations = json.loads((directory / store.TIMING_FILE).read_text())["invocations"]
     assert [i["mode"] for i in invocations] == ["run", "run", "report"]
     assert "transition" in invocations[0]["stages"] and "transition" not in invocations[2]["stages"]
 
@@ -184,7 +184,7 @@ def test_export_writes_one_job_array_per_sweep_and_collect_reads_them_back(tmp_p
 
 def test_commands_refuse_cluster_options_out_of_place(capsys):
     assert cli.main(["reproduce", "--quick", "--export", "x"]) == 2
-    assert cli.main(["reproduce", "--smoke", "--slurm"]) == 2
+    assert cli.main(["reproduce", "--smoke", "--collect", "x"]) == 2
     assert "go with --full" in capsys.readouterr().err
 
 
