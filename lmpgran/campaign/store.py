@@ -62,11 +62,12 @@ def spent_atom_steps(runs_root: str | Path) -> float:
 
 # ----- timing.json -------------------------------------------------------------------------
 
-#: what timing.json holds per invocation: its start, executor mode and workers, wall time per stage [s]
+#: what timing.json holds per invocation: its start, mode (a preset's: run, report, ...; a study's: its
+#: executor's) and workers (null: Slurm waves), the executor of a preset, wall time per stage [s]
 #: and in all, the stage it stopped in (if it did), tasks run and atom-steps integrated per kind of
 #: run, Slurm waves; and in all: the invocations' wall time [s] and the atom-steps of every run so far
 TIMING_SCHEMA = {"invocations": [{"started": TEXT, "mode": TEXT, "workers": optional(WHOLE), "stages": Each(NUMBER),
-                                  "total_s?": NUMBER, "unfinished_stage?": TEXT, "tasks?": Each(WHOLE),
+                                  "executor?": TEXT, "total_s?": NUMBER, "unfinished_stage?": TEXT, "tasks?": Each(WHOLE),
                                   "atom_steps?": Each(NUMBER), "waves?": WHOLE}],
                  "total_s?": NUMBER, "atom_steps?": Each(NUMBER)}
 #: the record of a study's invocation written before there was one timing record: its wall time whole
@@ -100,11 +101,14 @@ class Timing:
     """
 
     def __init__(self, directory: str | Path, mode: str, workers: int | None, fix: str,
-                 spent: Callable[[], dict[str, float]] | None = None, heartbeat: float = 30.0):
+                 spent: Callable[[], dict[str, float]] | None = None, heartbeat: float = 30.0,
+                 executor: str | None = None):
         self.directory, self.path = Path(directory), Path(directory) / TIMING_FILE
         self.heartbeat, self.spent = heartbeat, spent
         self.history = read_timing(self.path, fix) if self.path.exists() else {"invocations": []}
         self.record = {"started": time.strftime("%Y-%m-%d %H:%M:%S"), "mode": mode, "workers": workers, "stages": {}}
+        if executor is not None:
+            self.record["executor"] = executor
         if spent is not None:
             self.before, self.waves_before = spent(), waves_in(self.directory)
             self.record.update(tasks={kind: 0 for kind in self.before}, atom_steps={}, waves=0)

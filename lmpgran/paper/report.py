@@ -73,6 +73,14 @@ CANNOT_SHOW = {
 }
 
 
+def _workers_text(invocation: dict) -> str:
+    """How an invocation ran its runs, from its timing record: "2 workers", "4 job steps", "Slurm job arrays"."""
+    executor = invocation.get("executor", invocation["mode"])
+    if executor == "slurm" or invocation["workers"] is None:
+        return "Slurm job arrays"
+    return f"{invocation['workers']} {'job steps' if executor == 'job steps' else 'workers'}"
+
+
 def _timing_section(directory: Path, results: pd.DataFrame) -> str:
     path = directory / store.TIMING_FILE
     timing = store.read_timing(path, _FIX) if path.exists() else {}
@@ -86,7 +94,7 @@ def _timing_section(directory: Path, results: pd.DataFrame) -> str:
                 stages[name] = stages.get(name, 0.0) + seconds
         stopped = [i for i in runs if "unfinished_stage" in i]
         lines.append(f"Wall time of the {len(runs)} invocation(s) that ran or analysed (the first started "
-                     f"{runs[0]['started']}, the last {runs[-1]['started']}, {runs[-1]['workers']} workers): "
+                     f"{runs[0]['started']}, the last {runs[-1]['started']}, {_workers_text(runs[-1])}): "
                      f"**{total / 3600:.2f} h** (" + ", ".join(f"{k} {v / 60:.1f} min" for k, v in stages.items())
                      + ")" + (f"; {len(stopped)} of them stopped in a stage ("
                               + ", ".join(i["unfinished_stage"] for i in stopped)

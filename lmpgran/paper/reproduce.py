@@ -607,7 +607,7 @@ def reproduce(preset: Preset, root: str | Path = "reproduce", executor: Executor
     with locked(directory / LOCK_FILE, DirectoryBusyError(
             f"{directory}: the preset is being reproduced by another process; wait for it to end, or stop it")):
         _check_outputs(directory)
-        timer = store.Timing(directory, mode, executor.cores, _FIX)
+        timer = store.Timing(directory, mode, executor.cores, _FIX, executor=executor.mode)
         return _reproduce_locked(preset, root, executor, mode, cluster_dir, lmp_command, srun_mpi, partition,
                                  time_limit, progress, allow_missing, timer)
 

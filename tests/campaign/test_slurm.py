@@ -257,3 +257,53 @@ def test_a_study_runs_as_job_steps_inside_one_allocation(tmp_path, slurm_cluster
     ran = {p.parent.name for p in (directory / "runs").rglob("manifest.json")}
     stepped = {p.stem for p in (directory / "steps").glob("*.out")}
     assert ran and ran <= stepped, (ran, stepped)
+
+
+def _smoke_outputs(directory: Path) -> dict[str, bytes]:
+    """claims.json and every figure of a smoke preset directory, by name: what must not depend on
+    where the runs ran."""
+    return {path.name: path.read_bytes() for path in [directory / "claims.json", *sorted((directory / "figures").iterdir())]}
+
+
+def _segments_run_by(directory: Path) -> set[str]:
+    """The lmpgran subcommand of every run segment under ``directory``, from the runs' manifests."""
+    commands = set()
+    for manifest in directory.rglob("manifest.json"):
+        for segment in json.loads(manifest.read_text())["segments"]:
+            line = segment["command_line"]
+            commands.add(next(word for word in line[1:] if not word.startswith("-") and word != "lmpgran.cli"))
+    return commands
+
+
+@pytest.mark.slow
+def test_the_smoke_preset_runs_every_stage_as_slurm_tasks_and_reports_what_a_local_run_does(tmp_path, slurm_cluster):
+    """`lmpgran reproduce --smoke` three ways: local workers, --slurm (every round of every stage, eta*
+    search, calibrations and sweeps, a job array) and inside one allocation of 2 tasks (every run a job
+    step).  Under Slurm the submitting process runs no run segment (every manifest's segment was
+    written by `lmpgran run`, the command of an array task or job step), and the claims and figures are
+    byte for byte those of the local run."""
+    local = subprocess.run([LMPGRAN, "reproduce", "--smoke", "--root", str(tmp_path / "local")], cwd=tmp_path,
+                           capture_output=True, text=True, timeout=900)
+    assert local.returncode == 0, local.stderr[-3000:]
+    waves = subprocess.run([LMPGRAN, "reproduce", "--smoke", "--slurm", "--root", str(tmp_path / "waves")],
+                           cwd=tmp_path, capture_output=True, text=True, timeout=1800)
+    assert waves.returncode == 0, waves.stderr[-3000:]
+    script = tmp_path / "pilot.sbatch"
+    script.write_text(f"#!/bin/bash\n#SBATCH --ntasks=2\n#SBATCH --cpus-per-task=1\n#SBATCH --output={tmp_path}/pilot.out\n"
+                      f"exec {LMPGRAN} reproduce --smoke --root {tmp_path / 'steps'}\n")
+    job = subprocess.run(["sbatch", "--wait", str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=1800)
+    log = (tmp_path / "pilot.out").read_text() if (tmp_path / "pilot.out").exists() else ""
+    assert job.returncode == 0, job.stderr + log[-3000:]
+
+    expected = _smoke_outputs(tmp_path / "local" / "smoke")
+    assert _segments_run_by(tmp_path / "local" / "smoke") == {"reproduce"}
+    for mode in ("waves", "steps"):
+        directory = tmp_path / mode / "smoke"
+        assert _smoke_outputs(directory) == expected, mode
+        assert _segments_run_by(directory) == {"run"}, mode
+    ran = {p.parent.name for p in (tmp_path / "steps" / "smoke").rglob("manifest.json")}
+    stepped = {p.stem for p in (tmp_path / "steps" / "smoke").rglob("steps/*.out")}
+    assert ran and ran <= stepped, (ran - stepped)
+    (invocation,) = json.loads((tmp_path / "steps" / "smoke" / "timing.json").read_text())["invocations"]
+    assert invocation["executor"] == "job steps" and invocation["workers"] == 2
+    assert "Slurm job arrays" in (tmp_path / "waves" / "smoke" / "report.md").read_text()
