@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -335,66 +335,109 @@ def locate_transition(base: SimulationParams, eta_low: float, eta_high: float, c
     settings : ``transient_time``, ``average_time``, ``dump_interval``, ``tolerance``,
         ``calibration_times``, ``max_probes``, ``seeds``, ``min_flat_length`` of :func:`measure_point`.
     """
-    check_base(base)
-    cm_rule = cm_rule or calibrate.CmRule()
-    cm_rule.check_for(base.bed_height)
-    target_cm = cm_rule.target(base.bed_height)
-    for name, value, ok, accepted in (
-            ("eta_low", eta_low, 0 < eta_low < eta_high, f"0 < eta_low < eta_high = {eta_high} [1/tau]"),
-            ("rel_tolerance", rel_tolerance, 0 < rel_tolerance < 10, "a number in (0, 10)"),
-            ("max_points", max_points, isinstance(max_points, int) and max_points >= 2, "a whole number >= 2"),
-            ("per_round", per_round, per_round is None or (isinstance(per_round, int) and 1 <= per_round <= MAX_PER_ROUND),
-             f"None or a whole number in [1, {MAX_PER_ROUND}]")):
-        if not ok:
-            raise ParameterError(name, value, accepted)
-    check_measurement(base, **settings)
-    shown: set[float] = set()
+    search = Search.start(base, eta_low, eta_high, cm_rule, rel_tolerance, max_points, runs_root, progress,
+                          cores_of(executor) if per_round is None else per_round, **settings)
+    return locate_transitions([search], executor, runs_root, say)[0]
 
-    def measure(etas: list[float], known: list[TransitionPoint]) -> list[TransitionPoint]:
-        """The round's points, each replayed over its runs (remembered once measured); Pending with
-        the runs all of them still need."""
-        found, waiting = [], []
-        for eta in etas:
-            if eta not in measured:
-                try:
-                    measured[eta] = measure_point(base, eta, target_cm, first_gravity(known, eta, base.gravity),
-                                                  runs_root, **settings, advance=planned("point"))
-                except Pending as pending:
-                    waiting.extend(pending.tasks)
-                    continue
-            found.append(measured[eta])
-        if waiting:
-            raise Pending(*waiting)
-        for point in found:
-            if progress and point.eta not in shown:
-                progress(point)
-                shown.add(point.eta)
-        return found
 
+def locate_transitions(searches: list[Search], executor: Executor, directory: str | Path,
+                       say: Callable[[str], None] = print) -> list[TransitionSearch]:
+    """Run several eta* searches side by side: every round of each given to ``executor`` as soon as
+    it is known, so that no search waits for another's (``directory``: where job steps and waves
+    keep their files)."""
     def look(running: set[str]) -> list[Task]:
-        try:
-            result.append(k_section(measure, eta_low, eta_high, rel_tolerance, max_points,
-                                    per_round or cores_of(executor)))
-        except Pending as pending:
-            return [task for task in pending.tasks if task.params.run_id not in running]
-        return []
+        return [task for search in searches for task in search.pending() if task.params.run_id not in running]
 
     def done(task: Task, error: str | None) -> None:
         if error:
             raise failed(task, error)
 
-    measured: dict[float, TransitionPoint] = {}
-    result: list[list[TransitionPoint]] = []
-    executor.run(look, done, Path(runs_root), say)
-    points = result[-1]
-    (low, high), monotonic = bracket_of(points)
-    by_eta = {p.eta: p for p in points}
-    eb = (by_eta[low].eb if low in by_eta else 0.0, by_eta[high].eb if high in by_eta else math.inf)
-    converged = 0 < low and math.isfinite(high) and high / low <= 1 + rel_tolerance
-    settled = all(by_eta[e].stationary for e in (low, high) if e in by_eta)
-    return TransitionSearch(base=base.to_dict(), target_cm=target_cm, points=tuple(sorted(points, key=lambda p: p.eta)),
-                            eta_bracket=(low, high), eb_bracket=eb, monotonic=monotonic, settled=settled,
-                            converged=converged)
+    executor.run(look, done, Path(directory), say)
+    return [search.result() for search in searches]
+
+
+@dataclass(eq=False)
+class Search:
+    """One eta* search replayed over its runs: its settings (:func:`locate_transition`'s), the points
+    measured so far, and the points of the whole search once nothing is pending."""
+
+    base: SimulationParams
+    eta_low: float
+    eta_high: float
+    target_cm: float
+    rel_tolerance: float
+    max_points: int
+    runs_root: Path
+    progress: Callable[[TransitionPoint], None] | None
+    per_round: int
+    settings: dict
+    measured: dict = field(default_factory=dict)       # eta -> its point, once measured
+    shown: set = field(default_factory=set)            # etas given to progress
+    points: list | None = None                         # every point, once the search has ended
+
+    @classmethod
+    def start(cls, base: SimulationParams, eta_low: float, eta_high: float, cm_rule: calibrate.CmRule | None,
+              rel_tolerance: float, max_points: int, runs_root: str | Path,
+              progress: Callable[[TransitionPoint], None] | None, per_round: int, **settings) -> Search:
+        """A search not yet replayed, its settings checked (ParameterError naming the first bad one)."""
+        check_base(base)
+        cm_rule = cm_rule or calibrate.CmRule()
+        cm_rule.check_for(base.bed_height)
+        for name, value, ok, accepted in (
+                ("eta_low", eta_low, 0 < eta_low < eta_high, f"0 < eta_low < eta_high = {eta_high} [1/tau]"),
+                ("rel_tolerance", rel_tolerance, 0 < rel_tolerance < 10, "a number in (0, 10)"),
+                ("max_points", max_points, isinstance(max_points, int) and max_points >= 2, "a whole number >= 2"),
+                ("per_round", per_round, isinstance(per_round, int) and 1 <= per_round <= MAX_PER_ROUND,
+                 f"a whole number in [1, {MAX_PER_ROUND}]")):
+            if not ok:
+                raise ParameterError(name, value, accepted)
+        check_measurement(base, **settings)
+        return cls(base, eta_low, eta_high, cm_rule.target(base.bed_height), rel_tolerance, max_points,
+                   Path(runs_root), progress, per_round, settings)
+
+    def measure(self, etas: list[float], known: list[TransitionPoint]) -> list[TransitionPoint]:
+        """The round's points, each replayed over its runs (remembered once measured); Pending with
+        the runs all of them still need."""
+        found, waiting = [], []
+        for eta in etas:
+            if eta not in self.measured:
+                try:
+                    self.measured[eta] = measure_point(
+                        self.base, eta, self.target_cm, first_gravity(known, eta, self.base.gravity), self.runs_root,
+                        **self.settings, advance=planned("point"))
+                except Pending as pending:
+                    waiting.extend(pending.tasks)
+                    continue
+            found.append(self.measured[eta])
+        if waiting:
+            raise Pending(*waiting)
+        for point in found:
+            if self.progress and point.eta not in self.shown:
+                self.progress(point)
+                self.shown.add(point.eta)
+        return found
+
+    def pending(self) -> list[Task]:
+        """The runs the search needs next (none once it has ended)."""
+        if self.points is None:
+            try:
+                self.points = k_section(self.measure, self.eta_low, self.eta_high, self.rel_tolerance,
+                                        self.max_points, self.per_round)
+            except Pending as pending:
+                return list(pending.tasks)
+        return []
+
+    def result(self) -> TransitionSearch:
+        """The bracket of eta* and (e'b')* of the ended search."""
+        points = self.points
+        (low, high), monotonic = bracket_of(points)
+        by_eta = {p.eta: p for p in points}
+        eb = (by_eta[low].eb if low in by_eta else 0.0, by_eta[high].eb if high in by_eta else math.inf)
+        converged = 0 < low and math.isfinite(high) and high / low <= 1 + self.rel_tolerance
+        settled = all(by_eta[e].stationary for e in (low, high) if e in by_eta)
+        return TransitionSearch(base=self.base.to_dict(), target_cm=self.target_cm,
+                                points=tuple(sorted(points, key=lambda p: p.eta)), eta_bracket=(low, high),
+                                eb_bracket=eb, monotonic=monotonic, settled=settled, converged=converged)
 
 
 def write_search(search: TransitionSearch, directory: str | Path) -> Path:

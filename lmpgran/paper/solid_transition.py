@@ -134,15 +134,16 @@ def _stored_settings(preset) -> dict:
 
 
 def run_searches(preset, directory: str | Path, executor, progress=None, say=print) -> dict[float, transition.TransitionSearch]:
-    """Locate eta* at every b of ``preset.transition``, one b after another, its runs given to
+    """Locate eta* at every b of ``preset.transition``, the searches side by side, their runs given to
     ``executor`` (:mod:`lmpgran.campaign.executors`)."""
     settings = preset.transition
+    runs_root = stage_dir(directory) / store.RUNS_DIR
+    searches = [transition.Search.start(search_base(preset, b, math.sqrt(eta_low * eta_high)), eta_low, eta_high,
+                                        preset.cm_rule, settings.rel_tolerance, settings.max_points, runs_root,
+                                        progress, settings.per_round, **settings.measurement())
+                for b, eta_low, eta_high in settings.start_brackets]
     found = {}
-    for b, eta_low, eta_high in settings.start_brackets:
-        search = transition.locate_transition(
-            search_base(preset, b, math.sqrt(eta_low * eta_high)), eta_low, eta_high, preset.cm_rule,
-            settings.rel_tolerance, settings.max_points, executor, stage_dir(directory) / store.RUNS_DIR, progress,
-            settings.per_round, say, **settings.measurement())
+    for b, search in zip(settings.bed_heights, transition.locate_transitions(searches, executor, runs_root, say)):
         path = transition.write_search(search, search_dir(directory, b))
         record = json.loads(path.read_text())
         record["settings"] = _stored_settings(preset)

@@ -90,6 +90,29 @@ def test_a_bad_per_round_is_refused_before_anything_runs(tmp_path):
     assert not any(tmp_path.iterdir())
 
 
+class _FirstLook:
+    """An executor that asks the planner once what to run, keeps the answer, and runs nothing."""
+
+    cores, mode = 2, "local"
+
+    def run(self, look, on_done, directory, say=print):
+        self.tasks = look(set())
+        raise StopIteration
+
+
+def test_searches_at_several_bed_heights_ask_for_their_first_runs_at_once(tmp_path):
+    """Side by side: the first look of two searches (b = 20 and 30 d) holds the first calibration
+    probes of both ends of both brackets, so no b waits for another's search to end."""
+    searches = [transition.Search.start(SimulationParams(width=9.0, bed_height=b, gravity=1e-3), 1.0, 2.0, None, 0.1,
+                                        6, tmp_path / "runs", None, 2) for b in (20.0, 30.0)]
+    executor = _FirstLook()
+    with pytest.raises(StopIteration):
+        transition.locate_transitions(searches, executor, tmp_path)
+    assert sorted({(t.params.bed_height, t.params.eta) for t in executor.tasks}) == \
+        [(20.0, 1.0), (20.0, 2.0), (30.0, 1.0), (30.0, 2.0)]
+    assert {t.kind for t in executor.tasks} == {"point"}
+
+
 # ----- the averaged window of one point: MSER-5 on the solid fraction (synthetic snapshots) ----------
 
 def _column_block(per_column: int, y0: float):
