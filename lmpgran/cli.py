@@ -422,8 +422,11 @@ One process at a time works in a preset directory.""")
     action.add_argument("--export", type=Path, metavar="DIR", help="--full: calibrate, then write the job arrays to DIR")
     action.add_argument("--collect", type=Path, metavar="DIR", help="--full: collect DIR's outputs, analyse, report")
     action.add_argument("--slurm", action="store_true",
-                        help="--full: run the runs of the eta*, calibration and search stages as Slurm job arrays, "
+                        help="run the runs of every stage (eta*, calibrations, sweeps or search) as Slurm job arrays, "
                              "one wave at a time (this machine only plans and analyses)")
+    action.add_argument("--plan", action="store_true",
+                        help="print each stage's atom-steps, wall time on --workers cores (or the allocation's "
+                             "tasks) and critical path; run and write nothing")
     rep.add_argument("--allow-missing", action="store_true",
                      help="--report-only: report without the runs that are missing, unfinished or not analysed, "
                           "saying which claims lost which runs")
@@ -431,7 +434,7 @@ One process at a time works in a preset directory.""")
                      help="directory of the preset directories (default reproduce)")
     rep.add_argument("--workers", type=int, default=None, metavar="N",
                      help="runs at a time on this machine, one core each (default 2; inside a Slurm allocation "
-                          "every run of the eta*, calibration and search stages is a job step, SLURM_NTASKS at a time)")
+                          "every run is a job step, SLURM_NTASKS at a time); with --plan, the cores planned for")
     rep.add_argument("--lmp", default="lmp", metavar="COMMAND", help="--export: LAMMPS executable on the cluster")
     rep.add_argument("--mpi", dest="srun_mpi", default="pmi2", metavar="TYPE",
                      help="--export: srun --mpi type (default pmi2, for MPICH; pmix for Open MPI)")
@@ -839,6 +842,15 @@ def _reproduce(args) -> int:
     if args.allow_missing and not args.report_only:
         raise LmpgranError("--allow-missing goes with --report-only (a run reports every point it has, and lists "
                            "those without an analysis)")
+    if args.plan:
+        from lmpgran.campaign import executors
+        from lmpgran.paper import plan
+
+        _check_option("--workers", args.workers, "a whole number >= 1", lambda v: v is None or v >= 1)
+        steps = executors.JobSteps.of_allocation()
+        cores = args.workers or (steps.ntasks if steps else 2)
+        print(plan.plan_text(plan.plan(reproduce.PRESETS[args.preset], args.root, cores)))
+        return 0
     executor = _executor(args)
     mode = "report" if args.report_only else "export" if args.export else "collect" if args.collect else "run"
     reproduce.reproduce(reproduce.PRESETS[args.preset], args.root, executor, mode, args.export or args.collect,
