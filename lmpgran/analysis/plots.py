@@ -4,6 +4,7 @@ no pyplot, so no backend is chosen or switched."""
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -171,12 +172,14 @@ def plot_state(series: pd.DataFrame, results, column: str, path: str | Path, sol
     ax = axes[0, 0]
     ax.plot(series["time"], series[column], lw=0.4, color="black")
     shade_states(ax, model)
-    for level in model.level:
-        if np.isfinite(level):
-            ax.axhline(level, color="tab:red", lw=0.6, ls=":")
+    levels = [level for level in model.level if np.isfinite(level)]
+    for i, level in enumerate(levels):
+        ax.axhline(level, color="tab:red", lw=0.6, ls=":", label="the states' mean levels" if i == 0 else None)
     ax.set_ylabel(SERIES_LABELS[column])
     verdict = "switches between two states" if model.switching else model.reason
-    ax.set_title(f"state: {results.state} ({verdict}); dotted: the states' mean levels", fontsize=9)
+    ax.set_title(textwrap.fill(f"state: {results.state} ({verdict})", 110), fontsize=9)   # within its own panel
+    if levels or len(model.states):
+        ax.legend(fontsize=7, loc="upper right")
     axes[-1, 0].set_xlabel(r"time [$\tau$]")
     hist = axes[0, 1]
     dwells = [(model.dwell_low, "low (1D)", "tab:blue"), (model.dwell_high, "high (2D)", "tab:red")]
@@ -198,9 +201,11 @@ def plot_state(series: pd.DataFrame, results, column: str, path: str | Path, sol
         below.set_ylabel("solid fraction [-]")
         which = state_of_samples(model.block_start, model.states, solid[0])
         share = axes[1, 1]
+        fractions = np.asarray(solid[1], dtype=float)
+        top = min(1.0, max(0.05, 1.05 * float(np.nanmax(fractions)) if len(fractions) else 1.0))  # the data's range
         for state, name, colour in ((0, "low (1D)", "tab:blue"), (1, "high (2D)", "tab:red")):
             if np.any(which == state):
-                share.hist(np.asarray(solid[1])[which == state], bins=np.linspace(0.0, 1.0, 21), histtype="step",
+                share.hist(fractions[which == state], bins=np.linspace(0.0, top, 21), histtype="step",
                            color=colour, density=True, label=name)
         share.set_xlabel("solid fraction [-]")
         share.set_ylabel("density [-]")
