@@ -24,7 +24,6 @@ from lmpgran.io.jsonfile import write_json
 from lmpgran.campaign.executors import Executor, LocalWorkers, cores_of, failed
 from lmpgran.campaign.tasks import Pending, Task, planned
 from lmpgran.lifecycle import cost
-from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
 
 #: transient and averaged time of every calibration probe [tau] (calibrate's defaults)
@@ -57,7 +56,7 @@ class TransitionPoint:
     close_packed_level: float     # the d x d profile of a close-packed pipe [-]
     profile_maximum: float        # maximum of the d x d profile [-]
     flat: bool                    # h >= min_flat_length d (default flat_region.MIN_FLAT_LENGTH)
-    window_start: float           # latest start of the averaged snapshots over the seeds (MSER-5 cut) [tau]
+    window_start: float           # latest start of the averaged snapshots over the seeds (MSER-5 cuts of CM, then solid fraction) [tau]
     stationary: bool              # in every seed the solid fraction of the window's halves agrees within 3 errors
     h_by_seed: tuple[float, ...]  # h of each seed's run alone [d]
     run_id: str                   # the measured run of the first seed
@@ -166,13 +165,16 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
             waiting.extend(pending.tasks)
     if waiting:
         raise Pending(*waiting)
-    first_step = params.steps(transient_time)
-    runs = [(run_dir.path.name, [frame for frame in iter_frames(run_dir / "dump.lammpstrj") if frame.step >= first_step])
-            for run_dir in run_dirs]
+    runs = []
+    for run_dir in run_dirs:            # each run from where its CM is stationary, then its solid fraction too
+        series = run_dir.series_columns(cache=False)
+        first_step = params.steps(cm_stationary_from(series["time"], series["cm_y"], transient_time))
+        runs.append((run_dir.path.name, [frame for frame in iter_frames(run_dir / "dump.lammpstrj")
+                                         if frame.step >= first_step]))
     structure, starts, stationary, h_by_seed = pooled_structure([frames for _, frames in runs], params.width,
                                                                 params.diameter, min_flat_length)
     window_start = max(starts) * params.time_step
-    run_cm = averaged_cm([RunDirectory(runs_root / run_id) for run_id, _ in runs], window_start)
+    run_cm = averaged_cm(run_dirs, window_start)
     inelasticity = cached_inelasticity(params)
     b = params.bed_height / params.diameter
     return TransitionPoint(
@@ -184,6 +186,17 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
         flat=structure.flat_region, window_start=window_start, stationary=stationary,
         h_by_seed=h_by_seed, run_id=runs[0][0], run_cm=run_cm,
         cm_on_target=abs(run_cm - target_cm) <= tolerance * target_cm)
+
+
+def cm_stationary_from(time, cm_y, transient_time: float) -> float:
+    """The time [tau] from which a run's CM_y [d] is stationary: the end of its MSER-5 transient, and
+    not before ``transient_time`` -- the cut the held calibration makes of the same series, so that a
+    point averages the window whose CM was calibrated, not a slow start above it."""
+    from lmpgran.analysis.timeseries import mser_truncation
+
+    time, cm_y = np.asarray(time, dtype=float), np.asarray(cm_y, dtype=float)
+    cut = max(int((time < transient_time).sum()), mser_truncation(cm_y))
+    return float(time[min(cut, len(time) - 1)]) if len(time) else transient_time
 
 
 def averaged_cm(run_dirs: list, window_start: float) -> float:

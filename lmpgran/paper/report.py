@@ -287,8 +287,8 @@ def _solid_transition_section(preset, measured, found: list[dict]) -> str:
             f"{preset.cm_rule.text()} (probes of {t.calibration_times[0]:g} + {t.calibration_times[1]:g} τ, the chosen "
             f"one continued over the measured run and g corrected until that run's CM is on target, tolerance "
             f"{t.calibration_tolerance:.0%}), the pipe runs {t.transient_time:g} τ + {t.average_time:g} τ with a dump "
-            f"every {t.dump_interval:g} τ, and its solid structure over the averaged window (from where its solid "
-            f"fraction stops growing, MSER-5) decides: a flat region is h ≥ {t.min_flat_length:g} d. The bracket (start " + "; ".join(
+            f"every {t.dump_interval:g} τ, and its solid structure over the averaged window (from where its CM, "
+            f"then its solid fraction, stops drifting, MSER-5) decides: a flat region is h ≥ {t.min_flat_length:g} d. The bracket (start " + "; ".join(
                 f"b = {b:g}: [{lo:g}, {hi:g}]" for b, lo, hi in t.start_brackets)
             + f") is k-sected in log eta ({t.per_round} etas per round) until its ends are within a factor "
               f"{1 + t.rel_tolerance:g}. e'b' uses e' "

@@ -173,3 +173,17 @@ def test_pooled_seeds_are_stationary_only_if_every_seed_is():
     _, starts, stationary, _ = transition.pooled_structure([grown, late], 9.0)
     assert not stationary and 400 <= starts[0] <= 500         # the first seed cut where its block formed
     assert transition.pooled_structure([grown], 9.0)[2]
+
+
+def test_the_averaged_window_starts_where_the_cm_is_stationary():
+    """A made-up CM_y: 90 d decaying to 60 d with a 600 tau time constant, then noise about 60 d; the
+    window starts after most of the decay (an exponential's last ~5 % takes about 3 time constants),
+    not at the 1000 tau transient, and never before it."""
+    rng = np.random.default_rng(3)
+    time = np.arange(0.0, 9000.0, 0.25)
+    cm = 60.0 + 30.0 * np.exp(-time / 600.0) + rng.normal(0.0, 1.0, time.size)
+    start = transition.cm_stationary_from(time, cm, 1000.0)
+    assert 1500.0 <= start <= 4500.0
+    assert abs(cm[time >= start].mean() - 60.0) < 0.5
+    flat = 60.0 + rng.normal(0.0, 1.0, time.size)
+    assert transition.cm_stationary_from(time, flat, 1000.0) == pytest.approx(1000.0, abs=400.0)
