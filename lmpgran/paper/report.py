@@ -255,6 +255,27 @@ def _calibration_section(directory: Path, preset) -> str:
                       "probes", "atom-steps", "wall [s]"], rows))
 
 
+def _solid_transition_answer(preset, measured) -> str:
+    """The section's first paragraph: eta* and (e'b')* per b under the preset's calibration rule, against
+    the paper's, and the reading of the paper's numbers it rests on."""
+    brackets = "; ".join(
+        f"b' = {b:g}: eta* in ({number(search['eta_bracket'][0], 4)}, {number(search['eta_bracket'][1], 4)}], "
+        f"(e'b')* in ({number(search['eb_bracket'][0], 3)}, {number(search['eb_bracket'][1], 3)}]"
+        + ("" if search["converged"] else " (not converged)")
+        for b, search in sorted(measured.searches.items()))
+    ratio = ""
+    at_paper = measured.searches.get(PAPER_BED_HEIGHT)
+    if at_paper is not None and 0 < at_paper["eb_bracket"][0] and math.isfinite(at_paper["eb_bracket"][1]):
+        low, high = (x / PAPER_PLATEAU_CRITICAL for x in at_paper["eb_bracket"])
+        ratio = f" At the paper's b' = {PAPER_BED_HEIGHT:g} ours is {low:.2g}-{high:.2g} times its (e'b')*."
+    return "**The answer.** " + _md(f"Under {preset.cm_rule.text()} (a = {preset.narrow_width:g} d, k = {preset.k:g}): "
+               f"{brackets}. The paper: eta* ≈ {PAPER_ETA_STAR:g} and (e'b')* ≈ {PAPER_PLATEAU_CRITICAL:g} at b' = "
+               f"{PAPER_BED_HEIGHT:g}, the same at every b.{ratio} The paper's three k-dependent numbers (eta*, "
+               f"(e'b')* and Fig. 6's e' = {PAPER_FIG6_INELASTICITY:g} at eta = 1) agree with one another at k ≈ 8000 if "
+               f"that e' is read as {PAPER_FIG6_INELASTICITY_READ:g}, which lmpgran does (docs/model.md §9), so k is "
+               "not what separates the two.")
+
+
 def _solid_transition_section(preset, measured, found: list[dict]) -> str:
     """The eta* searches: a table per b of brackets and points, and the exponent fits of Eq. (3)."""
     if not measured.searches:
@@ -282,7 +303,8 @@ def _solid_transition_section(preset, measured, found: list[dict]) -> str:
                    plus_minus(r.solid_fraction, r.solid_fraction_error), f"{r.search_h:.2f}",
                    "yes" if r.search_flat else "no", f"`{r.run_id}`"]
                   for r in measured.points.sort_values(["bed_height", "eta"]).itertuples()]
-    return (_md(f"Before the sweeps, eta* is bracketed at a = {preset.narrow_width:g} d "
+    return (_solid_transition_answer(preset, measured) + "\n\n"
+            + _md(f"Before the sweeps, eta* is bracketed at a = {preset.narrow_width:g} d "
             "(`lmpgran.campaign.transition.locate_transition`): at every eta g is calibrated to "
             f"{preset.cm_rule.text()} (probes of {t.calibration_times[0]:g} + {t.calibration_times[1]:g} τ, the chosen "
             f"one continued over the measured run and g corrected until that run's CM is on target, tolerance "

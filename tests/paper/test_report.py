@@ -49,3 +49,20 @@ def test_the_cost_counts_every_invocation_that_ran_including_one_stopped_in_a_st
     assert text == ("Wall time of the 2 invocation(s) that ran or analysed (the first started 2026-01-01 09:00:00, "
                     "the last 2026-01-01 11:00:00, 2 workers): **1.77 h** (transition 31.0 min, calibrations 5.0 min, "
                     "search 70.0 min); 1 of them stopped in a stage (search), counted to their last record.")
+
+
+def test_the_solid_transition_section_opens_with_the_brackets_and_their_ratio_to_the_paper():
+    """Made-up searches at b' = 20 and 30: the first paragraph gives both brackets, and at b' = 30
+    (e'b')* in (1.04, 1.11] is 1.04/0.282 = 3.7 to 1.11/0.282 = 3.9 times the paper's."""
+    from types import SimpleNamespace
+
+    from lmpgran.paper import reproduce
+
+    searches = {20.0: {"eta_bracket": [2.592, 2.8], "eb_bracket": [1.25, 1.347], "converged": True},
+                30.0: {"eta_bracket": [1.423, 1.509], "eb_bracket": [1.04, 1.11], "converged": False}}
+    text = report._solid_transition_answer(reproduce.PRESETS["full"], SimpleNamespace(searches=searches))
+    assert text.startswith("**The answer.** ")
+    text = text.replace("\\*", "*")               # Markdown's escaped asterisks
+    assert "b' = 20: eta* in (2.592, 2.8], (e'b')* in (1.25, 1.35]" in text
+    assert "b' = 30: eta* in (1.423, 1.509], (e'b')* in (1.04, 1.11] (not converged)" in text
+    assert "ours is 3.7-3.9 times its (e'b')*" in text and "CM = 60 d" in text
