@@ -15,8 +15,11 @@ bottom/reset, gran/hooke, gravity)::
     F = contact(x(n+1), v(n+1/2)) + gravity      force, post_force
     v += dt/2 F                     final_integrate
 
-Symplectic Euler is ``v += dt F(x, v); x += dt v``, then walls and bottom.
-Forward Euler is unstable at k = 8000 and is not offered.
+Symplectic (semi-implicit) Euler is ``v += dt F(x, v); x += dt v``, then walls and
+bottom; forward Euler ``x += dt v; v += dt F(x, v)`` with both updates from the old state.
+Forward Euler gains energy in a contact unless dt < eta/k (its amplification
+|1 - dt (eta -+ i omega)|^2 = 1 - 2 eta dt + 2k dt^2 per step); it is offered to measure what
+the paper's Euler scheme would do, not for production runs.
 
 Positions and velocities are held as complex numbers x + iy in the hot loop
 (one gather per pair serves both components); the state exposes (N, 2)
@@ -40,8 +43,9 @@ from scipy.spatial import cKDTree
 from lmpgran.model.bed import build_bed
 from lmpgran.model.params import SimulationParams
 
-#: first and closing kick of each integrator, in units of dt
-INTEGRATORS = {"verlet": (0.5, 0.5), "symplectic_euler": (1.0, 0.0)}
+#: first and closing kick of each integrator, in units of dt, and whether the drift uses the velocity
+#: from before the first kick (forward Euler) or after it
+INTEGRATORS = {"verlet": (0.5, 0.5, False), "symplectic_euler": (1.0, 0.0, False), "forward_euler": (1.0, 0.0, True)}
 #: default Verlet-list skin, the deck's ``neighbor 0.3 bin`` [d]
 DEFAULT_SKIN = 0.3
 
@@ -167,8 +171,8 @@ def advance(state: ReferenceState, params: SimulationParams, n_steps: int = 1,
         Model parameters (dt = ``params.time_step``).
     n_steps : int
         Steps to do (>= 0).
-    integrator : {"verlet", "symplectic_euler"}
-        Velocity Verlet in the LAMMPS order, or semi-implicit Euler.
+    integrator : {"verlet", "symplectic_euler", "forward_euler"}
+        Velocity Verlet in the LAMMPS order, semi-implicit Euler, or forward Euler (see the module notes).
     coulomb_cap : float, optional
         xmu of gran/hooke: cap |F_t| <= xmu |F_n|; None for the exact model.
 
@@ -178,12 +182,12 @@ def advance(state: ReferenceState, params: SimulationParams, n_steps: int = 1,
         The state after the last step.
     """
     if integrator not in INTEGRATORS:
-        raise ValueError(f"integrator = {integrator!r} is refused: expected one of {', '.join(INTEGRATORS)} "
-                         "(forward Euler is unstable at this stiffness and is not offered)")
+        raise ValueError(f"integrator = {integrator!r} is refused: expected one of {', '.join(INTEGRATORS)}")
     if n_steps < 0:
         raise ValueError(f"n_steps = {n_steps} is refused: expected >= 0")
     dt = params.time_step
-    first_kick, closing_kick = (fraction * dt for fraction in INTEGRATORS[integrator])
+    first, closing, drift_before_kick = INTEGRATORS[integrator]
+    first_kick, closing_kick = first * dt, closing * dt
     radius = 0.5 * params.diameter
     z = _as_complex(state.positions)
     w = _as_complex(state.velocities)
@@ -196,10 +200,11 @@ def advance(state: ReferenceState, params: SimulationParams, n_steps: int = 1,
     resets = state.bottom_resets
     max_speed = 0.0
     for _ in range(n_steps):
+        drift = w.copy() if drift_before_kick else w
         w += first_kick * f
-        speed = float(np.abs(w).max())
+        speed = float(np.abs(drift).max())
         max_speed = max(max_speed, speed)
-        z += dt * w
+        z += dt * drift
         _reflect_side_walls(z, w, params.wall_centre_x)
         resets += _reset_at_bottom(z, w, radius, params.bottom_velocity)
         moved_bound += speed * dt

@@ -15,7 +15,8 @@ from lmpgran.model import contact
 from lmpgran.model.bed import elastic_energy
 from lmpgran.model.params import SimulationParams
 
-INTEGRATORS = list(ref.INTEGRATORS)
+#: the integrators that keep a contact dissipative at dt = t_c/50 (forward Euler does not: test_euler.py)
+INTEGRATORS = ["verlet", "symplectic_euler"]
 
 
 def brute_force_contact_forces(positions, velocities, diameter, k, eta):
@@ -214,11 +215,11 @@ def test_advance_is_pure_and_chunking_changes_nothing():
         start.positions[0, 0] = 1.0
 
 
-@pytest.mark.parametrize("name", ["euler", "forward_euler", "rk4"])
+@pytest.mark.parametrize("name", ["euler", "rk4", ""])
 def test_unknown_integrators_refused(name):
     params = free_space_params()
     state = ref.initial_state(params, np.array([[0.0, 50.0]]), np.array([[0.0, 0.0]]))
-    with pytest.raises(ValueError, match="forward Euler"):
+    with pytest.raises(ValueError, match="expected one of verlet, symplectic_euler, forward_euler"):
         ref.advance(state, params, 1, name)
 
 
