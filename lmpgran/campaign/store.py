@@ -83,9 +83,7 @@ def read_timing(path: str | Path, fix: str) -> dict:
             invocation["stages"] = {"search": invocation["wall_time_s"]}
             invocation["total_s"] = invocation.pop("wall_time_s")
     history.pop("total_wall_time_s", None)
-    if isinstance(history.get("invocations"), list):
-        history["total_s"] = round(sum(i.get("total_s", 0.0) for i in history["invocations"]
-                                       if isinstance(i, dict)), 1)
+    history["total_s"] = round(sum(i.get("total_s", 0.0) for i in history["invocations"]), 1)
     return checked(history, path, fix, TIMING_SCHEMA)
 
 

@@ -44,13 +44,13 @@ from typing import Any, Callable, Sequence
 
 import pandas as pd
 
-from lmpgran.analysis.summary import TABLE_COLUMNS, TABLE_UNITS
+from lmpgran.analysis.summary import TABLE_COLUMNS, TABLE_UNITS, table_row
 from lmpgran.campaign import store
 from lmpgran.campaign.calibrate import CmRule, lookup_gravity
 from lmpgran.campaign.executors import Executor, LocalWorkers, cores_of
 from lmpgran.campaign.tasks import Task
 from lmpgran.engines.lammps import plugin, restitution
-from lmpgran.errors import MAX_VALUE_TEXT, CalibrationError, ParameterError, SweepError, one_line
+from lmpgran.errors import MAX_VALUE_TEXT, CalibrationError, LmpgranError, ParameterError, SweepError, one_line
 from lmpgran.io import tables
 from lmpgran.lifecycle import cost, runner
 from lmpgran.lifecycle.progress import ProgressView
@@ -240,7 +240,12 @@ def analysis_results(run_dir: RunDirectory) -> tuple:
     from lmpgran.analysis.run_analysis import AnalysisSettings  # here: sweep workers import no analysis (nor matplotlib)
 
     params = run_dir.params()
-    row = store.result_row(params, run_dir, AnalysisSettings(inelasticity=restitution.cached_inelasticity(params)))
+    try:
+        settings = AnalysisSettings(inelasticity=restitution.cached_inelasticity(params))
+    except LmpgranError as exc:            # e' could not be measured: no analysis, and why
+        empty = table_row(None)
+        return tuple(empty[name] for name in ANALYSIS_COLUMNS) + (str(exc),)
+    row = store.result_row(params, run_dir, settings)
     return tuple(row[name] for name in ANALYSIS_COLUMNS) + (row["analysis_error"],)
 
 

@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, check_min_flat_length
-from lmpgran.campaign import calibrate
+from lmpgran.campaign import calibrate, store
 from lmpgran.errors import CalibrationError, ParameterError
 from lmpgran.io.jsonfile import write_json
 from lmpgran.campaign.executors import Executor, LocalWorkers, cores_of, failed
@@ -34,8 +34,7 @@ MAX_PROBES = 12
 MAX_WIDENINGS = 3
 #: bounds that keep a search finite: seeds per point, etas per round
 MAX_SEEDS, MAX_PER_ROUND = 100, 256
-POINTS_FILE = "points.csv"
-RESULT_FILE = "transition.json"
+POINTS_FILE, RESULT_FILE = store.POINTS_FILE, store.TRANSITION_FILE
 
 
 @dataclass(frozen=True)
