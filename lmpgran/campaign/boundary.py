@@ -281,9 +281,18 @@ def _judged(study: Study, params: SimulationParams, run_dir: RunDirectory, reach
     series = run_dir.series()
     if runner.reached_step(run_dir) != reached:
         raise Pending(task)
-    verdict: Verdict = judge(series["time"].to_numpy(), series["L_net"].to_numpy(), study.rule)
+    verdict: Verdict = judge(series["time"].to_numpy(), series["L_net"].to_numpy(), study.rule, _solid_signal(run_dir, params))
     return WidthResult(params.width, params.run_id, verdict.state, reached * params.time_step, verdict.to_dict(),
                        float(run_dir.manifest()["n_atoms"]) * reached, params.seed)
+
+
+def _solid_signal(run_dir: RunDirectory, params: SimulationParams):
+    """(times [tau], solid fractions [-]) of a run's in-situ structure (a study whose base sets
+    structure_interval), else None: the stopping rule then judges L_net alone."""
+    if not params.structure_interval or not (run_dir / "structure.dat").exists():
+        return None
+    samples = run_dir.structure()
+    return samples["step"].to_numpy() * params.time_step, samples["n_solid"].to_numpy() / params.n_disks
 
 
 def judge_width(study: Study, params: SimulationParams, runs_root: Path) -> WidthResult:

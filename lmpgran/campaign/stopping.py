@@ -77,11 +77,13 @@ class Verdict:
         return asdict(self)
 
 
-def judge(time, L_net, rule: StoppingRule = StoppingRule()) -> Verdict:
+def judge(time, L_net, rule: StoppingRule = StoppingRule(), solid=None) -> Verdict:
     """The verdict on a series L_net(t) [d^2/tau] at times ``time`` [tau] (equally spaced).
 
     Decided or not by the rule of the module notes; the caller reports a run whose verdict is
-    still undecided at its cap as undecided.
+    still undecided at its cap as undecided.  ``solid`` = (times [tau], solid fractions [-]) of the
+    run's in-situ structure, if it has one: the two-state model's second signal
+    (:func:`lmpgran.analysis.dimension_state.classify_state`), over the same window.
     """
     from lmpgran.analysis.dimension_state import classify_state   # hmmlearn: only where states are judged
 
@@ -91,16 +93,20 @@ def judge(time, L_net, rule: StoppingRule = StoppingRule()) -> Verdict:
         raise ParameterError("time", f"{len(time)} values", f"one per sample of L_net ({len(L)})")
     keep = time >= rule.transient_time
     time, L = time[keep], L[keep]
+    if solid is not None:
+        solid_time, fraction = (np.asarray(x, dtype=float).reshape(-1) for x in solid)
+        solid = (solid_time[solid_time >= rule.transient_time], fraction[solid_time >= rule.transient_time])
     window = float(time[-1] - time[0]) if len(time) > 1 else 0.0
     empty = dict(mean_L=math.nan, mean_L_error=math.nan, halves=(UNDECIDED, UNDECIDED), main_mode=math.nan,
                  separation=math.nan, dwells=(0, 0), mean_dwells=(math.nan, math.nan), occupancy_low=math.nan)
     if window < rule.min_time or len(L) < 4 * MIN_BLOCKS:
         return Verdict(UNDECIDED, False, f"window {window:g} tau < min_time {rule.min_time:g} tau", window, **empty)
 
-    whole = classify_state(time, L, min_dwells=rule.min_dwells)
+    whole = classify_state(time, L, min_dwells=rule.min_dwells, solid=solid)
     half = len(L) // 2
     # a half is judged as a run of its own: both states seen there (one complete dwell each) is bistable
-    halves = tuple(classify_state(t, x, min_dwells=1).state for t, x in ((time[:half], L[:half]), (time[half:], L[half:])))
+    halves = tuple(classify_state(t, x, min_dwells=1, solid=_within(solid, t)).state
+                   for t, x in ((time[:half], L[:half]), (time[half:], L[half:])))
     mean, (error, _) = float(L.mean()), batch_means_error(L)
     model = whole.two_state
     dwells = (len(model.dwell_low), len(model.dwell_high))
@@ -117,3 +123,11 @@ def judge(time, L_net, rule: StoppingRule = StoppingRule()) -> Verdict:
     else:
         return Verdict(state, True, "", window, **measured)
     return Verdict(UNDECIDED, False, reason, window, **measured)
+
+
+def _within(solid, time: np.ndarray):
+    """The samples of ``solid`` (times, fractions) inside the span of ``time``; None stays None."""
+    if solid is None:
+        return None
+    inside = (solid[0] >= time[0]) & (solid[0] <= time[-1])
+    return solid[0][inside], solid[1][inside]

@@ -96,3 +96,24 @@ def test_a_mean_not_known_to_rel_error_keeps_the_run_going():
 def test_bad_rule_settings_are_refused(field, value):
     with pytest.raises(ParameterError, match=field):
         StoppingRule(**{field: value})
+
+
+def test_the_solid_fraction_of_a_run_decides_a_bistable_pipe_that_L_net_alone_cannot():
+    """The two-signal telegraph of test_two_state (dwells of 2000 and 2500 tau, the 2D level drifting
+    from dwell to dwell, a solid fraction of 0.3 in the 1D state and 0.05 in the 2D one): over 1.5e5
+    tau L_net alone keeps the run going (its dwells fail persistence), with the solid fraction the
+    rule decides it bistable; a solid fraction alike in both states leaves it undecided."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "analysis"))
+    from test_two_state import two_signals
+
+    rule = StoppingRule(transient_time=0.0, min_time=2000.0)
+    time, L, solid_time, solid = two_signals(1.5e5, np.random.default_rng(4), (0.3, 0.05))
+    L = np.abs(L)                      # L_net is a modulus; the drifting 2D level dips below 0 now and then
+    assert judge(time, L, rule).state != "bistable"
+    verdict = judge(time, L, rule, solid=(solid_time, solid))
+    assert verdict.decided and verdict.state == "bistable" and min(verdict.dwells) >= rule.min_dwells
+    time, L, solid_time, solid = two_signals(1.5e5, np.random.default_rng(5), (0.15, 0.15))
+    assert judge(time, np.abs(L), rule, solid=(solid_time, solid)).state != "bistable"
