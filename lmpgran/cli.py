@@ -346,6 +346,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "until that run's CM is on target")
     tr.add_argument("--min-flat-length", type=float, default=None, metavar="d",
                     help="least h of a flat region [d] (default 3: about three close-packed rows)")
+    tr.add_argument("--from-start", action="store_true",
+                    help="average every snapshot and the CM from t = 0, no transient cut (what a run averaged from "
+                         "its start bed shows; the same runs, a variant of the sensitivity study)")
     tr.add_argument("--seeds", type=int, default=1, metavar="N",
                     help="runs per eta, seeds --seed .. --seed + N - 1, their snapshots pooled (default 1)")
     tr.add_argument("--root", type=Path, default=Path("transition"), metavar="DIR",
@@ -708,13 +711,15 @@ def _transition(args) -> int:
     target = cm_rule.target(base.bed_height)
     label = (f"b{base.bed_height:g}-k{base.k:g}-a{base.width:g}-cm{target:g}-t{args.average_time:g}"
              + (f"-s{args.seeds}" if args.seeds > 1 else "")
-             + (f"-h{args.min_flat_length:g}" if args.min_flat_length is not None else ""))
+             + (f"-h{args.min_flat_length:g}" if args.min_flat_length is not None else "")
+             + ("-from-start" if args.from_start else ""))
     print(f"locating eta* at a = {base.width:g} d, b = {base.bed_height:g} d, k = {base.k:g}, CM = {target:g} d "
           f"(flat region: h >= {MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length:g} d)")
 
     transition.check_measurement(base, args.transient_time, args.average_time,
                                  args.dump_interval or TRANSITION_DUMP_INTERVAL, seeds=args.seeds,
-                                 min_flat_length=MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length)
+                                 min_flat_length=MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length,
+                                 from_start=args.from_start)
     try:
         planned = transition.most_atom_steps(base, args.eta_high, args.max_points, args.transient_time,
                                              args.average_time, seeds=args.seeds)
@@ -739,7 +744,8 @@ def _transition(args) -> int:
         base, args.eta_low, args.eta_high, cm_rule, args.rel_tolerance, args.max_points, executor,
         args.root / store.RUNS_DIR, show, transient_time=args.transient_time, average_time=args.average_time,
         dump_interval=args.dump_interval or TRANSITION_DUMP_INTERVAL, seeds=args.seeds,
-        min_flat_length=MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length)
+        min_flat_length=MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length,
+        from_start=args.from_start)
     path = transition.write_search(search, args.root / label)
     (low, high), (eb_low, eb_high) = search.eta_bracket, search.eb_bracket
     print(f"eta* in ({low:.4g}, {high:.4g}] 1/tau, (e'b')* in ({eb_low:.4g}, {eb_high:.4g}]"

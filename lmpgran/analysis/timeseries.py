@@ -84,10 +84,14 @@ def steady_mean(values: np.ndarray, min_truncation: int = 0) -> SteadyMean:
     if len(kept) < 2 * MIN_BLOCKS:
         raise ValueError(f"only {len(kept)} samples after a transient of {cut}: run longer")
     error, block = batch_means_error(kept)
-    first, second = np.array_split(kept, 2)
+    return SteadyMean(float(kept.mean()), error, cut, len(kept), block, halves_agree(kept))
+
+
+def halves_agree(values: np.ndarray) -> bool:
+    """Whether the means of the two halves of ``values`` agree within 3 combined batch-means errors."""
+    first, second = np.array_split(np.asarray(values, dtype=float), 2)
     e1, e2 = batch_means_error(first)[0], batch_means_error(second)[0]
-    agree = abs(first.mean() - second.mean()) <= 3.0 * np.hypot(e1, e2)
-    return SteadyMean(float(kept.mean()), error, cut, len(kept), block, bool(agree))
+    return bool(abs(first.mean() - second.mean()) <= 3.0 * np.hypot(e1, e2))
 
 
 def integrated_autocorrelation_time(series, window: float = SOKAL_WINDOW) -> float:

@@ -90,9 +90,11 @@ def check_base(base: SimulationParams) -> None:
 def check_measurement(base: SimulationParams, transient_time: float = 1000.0, average_time: float = 2000.0,
                       dump_interval: float = 10.0, tolerance: float = 0.05,
                       calibration_times: tuple[float, float] = CALIBRATION_TIMES, max_probes: int = MAX_PROBES,
-                      seeds: int = 1, min_flat_length: float = MIN_FLAT_LENGTH) -> None:
+                      seeds: int = 1, min_flat_length: float = MIN_FLAT_LENGTH, from_start: bool = False) -> None:
     """Refuse measurement settings before any calibration runs: the measured run must be a valid run."""
     check_min_flat_length(min_flat_length)
+    if not isinstance(from_start, bool):
+        raise ParameterError("from_start", from_start, "true or false")
     times_ok = (isinstance(calibration_times, (tuple, list)) and len(calibration_times) == 2
                 and calibration_times[0] >= 0 and calibration_times[1] > 0)
     last_seed = base.seed + seeds - 1 if isinstance(seeds, int) and not isinstance(seeds, bool) else None
@@ -133,7 +135,7 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
                   transient_time: float = 1000.0, average_time: float = 2000.0, dump_interval: float = 10.0,
                   tolerance: float = 0.05, calibration_times: tuple[float, float] = CALIBRATION_TIMES,
                   max_probes: int = MAX_PROBES, seeds: int = 1, min_flat_length: float = MIN_FLAT_LENGTH,
-                  advance: calibrate.Advance = calibrate.run_now) -> TransitionPoint:
+                  from_start: bool = False, advance: calibrate.Advance = calibrate.run_now) -> TransitionPoint:
     """Calibrate g at ``eta`` for CM = ``target_cm``, run the pipe with dumps, measure its solid structure.
 
     The calibration probes (with ``base.seed``, at most ``max_probes``) are the measured run of the
@@ -143,6 +145,8 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
     seed's run is the held probe at the calibrated g.  The other seeds ``base.seed + 1`` ..
     ``base.seed + seeds - 1`` run at that g, and the snapshots of all are pooled (module notes).
     All runs go to ``runs_root``, cached by run id.  A point is flat when its h >= ``min_flat_length`` d.
+    ``from_start`` averages every snapshot and the CM from t = 0, with no transient cut (what a run
+    averaged from its start bed would show; a variant of the sensitivity study, docs/model.md §10).
     ``advance`` gets each run (calibrate.Advance: run here, or raise Pending for a planner; the
     other seeds' runs are then pending together).
     """
@@ -167,11 +171,12 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
     runs = []
     for run_dir in run_dirs:            # each run from where its CM is stationary, then its solid fraction too
         series = run_dir.series_columns(cache=False)
-        first_step = params.steps(cm_stationary_from(series["time"], series["cm_y"], transient_time))
+        first_step = 0 if from_start else params.steps(
+            cm_stationary_from(series["time"], series["cm_y"], transient_time))
         runs.append((run_dir.path.name, [frame for frame in iter_frames(run_dir / "dump.lammpstrj")
                                          if frame.step >= first_step]))
     structure, starts, stationary, h_by_seed = pooled_structure([frames for _, frames in runs], params.width,
-                                                                params.diameter, min_flat_length)
+                                                                params.diameter, min_flat_length, cut=not from_start)
     window_start = max(starts) * params.time_step
     run_cm = averaged_cm(run_dirs, window_start)
     inelasticity = cached_inelasticity(params)
@@ -227,13 +232,16 @@ def _summary_of(structures: list, width: float, diameter: float, min_flat_length
     return series.summary()
 
 
-def _steady(structures: list, width: float, diameter: float, min_flat_length: float):
-    """(summary after the MSER-5 cut, snapshots cut, stationary) of analysed snapshots (:func:`steady_structure`)."""
-    from lmpgran.analysis.timeseries import MIN_BLOCKS, steady_mean
+def _steady(structures: list, width: float, diameter: float, min_flat_length: float, cut: bool = True):
+    """(summary after the MSER-5 cut, snapshots cut, stationary) of analysed snapshots (:func:`steady_structure`);
+    without ``cut``, of all of them (stationary: their halves agree within 3 errors)."""
+    from lmpgran.analysis.timeseries import MIN_BLOCKS, halves_agree, steady_mean
 
     summary = _summary_of(structures, width, diameter, min_flat_length)
     if len(structures) < 4 * MIN_BLOCKS:
         return summary, 0, False
+    if not cut:
+        return summary, 0, halves_agree(summary.solid_fraction)
     steady = steady_mean(summary.solid_fraction)
     if steady.truncation:
         summary = _summary_of(structures[steady.truncation:], width, diameter, min_flat_length)
@@ -252,20 +260,22 @@ def steady_structure(frames: list, width: float, diameter: float = 1.0, min_flat
     return _steady(_frame_structures(frames, width, diameter), width, diameter, min_flat_length)
 
 
-def pooled_structure(runs: list[list], width: float, diameter: float = 1.0, min_flat_length: float = MIN_FLAT_LENGTH):
+def pooled_structure(runs: list[list], width: float, diameter: float = 1.0, min_flat_length: float = MIN_FLAT_LENGTH,
+                     cut: bool = True):
     """(StructureSummary, first kept step of each run, all stationary, h of each run) of independent runs.
 
     ``runs`` holds each seed's Frames after the least transient; each run is cut where its own
     transient ends (:func:`steady_structure`) and the kept snapshots of all runs are pooled into
     one summary, so h is that of the pooled solid row fraction, not a mean of the runs' h.
-    ``width``, ``diameter``, ``min_flat_length`` [d].  Each snapshot is analysed once.
+    ``width``, ``diameter``, ``min_flat_length`` [d].  Each snapshot is analysed once.  Without
+    ``cut``, every snapshot is kept.
     """
     kept, starts, stationary, h_by_run = [], [], True, []
     for frames in runs:
         structures = _frame_structures(frames, width, diameter)
-        summary, cut, steady = _steady(structures, width, diameter, min_flat_length)
-        kept.extend(structures[cut:])
-        starts.append(frames[cut].step)
+        summary, first, steady = _steady(structures, width, diameter, min_flat_length, cut)
+        kept.extend(structures[first:])
+        starts.append(frames[first].step)
         stationary = stationary and steady
         h_by_run.append(summary.h)
     pooled = summary if len(runs) == 1 else _summary_of(kept, width, diameter, min_flat_length)

@@ -145,6 +145,15 @@ def test_a_solid_that_forms_late_is_not_stationary():
     assert cut <= 50 and not stationary
 
 
+def test_averaged_from_the_start_every_snapshot_counts():
+    """40 molten then 60 solid, averaged from t = 0 (the from_start variant): nothing is cut, the solid
+    fraction is the mean over all 100 snapshots, 0.6 of the block's, and the series is not stationary."""
+    pooled, starts, stationary, _ = transition.pooled_structure([_frames(_snapshots(40, 60))], 9.0, cut=False)
+    block, _, _, _ = transition.pooled_structure([_frames(_snapshots(0, 60))], 9.0, cut=False)
+    assert starts == [0] and not stationary and pooled.solid_fraction.shape == (100,)
+    assert pooled.solid_fraction_mean == pytest.approx(0.6 * block.solid_fraction_mean, rel=0.05)
+
+
 def test_too_few_snapshots_are_neither_cut_nor_called_stationary():
     structure, cut, stationary = transition.steady_structure(_snapshots(5, 20), 9.0)   # 25 < 4 x 8
     assert cut == 0 and not stationary and structure.solid_fraction.shape == (25,)
