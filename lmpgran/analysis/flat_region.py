@@ -32,6 +32,10 @@ from lmpgran.io.dumps import Frame
 #: between the ordered patches of dense beds below eta* and the floating block above it
 #: (docs/results.md §4)
 MIN_FLAT_LENGTH = 3.0
+#: the paper's flat region read off the d x d profile instead (a variant of the eta* sensitivity study,
+#: docs/model.md §10): where the profile, smoothed over PLATEAU_SMOOTHING, stays within
+#: 1 - PLATEAU_LEVEL of its maximum and changes by less than PLATEAU_SLOPE of that maximum per d
+PLATEAU_LEVEL, PLATEAU_SLOPE, PLATEAU_SMOOTHING = 0.9, 0.05, 1.0
 
 
 @dataclass(frozen=True)
@@ -88,6 +92,35 @@ class StructureSummary:
     def flat_region(self) -> bool:
         """True when there is a flat region: h >= min_flat_length d."""
         return self.h >= self.min_flat_length * self.diameter
+
+    @property
+    def profile_plateau(self) -> float:
+        """Length of the plateau of the d x d profile about its maximum (:func:`plateau_length`) [d]."""
+        return plateau_length(self.offset, self.cell_profile, self.diameter)
+
+
+def plateau_length(offset: np.ndarray, profile: np.ndarray, diameter: float = 1.0, level: float = PLATEAU_LEVEL,
+                   slope: float = PLATEAU_SLOPE, smoothing: float = PLATEAU_SMOOTHING) -> float:
+    """Length [d] of the plateau of a profile about its maximum: the run of bins around the maximum of
+    the profile smoothed by a Gaussian of ``smoothing`` d where it is at least ``level`` x that maximum
+    and its slope is at most ``slope`` x that maximum per d.  ``offset`` [d], equally spaced."""
+    from scipy.ndimage import gaussian_filter1d
+
+    values = np.nan_to_num(np.asarray(profile, dtype=float))
+    if len(values) < 3 or values.max() <= 0:
+        return 0.0
+    step = float(offset[1] - offset[0])
+    smooth = gaussian_filter1d(values, smoothing * diameter / step, mode="constant")
+    top = int(np.argmax(smooth))
+    inside = (smooth >= level * smooth[top]) & (np.abs(np.gradient(smooth, step)) * diameter <= slope * smooth[top])
+    if not inside[top]:
+        return 0.0
+    low, high = top, top
+    while low > 0 and inside[low - 1]:
+        low -= 1
+    while high < len(inside) - 1 and inside[high + 1]:
+        high += 1
+    return (high - low + 1) * step
 
 
 def check_min_flat_length(value) -> float:

@@ -35,6 +35,8 @@ MAX_WIDENINGS = 3
 #: bounds that keep a search finite: seeds per point, etas per round
 MAX_SEEDS, MAX_PER_ROUND = 100, 256
 POINTS_FILE, RESULT_FILE = store.POINTS_FILE, store.TRANSITION_FILE
+#: what decides that a point has a flat region: the solid-order h, or the d x d profile's plateau
+FLAT_BY = ("solid", "profile")
 
 
 @dataclass(frozen=True)
@@ -54,7 +56,8 @@ class TransitionPoint:
     plateau_level: float          # d x d profile over the flat region [-] (NaN without one)
     close_packed_level: float     # the d x d profile of a close-packed pipe [-]
     profile_maximum: float        # maximum of the d x d profile [-]
-    flat: bool                    # h >= min_flat_length d (default flat_region.MIN_FLAT_LENGTH)
+    flat: bool                    # h >= min_flat_length d (or, flat_by "profile", profile_plateau >= it)
+    profile_plateau: float        # length of the d x d profile's plateau (flat_region.plateau_length) [d]
     window_start: float           # latest start of the averaged snapshots over the seeds (MSER-5 cuts of CM, then solid fraction) [tau]
     stationary: bool              # in every seed the solid fraction of the window's halves agrees within 3 errors
     h_by_seed: tuple[float, ...]  # h of each seed's run alone [d]
@@ -90,11 +93,14 @@ def check_base(base: SimulationParams) -> None:
 def check_measurement(base: SimulationParams, transient_time: float = 1000.0, average_time: float = 2000.0,
                       dump_interval: float = 10.0, tolerance: float = 0.05,
                       calibration_times: tuple[float, float] = CALIBRATION_TIMES, max_probes: int = MAX_PROBES,
-                      seeds: int = 1, min_flat_length: float = MIN_FLAT_LENGTH, from_start: bool = False) -> None:
+                      seeds: int = 1, min_flat_length: float = MIN_FLAT_LENGTH, from_start: bool = False,
+                      flat_by: str = "solid") -> None:
     """Refuse measurement settings before any calibration runs: the measured run must be a valid run."""
     check_min_flat_length(min_flat_length)
     if not isinstance(from_start, bool):
         raise ParameterError("from_start", from_start, "true or false")
+    if flat_by not in FLAT_BY:
+        raise ParameterError("flat_by", flat_by, "one of " + ", ".join(FLAT_BY))
     times_ok = (isinstance(calibration_times, (tuple, list)) and len(calibration_times) == 2
                 and calibration_times[0] >= 0 and calibration_times[1] > 0)
     last_seed = base.seed + seeds - 1 if isinstance(seeds, int) and not isinstance(seeds, bool) else None
@@ -135,7 +141,8 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
                   transient_time: float = 1000.0, average_time: float = 2000.0, dump_interval: float = 10.0,
                   tolerance: float = 0.05, calibration_times: tuple[float, float] = CALIBRATION_TIMES,
                   max_probes: int = MAX_PROBES, seeds: int = 1, min_flat_length: float = MIN_FLAT_LENGTH,
-                  from_start: bool = False, advance: calibrate.Advance = calibrate.run_now) -> TransitionPoint:
+                  from_start: bool = False, flat_by: str = "solid",
+                  advance: calibrate.Advance = calibrate.run_now) -> TransitionPoint:
     """Calibrate g at ``eta`` for CM = ``target_cm``, run the pipe with dumps, measure its solid structure.
 
     The calibration probes (with ``base.seed``, at most ``max_probes``) are the measured run of the
@@ -147,6 +154,8 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
     All runs go to ``runs_root``, cached by run id.  A point is flat when its h >= ``min_flat_length`` d.
     ``from_start`` averages every snapshot and the CM from t = 0, with no transient cut (what a run
     averaged from its start bed would show; a variant of the sensitivity study, docs/model.md §10).
+    ``flat_by`` "solid" (default) decides "flat" by the solid-order h, "profile" by the length of the
+    d x d profile's plateau (the paper's reading of its Fig. 3; another variant of that study).
     ``advance`` gets each run (calibrate.Advance: run here, or raise Pending for a planner; the
     other seeds' runs are then pending together).
     """
@@ -187,7 +196,9 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
         solid_fraction_error=structure.solid_fraction_error, h=structure.h,
         h_over_b2=structure.h / (params.diameter * b * b), plateau_level=structure.plateau_level,
         close_packed_level=structure.close_packed_level, profile_maximum=structure.profile_maximum,
-        flat=structure.flat_region, window_start=window_start, stationary=stationary,
+        flat=(structure.flat_region if flat_by == "solid"
+              else structure.profile_plateau >= min_flat_length * params.diameter),
+        profile_plateau=structure.profile_plateau, window_start=window_start, stationary=stationary,
         h_by_seed=h_by_seed, run_id=runs[0][0], run_cm=run_cm,
         cm_on_target=abs(run_cm - target_cm) <= tolerance * target_cm)
 

@@ -21,7 +21,8 @@ def point(eta: float, flat: bool, gravity: float = 0.003) -> transition.Transiti
     return transition.TransitionPoint(eta=eta, gravity=gravity, calibrated=True, cm=60.0, inelasticity=nan,
                                       eb=nan, solid_fraction=nan, solid_fraction_error=nan, h=2.0 if flat else 0.0,
                                       h_over_b2=nan, plateau_level=nan, close_packed_level=nan,
-                                      profile_maximum=nan, flat=flat, window_start=1000.0, h_by_seed=(2.0 if flat else 0.0,),
+                                      profile_maximum=nan, flat=flat, profile_plateau=nan, window_start=1000.0,
+                                      h_by_seed=(2.0 if flat else 0.0,),
                                       stationary=True, run_id="x", run_cm=60.0, cm_on_target=True)
 
 
