@@ -736,9 +736,8 @@ def _transition(args) -> int:
     def show(p: transition.TransitionPoint) -> None:
         print(f"  eta = {p.eta:.4g}: g = {p.gravity:.4g} (CM {p.cm:.1f} d{'' if p.calibrated else ', NOT calibrated'}), "
               f"e'b' = {p.eb:.3f}, solid fraction {p.solid_fraction:.3f} +- {p.solid_fraction_error:.3f}, "
-              f"h = {p.h:.2f} d, d x d plateau {p.plateau_level:.3f} (close-packed {p.close_packed_level:.3f}) "
-              f"over {p.profile_plateau:.1f} d of the profile "
-              f"from {p.window_start:.0f} tau: {'flat region' if p.flat else 'no flat region'}"
+              f"h = {p.h:.2f} d, d x d plateau {p.plateau_level:.3f} (close-packed {p.close_packed_level:.3f}), "
+              f"profile plateau {p.profile_plateau:.1f} d, from {p.window_start:.0f} tau: {'flat region' if p.flat else 'no flat region'}"
               + ("" if p.stationary else " (NOT stationary: the window's halves differ)")
               + f"; CM of the averaged run {p.run_cm:.1f} d"
               + ("" if p.cm_on_target else f" (OFF the target {target:g} d by more than the calibration tolerance)")
