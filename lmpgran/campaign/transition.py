@@ -179,9 +179,10 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
         raise Pending(*waiting)
     runs = []
     for run_dir in run_dirs:            # each run from where its CM is stationary, then its solid fraction too
-        series = run_dir.series_columns(cache=False)
-        first_step = 0 if from_start else params.steps(
-            cm_stationary_from(series["time"], series["cm_y"], transient_time))
+        first_step = 0
+        if not from_start:                  # from_start reads no series: nothing is cut
+            series = run_dir.series_columns(cache=False)
+            first_step = params.steps(cm_stationary_from(series["time"], series["cm_y"], transient_time))
         runs.append((run_dir.path.name, [frame for frame in iter_frames(run_dir / "dump.lammpstrj")
                                          if frame.step >= first_step]))
     structure, starts, stationary, h_by_seed = pooled_structure([frames for _, frames in runs], params.width,
