@@ -142,6 +142,9 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
         run_dir.write_params(params)
         start_step, checkpoint = _resume_point(run_dir, params, engine)
         run_dir.remove_caches()
+        if start_step >= end_step:      # a longer run was cut off past end_step: its checkpoint is the stop
+            run_dir.set_status("stopped", step=start_step, engine=engine.name)
+            return RunResult(run_dir, 0.0, 0, already_done=True, end_step=start_step)
         label = engine.stage(run_dir.path, params, checkpoint)
         status = {"engine": engine.name, "deck": label, "pid": os.getpid(), "host": socket.gethostname()}
         run_dir.set_status("running", step=start_step, **status)

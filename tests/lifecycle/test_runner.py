@@ -147,6 +147,25 @@ def test_stopped_run_is_whole_at_its_step_and_continues(tmp_path, engine):
         pd.testing.assert_frame_equal(series, straight, check_exact=True)
 
 
+@pytest.mark.parametrize("engine", ["python", "reference"])
+def test_shorter_request_of_a_run_cut_off_past_it_runs_nothing(tmp_path, engine):
+    """A run stopped at 2 tau, continued and cut off after its 6 tau checkpoint, then asked for 3 tau
+    (a calibration's probe window asked again on resuming a study): nothing runs, the run is stopped
+    at its checkpoint, its outputs end there and its manifest keeps the segments that ran."""
+    params = SimulationParams(**SMALL, run_time=10.0, restart_interval=2.0)
+    run_dir = runner.run(params, tmp_path, engine=engine, progress=False, until=2.0).run_dir
+    cut = runner.run(params, tmp_path, engine=engine, progress=False, until=6.0).end_step
+    segments = run_dir.manifest()["segments"]
+    run_dir.set_status("running", step=cut, engine=engine)       # as if killed on the way to the end
+    again = runner.run(params, tmp_path, engine=engine, progress=False, until=3.0)
+    assert (again.already_done, again.steps_done, again.end_step) == (True, 0, cut)
+    assert run_dir.status()["state"] == "stopped" and run_dir.status()["step"] == cut
+    assert run_dir.manifest()["segments"] == segments
+    assert cut - params.sample_every < run_dir.series()["step"].iloc[-1] <= cut
+    rest = runner.run(params, tmp_path, engine=engine, progress=False)
+    assert rest.steps_done == params.n_steps - cut and run_dir.is_complete
+
+
 def test_python_engine_equals_lmp_executable(tmp_path):
     """The chunked in-process run and one `lmp -in in.lammps` integrate the identical trajectory."""
     params = SimulationParams(**SMALL, run_time=10.0)
