@@ -346,9 +346,10 @@ def build_parser() -> argparse.ArgumentParser:
                          "until that run's CM is on target")
     tr.add_argument("--min-flat-length", type=float, default=None, metavar="d",
                     help="least h of a flat region [d] (default 3: about three close-packed rows)")
-    tr.add_argument("--flat-by", choices=("solid", "profile"), default="solid",
-                    help="what decides a flat region: the solid-order h (default) or the plateau of the d x d "
-                         "profile (within 10 %% of its maximum, slope under 5 %% of it per d), both >= --min-flat-length")
+    tr.add_argument("--flat-by", choices=("solid", "profile", "packed"), default="solid",
+                    help="what decides a flat region, >= --min-flat-length long: the solid-order h (default); the "
+                         "plateau of the d x d profile (within 10 %% of its maximum, slope under 5 %% of it per d); "
+                         "packed: that plateau at >= 95 %% of the close-packed level too")
     tr.add_argument("--from-start", action="store_true",
                     help="average every snapshot and the CM from t = 0, no transient cut (what a run averaged from "
                          "its start bed shows; the same runs, a variant of the sensitivity study)")
@@ -715,7 +716,7 @@ def _transition(args) -> int:
     label = (f"b{base.bed_height:g}-k{base.k:g}-a{base.width:g}-cm{target:g}-t{args.average_time:g}"
              + (f"-s{args.seeds}" if args.seeds > 1 else "")
              + (f"-h{args.min_flat_length:g}" if args.min_flat_length is not None else "")
-             + ("-from-start" if args.from_start else "") + ("-profile" if args.flat_by == "profile" else ""))
+             + ("-from-start" if args.from_start else "") + ("" if args.flat_by == "solid" else f"-{args.flat_by}"))
     print(f"locating eta* at a = {base.width:g} d, b = {base.bed_height:g} d, k = {base.k:g}, CM = {target:g} d "
           f"(flat region: h >= {MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length:g} d)")
 
@@ -737,7 +738,7 @@ def _transition(args) -> int:
         print(f"  eta = {p.eta:.4g}: g = {p.gravity:.4g} (CM {p.cm:.1f} d{'' if p.calibrated else ', NOT calibrated'}), "
               f"e'b' = {p.eb:.3f}, solid fraction {p.solid_fraction:.3f} +- {p.solid_fraction_error:.3f}, "
               f"h = {p.h:.2f} d, d x d plateau {p.plateau_level:.3f} (close-packed {p.close_packed_level:.3f}), "
-              f"profile plateau {p.profile_plateau:.1f} d, from {p.window_start:.0f} tau: {'flat region' if p.flat else 'no flat region'}"
+              f"profile plateau {p.profile_plateau:.1f} d at {p.profile_plateau_level:.3f}, from {p.window_start:.0f} tau: {'flat region' if p.flat else 'no flat region'}"
               + ("" if p.stationary else " (NOT stationary: the window's halves differ)")
               + f"; CM of the averaged run {p.run_cm:.1f} d"
               + ("" if p.cm_on_target else f" (OFF the target {target:g} d by more than the calibration tolerance)")

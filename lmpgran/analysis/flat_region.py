@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -36,6 +37,16 @@ MIN_FLAT_LENGTH = 3.0
 #: docs/model.md §10): where the profile, smoothed over PLATEAU_SMOOTHING, stays within
 #: 1 - PLATEAU_LEVEL of its maximum and changes by less than PLATEAU_SLOPE of that maximum per d
 PLATEAU_LEVEL, PLATEAU_SLOPE, PLATEAU_SMOOTHING = 0.9, 0.05, 1.0
+#: least level of a plateau, as a fraction of the close-packed profile, for the paper's "solid structure
+#: in which particles are almost completely packed" (the "packed" reading, docs/model.md §10)
+PACKED_FRACTION = 0.95
+
+
+class Plateau(NamedTuple):
+    """The plateau of a d x d profile about its maximum (:func:`profile_plateau`)."""
+
+    length: float     # [d]; 0 without a plateau
+    level: float      # mean of the smoothed profile over it [-]; NaN without a plateau
 
 
 @dataclass(frozen=True)
@@ -94,33 +105,34 @@ class StructureSummary:
         return self.h >= self.min_flat_length * self.diameter
 
     @property
-    def profile_plateau(self) -> float:
-        """Length of the plateau of the d x d profile about its maximum (:func:`plateau_length`) [d]."""
-        return plateau_length(self.offset, self.cell_profile, self.diameter)
+    def profile_plateau(self) -> Plateau:
+        """The plateau of the d x d profile about its maximum (:func:`profile_plateau`)."""
+        return profile_plateau(self.offset, self.cell_profile, self.diameter)
 
 
-def plateau_length(offset: np.ndarray, profile: np.ndarray, diameter: float = 1.0, level: float = PLATEAU_LEVEL,
-                   slope: float = PLATEAU_SLOPE, smoothing: float = PLATEAU_SMOOTHING) -> float:
-    """Length [d] of the plateau of a profile about its maximum: the run of bins around the maximum of
-    the profile smoothed by a Gaussian of ``smoothing`` d where it is at least ``level`` x that maximum
-    and its slope is at most ``slope`` x that maximum per d.  ``offset`` [d], equally spaced."""
+def profile_plateau(offset: np.ndarray, profile: np.ndarray, diameter: float = 1.0, level: float = PLATEAU_LEVEL,
+                    slope: float = PLATEAU_SLOPE, smoothing: float = PLATEAU_SMOOTHING) -> Plateau:
+    """The plateau of a profile about its maximum: the run of bins around the maximum of the profile
+    smoothed by a Gaussian of ``smoothing`` d where it is at least ``level`` x that maximum and its
+    slope is at most ``slope`` x that maximum per d.  ``offset`` [d], equally spaced."""
     from scipy.ndimage import gaussian_filter1d
 
+    none = Plateau(0.0, math.nan)
     values = np.nan_to_num(np.asarray(profile, dtype=float))
     if len(values) < 3 or values.max() <= 0:
-        return 0.0
+        return none
     step = float(offset[1] - offset[0])
     smooth = gaussian_filter1d(values, smoothing * diameter / step, mode="constant")
     top = int(np.argmax(smooth))
     inside = (smooth >= level * smooth[top]) & (np.abs(np.gradient(smooth, step)) * diameter <= slope * smooth[top])
     if not inside[top]:
-        return 0.0
+        return none
     low, high = top, top
     while low > 0 and inside[low - 1]:
         low -= 1
     while high < len(inside) - 1 and inside[high + 1]:
         high += 1
-    return (high - low + 1) * step
+    return Plateau((high - low + 1) * step, float(smooth[low:high + 1].mean()))
 
 
 def check_min_flat_length(value) -> float:

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, check_min_flat_length
+from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, PACKED_FRACTION, StructureSummary, check_min_flat_length
 from lmpgran.campaign import calibrate, store
 from lmpgran.errors import CalibrationError, ParameterError
 from lmpgran.io.jsonfile import write_json
@@ -35,8 +35,9 @@ MAX_WIDENINGS = 3
 #: bounds that keep a search finite: seeds per point, etas per round
 MAX_SEEDS, MAX_PER_ROUND = 100, 256
 POINTS_FILE, RESULT_FILE = store.POINTS_FILE, store.TRANSITION_FILE
-#: what decides that a point has a flat region: the solid-order h, or the d x d profile's plateau
-FLAT_BY = ("solid", "profile")
+#: what decides that a point has a flat region (:func:`is_flat`): the solid-order h, the d x d
+#: profile's plateau, or that plateau where it is almost close-packed
+FLAT_BY = ("solid", "profile", "packed")
 
 
 @dataclass(frozen=True)
@@ -56,8 +57,9 @@ class TransitionPoint:
     plateau_level: float          # d x d profile over the flat region [-] (NaN without one)
     close_packed_level: float     # the d x d profile of a close-packed pipe [-]
     profile_maximum: float        # maximum of the d x d profile [-]
-    flat: bool                    # h >= min_flat_length d (or, flat_by "profile", profile_plateau >= it)
-    profile_plateau: float        # length of the d x d profile's plateau (flat_region.plateau_length) [d]
+    flat: bool                    # a flat region by the search's flat_by (is_flat)
+    profile_plateau: float        # length of the d x d profile's plateau (flat_region.profile_plateau) [d]
+    profile_plateau_level: float  # the profile's mean over that plateau [-] (NaN without one)
     window_start: float           # latest start of the averaged snapshots over the seeds (MSER-5 cuts of CM, then solid fraction) [tau]
     stationary: bool              # in every seed the solid fraction of the window's halves agrees within 3 errors
     h_by_seed: tuple[float, ...]  # h of each seed's run alone [d]
@@ -154,8 +156,7 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
     All runs go to ``runs_root``, cached by run id.  A point is flat when its h >= ``min_flat_length`` d.
     ``from_start`` averages every snapshot and the CM from t = 0, with no transient cut (what a run
     averaged from its start bed would show; a variant of the sensitivity study, docs/model.md §10).
-    ``flat_by`` "solid" (default) decides "flat" by the solid-order h, "profile" by the length of the
-    d x d profile's plateau (the paper's reading of its Fig. 3; another variant of that study).
+    ``flat_by`` decides "flat" (:func:`is_flat`; the profile readings are variants of that study).
     ``advance`` gets each run (calibrate.Advance: run here, or raise Pending for a planner; the
     other seeds' runs are then pending together).
     """
@@ -191,17 +192,29 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
     run_cm = averaged_cm(run_dirs, window_start)
     inelasticity = cached_inelasticity(params)
     b = params.bed_height / params.diameter
+    plateau = structure.profile_plateau
     return TransitionPoint(
         eta=eta, gravity=found.gravity, calibrated=found.converged, cm=found.cm, inelasticity=inelasticity,
         eb=inelasticity * b, solid_fraction=structure.solid_fraction_mean,
         solid_fraction_error=structure.solid_fraction_error, h=structure.h,
         h_over_b2=structure.h / (params.diameter * b * b), plateau_level=structure.plateau_level,
         close_packed_level=structure.close_packed_level, profile_maximum=structure.profile_maximum,
-        flat=(structure.flat_region if flat_by == "solid"
-              else structure.profile_plateau >= min_flat_length * params.diameter),
-        profile_plateau=structure.profile_plateau, window_start=window_start, stationary=stationary,
+        flat=is_flat(structure, flat_by), profile_plateau=plateau.length, profile_plateau_level=plateau.level,
+        window_start=window_start, stationary=stationary,
         h_by_seed=h_by_seed, run_id=runs[0][0], run_cm=run_cm,
         cm_on_target=abs(run_cm - target_cm) <= tolerance * target_cm)
+
+
+def is_flat(structure: StructureSummary, flat_by: str) -> bool:
+    """Whether the time-averaged structure has a flat region, read by ``flat_by``: "solid" its
+    solid-order h >= min_flat_length; "profile" the d x d profile's plateau about its maximum that
+    long; "packed" that plateau, at >= PACKED_FRACTION of the close-packed level too (the paper's
+    "almost completely packed")."""
+    if flat_by == "solid":
+        return structure.flat_region
+    plateau = structure.profile_plateau
+    long_enough = plateau.length >= structure.min_flat_length * structure.diameter
+    return long_enough and (flat_by == "profile" or plateau.level >= PACKED_FRACTION * structure.close_packed_level)
 
 
 def cm_stationary_from(time, cm_y, transient_time: float) -> float:

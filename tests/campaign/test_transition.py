@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from lmpgran.analysis.flat_region import StructureSummary
 from lmpgran.campaign import transition
 from lmpgran.errors import CalibrationError, ParameterError
 from lmpgran.model.params import SimulationParams
@@ -21,7 +22,8 @@ def point(eta: float, flat: bool, gravity: float = 0.003) -> transition.Transiti
     return transition.TransitionPoint(eta=eta, gravity=gravity, calibrated=True, cm=60.0, inelasticity=nan,
                                       eb=nan, solid_fraction=nan, solid_fraction_error=nan, h=2.0 if flat else 0.0,
                                       h_over_b2=nan, plateau_level=nan, close_packed_level=nan,
-                                      profile_maximum=nan, flat=flat, profile_plateau=nan, window_start=1000.0,
+                                      profile_maximum=nan, flat=flat, profile_plateau=nan, profile_plateau_level=nan,
+                                      window_start=1000.0,
                                       h_by_seed=(2.0 if flat else 0.0,),
                                       stationary=True, run_id="x", run_cm=60.0, cm_on_target=True)
 
@@ -197,3 +199,30 @@ def test_the_averaged_window_starts_where_the_cm_is_stationary():
     assert abs(cm[time >= start].mean() - 60.0) < 0.5
     flat = 60.0 + rng.normal(0.0, 1.0, time.size)
     assert transition.cm_stationary_from(time, flat, 1000.0) == pytest.approx(1000.0, abs=400.0)
+
+
+def summary_with_plateau(level: float, length: float = 12.0, h: float = 0.0) -> StructureSummary:
+    """A time-averaged structure whose d x d profile is flat at ``level`` over ``length`` d, falling by 0.2
+    per d outside, in a pipe whose close-packed level is 1.111; solid-order h as given."""
+    offset = np.arange(-25.0, 25.0, 0.1)
+    profile = np.clip(level - np.maximum(np.abs(offset) - length / 2, 0.0) * 0.2, 0.0, None)
+    nan, none = math.nan, np.zeros(0)
+    return StructureSummary(solid_fraction=none, largest_cluster=none, y_cm=none, solid_fraction_mean=nan,
+                            solid_fraction_error=nan, offset=offset, solid_density=profile, solid_row_fraction=profile,
+                            cell_profile=profile, h=h, plateau_level=nan, close_packed_level=1.111,
+                            profile_maximum=level, diameter=1.0)
+
+
+@pytest.mark.parametrize("level, h, flat", [
+    # a dense unordered bed: 12 d at 84 % of close packing, no solid order
+    (0.93, 0.0, {"solid": False, "profile": True, "packed": False}),
+    # a block: 12 d at 98 % of close packing (PACKED_FRACTION = 0.95 sits between), solid-ordered
+    (1.09, 12.0, {"solid": True, "profile": True, "packed": True}),
+])
+def test_the_three_readings_of_a_flat_region(level, h, flat):
+    summary = summary_with_plateau(level, h=h)
+    assert {flat_by: transition.is_flat(summary, flat_by) for flat_by in transition.FLAT_BY} == flat
+
+
+def test_a_packed_plateau_shorter_than_min_flat_length_is_not_flat():
+    assert not transition.is_flat(summary_with_plateau(1.09, length=2.0), "packed")
