@@ -349,7 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--flat-by", choices=("solid", "profile", "packed"), default="solid",
                     help="what decides a flat region, >= --min-flat-length long: the solid-order h (default); the "
                          "plateau of the d x d profile (within 10 %% of its maximum, slope under 5 %% of it per d); "
-                         "packed: that plateau at >= 95 %% of the close-packed level too")
+                         "packed: that plateau denser than random close packing too (>= 0.926 of the close-packed level)")
     tr.add_argument("--from-start", action="store_true",
                     help="average every snapshot and the CM from t = 0, no transient cut (what a run averaged from "
                          "its start bed shows; the same runs, a variant of the sensitivity study)")

@@ -38,8 +38,10 @@ MIN_FLAT_LENGTH = 3.0
 #: 1 - PLATEAU_LEVEL of its maximum and changes by less than PLATEAU_SLOPE of that maximum per d
 PLATEAU_LEVEL, PLATEAU_SLOPE, PLATEAU_SMOOTHING = 0.9, 0.05, 1.0
 #: least level of a plateau, as a fraction of the close-packed profile, for the paper's "solid structure
-#: in which particles are almost completely packed" (the "packed" reading, docs/model.md §10)
-PACKED_FRACTION = 0.95
+#: in which particles are almost completely packed" (the "packed" reading, docs/model.md §10): denser
+#: than a disordered bed can be, random close packing of disks (area fraction 0.84) against the
+#: hexagonal packing's pi / (2 sqrt 3) = 0.9069
+PACKED_FRACTION = 0.84 / 0.9069
 
 
 class Plateau(NamedTuple):

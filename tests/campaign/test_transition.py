@@ -216,8 +216,11 @@ def summary_with_plateau(level: float, length: float = 12.0, h: float = 0.0) -> 
 @pytest.mark.parametrize("level, h, flat", [
     # a dense unordered bed: 12 d at 84 % of close packing, no solid order
     (0.93, 0.0, {"solid": False, "profile": True, "packed": False}),
-    # a block: 12 d at 98 % of close packing (PACKED_FRACTION = 0.95 sits between), solid-ordered
+    # a block: 12 d at 98 % of close packing, solid-ordered
     (1.09, 12.0, {"solid": True, "profile": True, "packed": True}),
+    # the profile at random close packing (area fraction 0.84 of the hexagonal 0.9069) is not yet packed
+    (0.995 * 0.84 / 0.9069 * 1.111, 0.0, {"solid": False, "profile": True, "packed": False}),
+    (1.005 * 0.84 / 0.9069 * 1.111, 0.0, {"solid": False, "profile": True, "packed": True}),
 ])
 def test_the_three_readings_of_a_flat_region(level, h, flat):
     summary = summary_with_plateau(level, h=h)
