@@ -37,7 +37,7 @@ DEMO_PARAMS = {"width": 9.0, "bed_height": 30.0, "eta": 1.0, "gravity": 0.004, "
 def _add_param_options(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("model parameters (override the TOML file)")
     for name, unit, doc, default in field_docs():
-        kind = int if name == "seed" else str if name == "bed_layout" else float
+        kind = int if name == "seed" else str if isinstance(default, str) else float
         default_text = "t_c/50" if default is None else default
         group.add_argument("--" + name.replace("_", "-"), dest=name, type=kind, default=None,
                            metavar=unit if unit != "-" else kind.__name__.upper(),
@@ -483,6 +483,7 @@ One process at a time works in a preset directory.""")
 
 def _render(args) -> int:
     from lmpgran.engines.lammps import deck
+    from lmpgran.lifecycle import runner
     from lmpgran.lifecycle.rundir import RunDirectory
 
     params = _params_from_args(args)
@@ -499,8 +500,9 @@ def _render(args) -> int:
                                     "with -o DIR")
         print(f"{run_dir.path} holds the finished run of this very deck: nothing written")
         return 0
+    bed = runner.initial_bed(params, run_dir.path.parent)
     run_dir.write_params(params)
-    deck.write_deck_files(run_dir.path, params, plugin_file)
+    deck.write_deck_files(run_dir.path, params, plugin_file, bed)
     print(f"wrote {run_dir / deck.DECK_NAME} (run id {params.run_id}); run it there with: lmp -in {deck.DECK_NAME}")
     return 0
 
@@ -716,7 +718,8 @@ def _transition(args) -> int:
     label = (f"b{base.bed_height:g}-k{base.k:g}-a{base.width:g}-cm{target:g}-t{args.average_time:g}"
              + (f"-s{args.seeds}" if args.seeds > 1 else "")
              + (f"-h{args.min_flat_length:g}" if args.min_flat_length is not None else "")
-             + ("-from-start" if args.from_start else "") + ("" if args.flat_by == "solid" else f"-{args.flat_by}"))
+             + ("-from-start" if args.from_start else "") + ("" if args.flat_by == "solid" else f"-{args.flat_by}")
+             + (f"-bed-{base.start_from}" if base.start_from else ""))
     print(f"locating eta* at a = {base.width:g} d, b = {base.bed_height:g} d, k = {base.k:g}, CM = {target:g} d "
           f"(flat region: h >= {MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length:g} d)")
 

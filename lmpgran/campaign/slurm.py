@@ -46,6 +46,7 @@ from lmpgran.campaign.sweep import (
 )
 from lmpgran.engines.lammps import deck, plugin
 from lmpgran.errors import ParameterError, SlurmError
+from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.manifest import source_commit
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
@@ -110,8 +111,9 @@ def export_slurm(sweep: Sweep, directory: str | Path, lmp_command: str = "lmp", 
     run_paths = []
     for params in sweep.points:
         run_dir = RunDirectory.for_params(params, directory / store.RUNS_DIR)
+        bed = runner.initial_bed(params, directory / store.RUNS_DIR)
         run_dir.write_params(params)
-        deck.write_deck_files(run_dir.path, params, DECK_PLUGIN_PATH)
+        deck.write_deck_files(run_dir.path, params, DECK_PLUGIN_PATH, bed)
         run_paths.append(str(run_dir.path.relative_to(directory.absolute())))
     (directory / POINTS_LIST).write_text("\n".join(run_paths) + "\n")
     plugin_dir = directory / PLUGIN_DIR

@@ -63,6 +63,8 @@ def _where_value(name: str, value):
         if str(value) not in meta["choices"]:
             raise ParameterError(f"--where {name}", value, "one of " + ", ".join(meta["choices"]))
         return str(value)
+    if meta["kind"] == "run_id":
+        return str(value)
     if meta["kind"] == "float_or_none" and str(value) == "None":
         return None
     try:

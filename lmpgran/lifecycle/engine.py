@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Callable, Protocol, Sequence
 
 from lmpgran.errors import ParameterError
+from lmpgran.model.bed import Bed
 from lmpgran.model.params import SimulationParams
 
 ENGINES = ("python", "lmp", "reference")
@@ -33,8 +34,9 @@ class Engine(Protocol):
     def checkpoint_readable(self, path: Path, params: SimulationParams) -> bool:
         """Whether the checkpoint ``path`` can be resumed from (one cut short by a crash cannot)."""
 
-    def stage(self, directory: Path, params: SimulationParams, checkpoint: Path | None) -> str:
-        """Write what a fresh start (``checkpoint`` None) or a resume needs; return a label for status.json."""
+    def stage(self, directory: Path, params: SimulationParams, checkpoint: Path | None, bed: Bed | None = None) -> str:
+        """Write what a fresh start (``checkpoint`` None; from ``bed``, default the lattice of ``params``)
+        or a resume needs; return a label for status.json."""
 
     def advance(self, directory: Path, params: SimulationParams, start_step: int, end_step: int,
                 progress: Callable[[int], None], hold_fds: Sequence[int] = ()) -> dict:

@@ -33,6 +33,7 @@ the manifest lists them (``segments``).
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import math
 import os
@@ -49,9 +50,10 @@ from lmpgran.lifecycle.engine import ENGINES, Engine, make_engine
 from lmpgran.lifecycle.manifest import build_manifest
 from lmpgran.lifecycle.progress import ProgressView
 from lmpgran.lifecycle.rundir import INSITU_TEXT_FILES, RunDirectory, write_failure
+from lmpgran.model.bed import Bed
 from lmpgran.model.params import SimulationParams, params_argument
 
-__all__ = ["ENGINES", "RunResult", "reached_step", "run", "run_directory", "stop_step"]
+__all__ = ["ENGINES", "RunResult", "initial_bed", "reached_step", "run", "run_directory", "stop_step"]
 
 #: checkpoints kept while a run goes on (the latest may be cut short by a crash)
 KEPT_RESTARTS = 2
@@ -145,7 +147,8 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
         if start_step >= end_step:      # a longer run was cut off past end_step: its checkpoint is the stop
             run_dir.set_status("stopped", step=start_step, engine=engine.name)
             return RunResult(run_dir, 0.0, 0, already_done=True, end_step=start_step)
-        label = engine.stage(run_dir.path, params, checkpoint)
+        bed = None if checkpoint is not None else initial_bed(params, run_dir.path.parent, engine)
+        label = engine.stage(run_dir.path, params, checkpoint, bed)
         status = {"engine": engine.name, "deck": label, "pid": os.getpid(), "host": socket.gethostname()}
         run_dir.set_status("running", step=start_step, **status)
         started = time.perf_counter()
@@ -174,6 +177,29 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
             _mark(run_dir, "failed", status, error=str(exc))
             raise
     return RunResult(run_dir, wall, steps_done, already_done=False, end_step=end_step)
+
+
+def initial_bed(params: SimulationParams, runs_root: str | Path, engine: str | Engine = "python") -> Bed | None:
+    """The bed a fresh run of ``params`` starts from: the last dumped frame of the complete run that
+    ``params.start_from`` names, under ``runs_root`` and made by the same engine; None (the lattice
+    of ``params``) when it names none.  ParameterError when that run cannot give the bed."""
+    from lmpgran.io.dumps import iter_frames        # pandas: not for every run's process
+
+    if not params.start_from:
+        return None
+    start = RunDirectory.for_run_id(params.start_from, runs_root, engine)
+    state = start.status()["state"]
+    if state != "complete":
+        raise ParameterError("start_from", params.start_from, f"a complete run under {runs_root} ({start.path} is {state})")
+    pipe = start.params()
+    if (pipe.width, pipe.diameter, pipe.n_disks) != (params.width, params.diameter, params.n_disks):
+        raise ParameterError("start_from", params.start_from,
+                             f"a run of the same pipe: width {params.width:g} d, diameter {params.diameter:g} d and "
+                             f"{params.n_disks} disks (it has {pipe.width:g} d, {pipe.diameter:g} d, {pipe.n_disks})")
+    last = collections.deque(iter_frames(start / "dump.lammpstrj"), maxlen=1) if pipe.dump_interval else ()
+    if not last:
+        raise ParameterError("start_from", params.start_from, f"a run with dumped frames ({start.path} has none)")
+    return Bed(positions=last[0].positions.copy(), velocities=last[0].velocities.copy())
 
 
 def _write_failure(run_dir: RunDirectory, exc: OSError) -> RunOutputError:

@@ -14,6 +14,7 @@ import hashlib
 import json
 import math
 import os
+import re
 import sys
 import tomllib
 from dataclasses import dataclass, field
@@ -75,6 +76,8 @@ class SimulationParams:
     structure_interval: float = _param(0.0, "tau", "interval of the in-situ solid structure (structure.dat, "
                                        "solid_profile.dat), rounded to a whole number of sample_interval (0: none)",
                                        "float", min_incl=0.0)
+    start_from: str = _param("", "-", "run id of a complete run in the same runs directory whose last dumped frame "
+                             "is the initial bed, positions and velocities (empty: the lattice of bed_layout)", "run_id")
 
     def __new__(cls, *args, **values):
         cls._refuse_unknown(values)          # by name, before the dataclass's __init__ raises a TypeError
@@ -327,7 +330,7 @@ class SimulationParams:
 
 
 #: fields added after the first schema of the run id, left out of canonical_json at their default
-LATER_FIELDS = ("structure_interval",)
+LATER_FIELDS = ("structure_interval", "start_from")
 _DEFAULTS = {f.name: f.default for f in dataclasses.fields(SimulationParams)}
 
 
@@ -389,6 +392,10 @@ def _validated(f: dataclasses.Field, value):
         if value is None:
             return None
         kind = "float"
+    if kind == "run_id":
+        if not isinstance(value, str) or not (value == "" or re.fullmatch("[0-9a-f]{16}", value)):
+            raise ParameterError(f.name, value, "a run id (16 hex digits), or empty")
+        return value
     if kind == "choice":
         if not isinstance(value, str) or value not in meta["choices"]:
             raise ParameterError(f.name, value, "one of " + ", ".join(repr(c) for c in meta["choices"]))

@@ -14,6 +14,7 @@ from conftest import read_text_dump
 from lmpgran.engines.lammps import deck, lammps_env, plugin
 from lmpgran.errors import LammpsError, ParameterError, PluginBuildError
 from lmpgran.engines.lammps.driver import LammpsExecutable
+from lmpgran.io.dumps import iter_frames
 from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.engine import make_engine
 from lmpgran.lifecycle.rundir import RunDirectory
@@ -164,6 +165,33 @@ def test_shorter_request_of_a_run_cut_off_past_it_runs_nothing(tmp_path, engine)
     assert cut - params.sample_every < run_dir.series()["step"].iloc[-1] <= cut
     rest = runner.run(params, tmp_path, engine=engine, progress=False)
     assert rest.steps_done == params.n_steps - cut and run_dir.is_complete
+
+
+@pytest.mark.parametrize("engine", ["python", "reference"])
+def test_a_run_started_from_another_starts_from_its_last_frame(tmp_path, engine):
+    """start_from: the bed is the start run's last dumped frame, positions and velocities as dumped
+    (LAMMPS writes them to 17 digits: the first sample's CM is that frame's mean height); a start
+    run that is not complete, not dumped, or of another pipe is refused by name."""
+    first = SimulationParams(**SMALL, run_time=6.0, dump_interval=2.0)
+    start = runner.run(first, tmp_path, engine=engine, progress=False).run_dir
+    last = list(iter_frames(start / "dump.lammpstrj"))[-1]
+    assert first.n_steps - first.steps(first.dump_interval) < last.step <= first.n_steps
+    follow = SimulationParams(**dict(SMALL, eta=0.5), run_time=2.0, dump_interval=1.0, start_from=first.run_id)
+    run_dir = runner.run(follow, tmp_path, engine=engine, progress=False).run_dir
+    bed = run_dir / "bed.data"
+    atoms = np.loadtxt(bed.read_text().split("Atoms # sphere")[1].split("Velocities")[0].strip().splitlines())
+    velocities = np.loadtxt(bed.read_text().split("Velocities")[1].strip().splitlines())
+    np.testing.assert_array_equal(atoms[:, 4:6], last.positions)
+    np.testing.assert_array_equal(velocities[:, 1:3], last.velocities)
+    assert run_dir.series()["cm_y"].iloc[0] == pytest.approx(last.positions[:, 1].mean(), abs=0.01)
+
+    unfinished = runner.run(first.replace(run_time=8.0, restart_interval=2.0), tmp_path, engine=engine, progress=False, until=2.0)
+    undumped = runner.run(first.replace(dump_interval=0.0), tmp_path, engine=engine, progress=False)
+    other_pipe = runner.run(first.replace(width=10.0), tmp_path, engine=engine, progress=False)
+    for start_run, why in ((unfinished, "is stopped"), (undumped, "has none"), (other_pipe, "same pipe")):
+        with pytest.raises(ParameterError, match=f"start_from.*{why}"):
+            runner.run(follow.replace(start_from=start_run.run_dir.params().run_id), tmp_path, engine=engine,
+                       progress=False)
 
 
 def test_python_engine_equals_lmp_executable(tmp_path):

@@ -117,7 +117,16 @@ def test_run_ids_of_earlier_parameter_sets_are_kept():
     assert SimulationParams().run_id == "9cfea0b24c3fed00"
     assert SimulationParams(width=12.0, eta=0.38, gravity=0.003, run_time=2000.0).run_id == "fa0a33ac95f02545"
     assert "structure_interval" not in SimulationParams().canonical_json()
+    assert "start_from" not in SimulationParams().canonical_json()
     assert SimulationParams(structure_interval=1.0).run_id != SimulationParams().run_id
+    assert SimulationParams(start_from="9cfea0b24c3fed00").run_id != SimulationParams().run_id
+
+
+@pytest.mark.parametrize("bad", ["9cfea0b24c3fed0", "9CFEA0B24C3FED00", "runs/9cfea0b24c3fed00", 12, None])
+def test_start_from_is_a_run_id_or_empty(bad):
+    assert SimulationParams(start_from="").start_from == ""
+    with pytest.raises(ParameterError, match="start_from.*16 hex digits"):
+        SimulationParams(start_from=bad)
 
 
 def test_structure_interval_is_a_whole_number_of_samples():

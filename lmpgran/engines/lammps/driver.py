@@ -29,6 +29,7 @@ from lmpgran.engines.lammps import deck, lammps_env, plugin
 from lmpgran.engines.lammps.process import ProcessGroup
 from lmpgran.errors import LammpsError, ParameterError
 from lmpgran.io import insitu
+from lmpgran.model.bed import Bed
 from lmpgran.model.params import SimulationParams
 
 #: wall time aimed at for one chunk of the in-process engine [s]
@@ -64,8 +65,9 @@ class _LammpsEngine:
         that cannot hold it is refused before anything is written."""
         self.plugin_file
 
-    def stage(self, directory: Path, params: SimulationParams, checkpoint: Path | None) -> str:
-        """Write the deck (and bed) that starts the run, or the deck that resumes it from ``checkpoint``.
+    def stage(self, directory: Path, params: SimulationParams, checkpoint: Path | None, bed: Bed | None = None) -> str:
+        """Write the deck and ``bed`` (default the lattice bed of ``params``) that start the run, or the
+        deck that resumes it from ``checkpoint``.
 
         A fresh start uses a deck and bed already in ``directory`` as they are (written by
         ``lmpgran render`` or a Slurm export, perhaps edited by hand); the plugin is then set with
@@ -74,7 +76,7 @@ class _LammpsEngine:
         if checkpoint is None:
             self.deck_file = directory / deck.DECK_NAME
             if not (self.deck_file.exists() and (directory / "bed.data").exists()):
-                deck.write_deck_files(directory, params, self.plugin_file)
+                deck.write_deck_files(directory, params, self.plugin_file, bed)
         else:
             self.deck_file = directory / deck.RESUME_DECK_NAME
             self.deck_file.write_text(deck.render_resume_deck(params, self.plugin_file, checkpoint.name))

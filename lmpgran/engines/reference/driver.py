@@ -20,7 +20,7 @@ from lmpgran.engines.reference import simulator
 from lmpgran.engines.reference.simulator import ReferenceState
 from lmpgran.errors import ParameterError
 from lmpgran.io import dumps, insitu
-from lmpgran.model.bed import build_bed, write_data_file
+from lmpgran.model.bed import Bed, build_bed, write_data_file
 from lmpgran.model.params import SimulationParams
 
 #: steps advanced between looks at the clock before the throughput is known
@@ -60,14 +60,15 @@ class ReferenceEngine:
             return False
         return True
 
-    def stage(self, directory: Path, params: SimulationParams, checkpoint: Path | None) -> str:
-        """The state to start from: the checkpoint, else the bed of ``params`` (written as bed.data)."""
+    def stage(self, directory: Path, params: SimulationParams, checkpoint: Path | None, bed: Bed | None = None) -> str:
+        """The state to start from: the checkpoint, else ``bed`` (default the lattice bed of ``params``),
+        written as bed.data."""
         if checkpoint is not None:
             if self._checked is None or self._checked[0] != checkpoint:
                 self.checkpoint_readable(checkpoint, params)
             self._state = self._checked[1]
         else:
-            bed = build_bed(params)
+            bed = bed if bed is not None else build_bed(params)
             write_data_file(bed, params, directory / "bed.data")
             self._state = simulator.initial_state(params, bed.positions, bed.velocities,
                                                   coulomb_cap=self.coulomb_cap)
