@@ -137,6 +137,8 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
         return RunResult(run_dir, 0.0, 0, already_done=True, end_step=reached)
     engine.check(params)
     n_atoms = params.n_disks
+    # a new run's start bed is checked before anything is written
+    bed = initial_bed(params, run_dir.path.parent, engine) if not run_dir.restart_files() else None
     with run_dir.lock() as lock_fd, _write_failures_named(run_dir):
         reached = reached_step(run_dir)
         if reached is not None and reached >= end_step:     # done by another process while we waited
@@ -147,7 +149,8 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
         if start_step >= end_step:      # a longer run was cut off past end_step: its checkpoint is the stop
             run_dir.set_status("stopped", step=start_step, engine=engine.name)
             return RunResult(run_dir, 0.0, 0, already_done=True, end_step=start_step)
-        bed = None if checkpoint is not None else initial_bed(params, run_dir.path.parent, engine)
+        if checkpoint is None and bed is None:         # its checkpoints were unreadable: a fresh start
+            bed = initial_bed(params, run_dir.path.parent, engine)
         label = engine.stage(run_dir.path, params, checkpoint, bed)
         status = {"engine": engine.name, "deck": label, "pid": os.getpid(), "host": socket.gethostname()}
         run_dir.set_status("running", step=start_step, **status)

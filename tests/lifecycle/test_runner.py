@@ -189,9 +189,10 @@ def test_a_run_started_from_another_starts_from_its_last_frame(tmp_path, engine)
     undumped = runner.run(first.replace(dump_interval=0.0), tmp_path, engine=engine, progress=False)
     other_pipe = runner.run(first.replace(width=10.0), tmp_path, engine=engine, progress=False)
     for start_run, why in ((unfinished, "is stopped"), (undumped, "has none"), (other_pipe, "same pipe")):
+        refused = follow.replace(start_from=start_run.run_dir.params().run_id)
         with pytest.raises(ParameterError, match=f"start_from.*{why}"):
-            runner.run(follow.replace(start_from=start_run.run_dir.params().run_id), tmp_path, engine=engine,
-                       progress=False)
+            runner.run(refused, tmp_path, engine=engine, progress=False)
+        assert not RunDirectory.for_params(refused, tmp_path, engine).path.exists()      # nothing written
 
 
 def test_python_engine_equals_lmp_executable(tmp_path):
