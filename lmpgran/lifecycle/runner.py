@@ -10,7 +10,8 @@ does with an exported point).  Both then:
 3. write params.json once (a directory holding other parameters is refused);
 4. resume from the latest readable checkpoint before which the outputs lack no sample (an
    unreadable one, e.g. cut short by a crash, is renamed ``*.unreadable``), dropping series and
-   profile samples and dump frames from its step on; without one, start afresh and remove the
+   profile samples and dump frames from its step on; without one, start afresh (from the lattice
+   bed, or the last frame of the run ``start_from`` names: :func:`initial_bed`) and remove the
    outputs of any earlier attempt;
 5. let the engine advance to ``n_steps`` (or, asked to stop ``until`` a time, to the checkpoint
    at or after it: :func:`stop_step`), with a progress bar, status.json updated as steps
@@ -186,10 +187,10 @@ def initial_bed(params: SimulationParams, runs_root: str | Path, engine: str | E
     """The bed a fresh run of ``params`` starts from: the last dumped frame of the complete run that
     ``params.start_from`` names, under ``runs_root`` and made by the same engine; None (the lattice
     of ``params``) when it names none.  ParameterError when that run cannot give the bed."""
-    from lmpgran.io.dumps import iter_frames        # pandas: not for every run's process
-
     if not params.start_from:
         return None
+    from lmpgran.io.dumps import iter_frames        # pandas: not for every run's process
+
     start = RunDirectory.for_run_id(params.start_from, runs_root, engine)
     state = start.status()["state"]
     if state != "complete":
