@@ -326,11 +326,19 @@ def _log_slope(probes: list[Probe], best: Probe) -> float:
 
 def _hold_search(hold: Callable[[float], Probe], target_cm: float, g: float, tolerance: float, slope: float,
                  max_held: int) -> list[Probe]:
-    """Held probes from ``g`` on, each g a secant step (slope of the last two held CMs, else ``slope``)
-    of at most MAX_LOG_STEP, until one is on target or ``max_held`` are run."""
+    """Held probes from ``g`` on, until one is on target or ``max_held`` are run: each g a secant step
+    (slope of the last two held CMs, else ``slope``) of at most MAX_LOG_STEP, or, once held CMs lie
+    on both sides of the target, the geometric mean of the closest g on either side (bisection:
+    where the block forms within the held window at one g and not at a slightly smaller one, the
+    held CM(g) jumps, and a secant across the jump overshoots)."""
     held = [hold(g)]
     while not on_target(held[-1], target_cm, tolerance) and len(held) < max_held:
         last = held[-1]
+        above = [p.gravity for p in held if p.cm > target_cm]      # CM falls with g: these need more g
+        below = [p.gravity for p in held if p.cm < target_cm]
+        if above and below and max(above) < min(below):
+            held.append(hold(math.sqrt(max(above) * min(below))))
+            continue
         earlier = [p for p in held[:-1] if p.gravity != last.gravity and p.cm != last.cm]
         if earlier:
             slope = _secant_slope(last, earlier[-1]) or slope

@@ -78,6 +78,30 @@ def test_held_search_stops_at_its_budget():
     assert all(0.5 <= b / a < 1.0 for a, b in zip(calls, calls[1:]))
 
 
+def test_held_search_bisects_a_jump_it_has_bracketed():
+    """A held CM(g) that jumps across the target (b' = 20, eta = 4, docs/results.md §18: about 190 d where
+    no block forms in the held window, 48-49 d where it does): once held CMs lie on both sides, each
+    next g is the geometric mean of the closest g on either side, not a secant across the jump."""
+    measure, _ = _synthetic(lambda g: 60.0 * (0.0006 / g) ** 2)
+    calls = []
+
+    def hold(g):
+        calls.append(g)
+        return Probe(g, 190.0 if g < 0.0004 else 49.0 * (0.0005 / g) ** 0.1, 0.1, True, f"g{g}", 1.0, 0.0, held=True)
+
+    g, best, converged, probes = find_gravity(measure, 60.0, g_start=0.0006, tolerance=0.01, hold=hold, max_held=8)
+    assert not converged and len(calls) == 8
+    first_below = next(i for i, g in enumerate(calls) if g < 0.0004)          # the first held CM above 60 d
+    for i in range(first_below + 1, len(calls)):
+        above = max(c for c in calls[:i] if c < 0.0004)
+        below = min(c for c in calls[:i] if c >= 0.0004)
+        assert calls[i] == pytest.approx((above * below) ** 0.5, rel=1e-12)
+    # each bisection halves the bracket's log width: n of them leave its first ratio to the 2^-n
+    first = min(c for c in calls[:first_below] if c >= 0.0004) / calls[first_below]
+    last = min(c for c in calls if c >= 0.0004) / max(c for c in calls if c < 0.0004)
+    assert last == pytest.approx(first ** (0.5 ** (len(calls) - first_below - 1)), rel=1e-9)
+
+
 def test_calibration_counts_a_continued_run_once():
     """A probe continued to the hold time appears twice (probe window, held window): its atom-steps
     and wall time count once, at the longer window."""
