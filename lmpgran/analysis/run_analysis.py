@@ -51,7 +51,7 @@ from lmpgran.analysis.order_parameter import (
 from lmpgran.analysis.packing import PackingProfile, rescaled_lengths
 from lmpgran.analysis.summary import FIELDS, SCHEMA_VERSION
 from lmpgran.analysis.summary import SCHEMA as SUMMARY_SCHEMA
-from lmpgran.analysis.timeseries import mser_truncation
+from lmpgran.analysis.timeseries import dominant_period, mser_truncation
 from lmpgran.analysis.two_state import state_means
 from lmpgran.errors import InputFileError, LmpgranError, RunDirectoryError
 from lmpgran.io import dumps, tables
@@ -307,7 +307,9 @@ def _analysed(run_dir: RunDirectory, params, series: pd.DataFrame, settings: Ana
                    dwell_high_interval=_number(model.mean_dwell_high_interval),
                    occupancy_low=_number(model.occupancy_low), occupancy_low_interval=_number(model.occupancy_low_interval),
                    switching_rate=_number(model.switching_rate),
-                   switching_rate_interval=_number(model.switching_rate_interval))
+                   switching_rate_interval=_number(model.switching_rate_interval),
+                   **dict(zip(("period", "period_autocorrelation"),
+                              _number(dominant_period(samples.L, float(samples.time[1] - samples.time[0]))))))
     _write_table(pd.DataFrame({"centre": order.histogram.centres, "density": order.histogram.density,
                                "error": order.histogram.error}), out / "p_of_L.parquet")
     figures = {"p_of_L": plots.plot_order_parameter(order, out / "p_of_L.png", settings.definition),
@@ -433,7 +435,8 @@ def format_summary(summary: dict) -> str:
              f"{_fmt(summary['dwell_low_mean'], '.4g')} and {_fmt(summary['dwell_high_mean'], '.4g')} tau; "
              f"{_fmt(summary['occupancy_low'], '.2f')} of the time low; "
              f"{_fmt(_per_1000(summary['switching_rate']), '.3g')} switches per 1000 tau; "
-             f"Ashman's D {_fmt(summary['separation'], '.3g')}",
+             f"Ashman's D {_fmt(summary['separation'], '.3g')}; L recurs after {_fmt(summary['period'], '.4g')} tau "
+             f"(autocorrelation {_fmt(summary['period_autocorrelation'], '.2f')})",
              f"window: {summary['window'][0]:.0f}-{summary['window'][1]:.0f} tau; <CM_y> = {summary['mean_cm_y']:.2f} d",
              "peaks of P(L): " + ", ".join(f"{p:.3g}" for p in summary["peaks_of_P"]) + " d^2/tau; "
              f"generalised-normal exponent alpha = {_fmt(summary['alpha'], '.2f')} "

@@ -23,7 +23,7 @@ from lmpgran.io.jsonfile import BOOL, NUMBER, TEXT, Kind, optional
 #: 5: flat_region is h >= 3 d (was 1 d: flat_region.MIN_FLAT_LENGTH's note)
 #: 6: bistable from the two-state hidden Markov model (analysis/two_state.py), the dip test gone;
 #:    dwell counts and intervals, occupancy, switching rate and the solid fraction in each state
-SCHEMA_VERSION = 6
+SCHEMA_VERSION = 7
 
 
 @dataclass(frozen=True)
@@ -83,6 +83,10 @@ FIELDS: tuple[SummaryField, ...] = (
     SummaryField("occupancy_low_interval", "-", "95 % bootstrap interval of it over the complete dwells", "interval"),
     SummaryField("switching_rate", "1/tau", "changes of state per unit time", "number"),
     SummaryField("switching_rate_interval", "1/tau", "95 % Poisson interval of switching_rate", "interval"),
+    SummaryField("period", "tau", "L's strongest recurrence: the lag of its autocorrelation's highest point in "
+                 "the first positive lobe after the first zero (timeseries.dominant_period); None: none", "number"),
+    SummaryField("period_autocorrelation", "-", "L's autocorrelation at that lag (a sine under as much white "
+                 "noise: 0.5; red noise: its scatter)", "number"),
     SummaryField("profile_source", "-", "'in-situ' (profile.dat) or 'dump' (dump.lammpstrj); None: neither", "detail"),
     SummaryField("n_profile_frames", "-", "profile samples averaged", "detail"),
     SummaryField("sigma", "d", "cluster length: distance of the d x d profile's inflection points", "number"),

@@ -110,6 +110,18 @@ def integrated_autocorrelation_time(series, window: float = SOKAL_WINDOW) -> flo
         tau_int [samples], at least 1; the variance of the mean of n samples is var * tau_int / n.
         A series too short for the window gives its last partial sum (an underestimate).
     """
+    rho = autocorrelation(series)
+    if not np.isfinite(rho[0]):
+        return 1.0
+    n = len(rho)
+    tau = 1.0 + 2.0 * np.cumsum(rho[1:])
+    reached = np.flatnonzero(np.arange(1, n) >= window * tau)
+    return float(max(tau[reached[0]] if len(reached) else tau[-1], 1.0))
+
+
+def autocorrelation(series) -> np.ndarray:
+    """rho(t) = sum_i x_i x_{i+t} / sum_i x_i^2 of the series less its mean, t = 0 .. n - 1 [samples]
+    (the biased estimator, by FFT); all NaN for a constant series."""
     x = np.asarray(series, dtype=np.float64)
     if x.ndim != 1 or len(x) < 2:
         raise ParameterError("series", f"shape {x.shape}", "a 1D series of >= 2 samples")
@@ -117,12 +129,30 @@ def integrated_autocorrelation_time(series, window: float = SOKAL_WINDOW) -> flo
     n = len(x)
     power = float(np.dot(x, x))
     if power == 0.0:
-        return 1.0
+        return np.full(n, math.nan)
     spectrum = np.fft.rfft(x, 2 * n)
-    rho = np.fft.irfft(np.abs(spectrum) ** 2)[:n] / power
-    tau = 1.0 + 2.0 * np.cumsum(rho[1:])
-    reached = np.flatnonzero(np.arange(1, n) >= window * tau)
-    return float(max(tau[reached[0]] if len(reached) else tau[-1], 1.0))
+    return np.fft.irfft(np.abs(spectrum) ** 2, 2 * n)[:n] / power
+
+
+def dominant_period(series, step: float) -> tuple[float, float]:
+    """(period, rho there) of a series' strongest recurrence: the lag of the highest autocorrelation in
+    its first positive lobe after the first zero crossing, within the first half of the series.
+    ``step`` is the sample spacing and the unit of the period [e.g. tau].  (NaN, NaN) when the
+    autocorrelation does not come back above zero.  rho at the period tells an oscillation (a sine
+    under white noise of the same variance as its own: 0.5) from red noise, whose lobes are of the
+    order of its estimate's scatter."""
+    rho = autocorrelation(series)[: len(series) // 2]
+    below = np.flatnonzero(rho < 0)
+    if not len(below):
+        return math.nan, math.nan
+    again = np.flatnonzero(rho[below[0]:] > 0)
+    if not len(again):
+        return math.nan, math.nan
+    start = below[0] + again[0]
+    end = np.flatnonzero(rho[start:] < 0)
+    lobe = rho[start:start + end[0]] if len(end) else rho[start:]
+    peak = start + int(np.argmax(lobe))
+    return float(peak * step), float(rho[peak])
 
 
 def pooled_autocorrelation_time(segments, window: float = SOKAL_WINDOW) -> float:

@@ -48,3 +48,33 @@ def test_steady_mean_flags_a_drift():
     flat = rng.normal(size=4000) + 5.0
     stats = timeseries.steady_mean(flat)
     assert stats.halves_agree and abs(stats.mean - 5.0) < 4 * stats.error
+
+
+def test_dominant_period_of_a_sine_under_white_noise():
+    """A sine of period 1300 tau (amplitude 1, variance 1/2) under white noise of variance 1/4, sampled
+    every 5 tau for 5e4 tau.  The lobe's top is flat: rho falls by the estimate's scatter, 1/sqrt(1e4
+    samples) = 0.01, only (P / 2 pi) sqrt(2 x 0.01 / 0.65) = 36 tau either side of it, so that is the
+    period's tolerance; rho there is the sine's share of the variance, 0.5 / 0.75 = 2/3, times the
+    biased estimator's (1 - lag/n) = 0.974."""
+    rng = np.random.default_rng(4)
+    t = np.arange(0.0, 5e4, 5.0)
+    period, rho = timeseries.dominant_period(np.sin(2 * np.pi * t / 1300.0) + rng.normal(0, 0.5, t.size), 5.0)
+    assert abs(period - 1300.0) <= 36.0
+    assert rho == pytest.approx(2 / 3 * (1 - 1300.0 / 5e4), abs=0.02)
+
+
+def test_red_noise_has_no_strong_recurrence():
+    """AR(1) with a correlation time of 100 samples, 1e5 samples: its autocorrelation decays without
+    oscillating, so whatever lobe the estimate shows is of its scatter, sqrt(2 x 100 / 1e5) = 0.045."""
+    rng = np.random.default_rng(5)
+    phi, x = np.exp(-1 / 100.0), np.zeros(100_000)
+    noise = rng.normal(size=x.size)
+    for i in range(1, x.size):
+        x[i] = phi * x[i - 1] + noise[i]
+    period, rho = timeseries.dominant_period(x, 1.0)
+    assert np.isnan(rho) or rho < 0.15
+
+
+def test_a_monotonic_series_has_no_period():
+    period, rho = timeseries.dominant_period(np.arange(100.0) ** 0.5, 1.0)
+    assert np.isnan(period) and np.isnan(rho)
