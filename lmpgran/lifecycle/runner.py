@@ -147,7 +147,7 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
         run_dir.write_params(params)
         start_step, checkpoint = _resume_point(run_dir, params, engine)
         run_dir.remove_caches()
-        if start_step >= end_step:      # a longer run was cut off past end_step: its checkpoint is the stop
+        if start_step > end_step:       # a longer run was cut off past end_step: its checkpoint is the stop
             run_dir.set_status("stopped", step=start_step, engine=engine.name)
             return RunResult(run_dir, 0.0, 0, already_done=True, end_step=start_step)
         if checkpoint is None and bed is None:         # its checkpoints were unreadable: a fresh start
