@@ -308,7 +308,7 @@ def _analysed(run_dir: RunDirectory, params, series: pd.DataFrame, settings: Ana
                    occupancy_low=_number(model.occupancy_low), occupancy_low_interval=_number(model.occupancy_low_interval),
                    switching_rate=_number(model.switching_rate),
                    switching_rate_interval=_number(model.switching_rate_interval),
-                   **dict(zip(("period", "period_autocorrelation"),
+                   **dict(zip(("period", "period_autocorrelation", "period_autocorrelation_error"),
                               _number(dominant_period(samples.L, float(samples.time[1] - samples.time[0]))))))
     _write_table(pd.DataFrame({"centre": order.histogram.centres, "density": order.histogram.density,
                                "error": order.histogram.error}), out / "p_of_L.parquet")
@@ -436,7 +436,8 @@ def format_summary(summary: dict) -> str:
              f"{_fmt(summary['occupancy_low'], '.2f')} of the time low; "
              f"{_fmt(_per_1000(summary['switching_rate']), '.3g')} switches per 1000 tau; "
              f"Ashman's D {_fmt(summary['separation'], '.3g')}; L recurs after {_fmt(summary['period'], '.4g')} tau "
-             f"(autocorrelation {_fmt(summary['period_autocorrelation'], '.2f')})",
+             f"(autocorrelation {_fmt(summary['period_autocorrelation'], '.2f')} +- "
+             f"{_fmt(summary['period_autocorrelation_error'], '.2f')})",
              f"window: {summary['window'][0]:.0f}-{summary['window'][1]:.0f} tau; <CM_y> = {summary['mean_cm_y']:.2f} d",
              "peaks of P(L): " + ", ".join(f"{p:.3g}" for p in summary["peaks_of_P"]) + " d^2/tau; "
              f"generalised-normal exponent alpha = {_fmt(summary['alpha'], '.2f')} "

@@ -23,7 +23,7 @@ from lmpgran.io.jsonfile import BOOL, NUMBER, TEXT, Kind, optional
 #: 5: flat_region is h >= 3 d (was 1 d: flat_region.MIN_FLAT_LENGTH's note)
 #: 6: bistable from the two-state hidden Markov model (analysis/two_state.py), the dip test gone;
 #:    dwell counts and intervals, occupancy, switching rate and the solid fraction in each state
-SCHEMA_VERSION = 7
+SCHEMA_VERSION = 8
 
 
 @dataclass(frozen=True)
@@ -86,7 +86,9 @@ FIELDS: tuple[SummaryField, ...] = (
     SummaryField("period", "tau", "L's strongest recurrence: the lag of its autocorrelation's highest point in "
                  "the first positive lobe after the first zero (timeseries.dominant_period); None: none", "number"),
     SummaryField("period_autocorrelation", "-", "L's autocorrelation at that lag (a sine under as much white "
-                 "noise: 0.5; red noise: its scatter)", "number"),
+                 "noise: 0.5; red noise: about its error)", "number"),
+    SummaryField("period_autocorrelation_error", "-", "Bartlett's standard error of period_autocorrelation",
+                 "number"),
     SummaryField("profile_source", "-", "'in-situ' (profile.dat) or 'dump' (dump.lammpstrj); None: neither", "detail"),
     SummaryField("n_profile_frames", "-", "profile samples averaged", "detail"),
     SummaryField("sigma", "d", "cluster length: distance of the d x d profile's inflection points", "number"),

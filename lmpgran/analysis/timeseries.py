@@ -134,25 +134,28 @@ def autocorrelation(series) -> np.ndarray:
     return np.fft.irfft(np.abs(spectrum) ** 2, 2 * n)[:n] / power
 
 
-def dominant_period(series, step: float) -> tuple[float, float]:
-    """(period, rho there) of a series' strongest recurrence: the lag of the highest autocorrelation in
-    its first positive lobe after the first zero crossing, within the first half of the series.
-    ``step`` is the sample spacing and the unit of the period [e.g. tau].  (NaN, NaN) when the
-    autocorrelation does not come back above zero.  rho at the period tells an oscillation (a sine
-    under white noise of the same variance as its own: 0.5) from red noise, whose lobes are of the
-    order of its estimate's scatter."""
+def dominant_period(series, step: float) -> tuple[float, float, float]:
+    """(period, rho there, its standard error) of a series' strongest recurrence: the lag of the highest
+    autocorrelation in its first positive lobe after the first zero crossing, within the first half
+    of the series.  ``step`` is the sample spacing and the unit of the period [e.g. tau].  The error
+    is Bartlett's, sqrt((1 + 2 sum_{j<k} rho_j^2) / n) at lag k, the one of the usual autocorrelation
+    bands: rho several errors above it marks an oscillation (a sine under white noise of the same
+    variance as its own: 0.5), red noise's lobes are of the order of one error.  All NaN when the
+    autocorrelation does not come back above zero."""
     rho = autocorrelation(series)[: len(series) // 2]
+    none = (math.nan, math.nan, math.nan)
     below = np.flatnonzero(rho < 0)
     if not len(below):
-        return math.nan, math.nan
+        return none
     again = np.flatnonzero(rho[below[0]:] > 0)
     if not len(again):
-        return math.nan, math.nan
+        return none
     start = below[0] + again[0]
     end = np.flatnonzero(rho[start:] < 0)
     lobe = rho[start:start + end[0]] if len(end) else rho[start:]
     peak = start + int(np.argmax(lobe))
-    return float(peak * step), float(rho[peak])
+    error = math.sqrt((1.0 + 2.0 * float(np.sum(rho[1:peak] ** 2))) / len(series))
+    return float(peak * step), float(rho[peak]), error
 
 
 def pooled_autocorrelation_time(segments, window: float = SOKAL_WINDOW) -> float:

@@ -58,23 +58,25 @@ def test_dominant_period_of_a_sine_under_white_noise():
     biased estimator's (1 - lag/n) = 0.974."""
     rng = np.random.default_rng(4)
     t = np.arange(0.0, 5e4, 5.0)
-    period, rho = timeseries.dominant_period(np.sin(2 * np.pi * t / 1300.0) + rng.normal(0, 0.5, t.size), 5.0)
+    period, rho, error = timeseries.dominant_period(np.sin(2 * np.pi * t / 1300.0) + rng.normal(0, 0.5, t.size), 5.0)
     assert abs(period - 1300.0) <= 36.0
     assert rho == pytest.approx(2 / 3 * (1 - 1300.0 / 5e4), abs=0.02)
+    assert rho > 3 * error
 
 
 def test_red_noise_has_no_strong_recurrence():
     """AR(1) with a correlation time of 100 samples, 1e5 samples: its autocorrelation decays without
-    oscillating, so whatever lobe the estimate shows is of its scatter, sqrt(2 x 100 / 1e5) = 0.045."""
+    oscillating, so whatever lobe the estimate shows is within three of Bartlett's errors, about
+    sqrt((1 + phi^2) / (1 - phi^2) / 1e5) = 0.022."""
     rng = np.random.default_rng(5)
     phi, x = np.exp(-1 / 100.0), np.zeros(100_000)
     noise = rng.normal(size=x.size)
     for i in range(1, x.size):
         x[i] = phi * x[i - 1] + noise[i]
-    period, rho = timeseries.dominant_period(x, 1.0)
-    assert np.isnan(rho) or rho < 0.15
+    period, rho, error = timeseries.dominant_period(x, 1.0)
+    assert error == pytest.approx(((1 + phi ** 2) / (1 - phi ** 2) / x.size) ** 0.5, rel=0.3)
+    assert np.isnan(rho) or rho < 3 * error
 
 
 def test_a_monotonic_series_has_no_period():
-    period, rho = timeseries.dominant_period(np.arange(100.0) ** 0.5, 1.0)
-    assert np.isnan(period) and np.isnan(rho)
+    assert all(np.isnan(timeseries.dominant_period(np.arange(100.0) ** 0.5, 1.0)))
