@@ -23,6 +23,7 @@ from lmpgran.io.jsonfile import BOOL, NUMBER, TEXT, Kind, optional
 #: 5: flat_region is h >= 3 d (was 1 d: flat_region.MIN_FLAT_LENGTH's note)
 #: 6: bistable from the two-state hidden Markov model (analysis/two_state.py), the dip test gone;
 #:    dwell counts and intervals, occupancy, switching rate and the solid fraction in each state
+#: 8: L's recurrence: period, the autocorrelation there and its Bartlett error (7, unreleased, without the error)
 SCHEMA_VERSION = 8
 
 

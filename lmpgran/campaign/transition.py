@@ -153,7 +153,7 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
     corrected until the CM of that whole window is on target (calibrate's hold_time), so the first
     seed's run is the held probe at the calibrated g.  The other seeds ``base.seed + 1`` ..
     ``base.seed + seeds - 1`` run at that g, and the snapshots of all are pooled (module notes).
-    All runs go to ``runs_root``, cached by run id.  A point is flat when its h >= ``min_flat_length`` d.
+    All runs go to ``runs_root``, cached by run id.  ``min_flat_length`` [d] is the least flat length.
     ``from_start`` averages every snapshot and the CM from t = 0, with no transient cut (what a run
     averaged from its start bed would show; a variant of the sensitivity study, docs/model.md §10).
     ``flat_by`` decides "flat" (:func:`is_flat`; the profile readings are variants of that study).

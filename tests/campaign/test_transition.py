@@ -229,3 +229,13 @@ def test_the_three_readings_of_a_flat_region(level, h, flat):
 
 def test_a_packed_plateau_shorter_than_min_flat_length_is_not_flat():
     assert not transition.is_flat(summary_with_plateau(1.09, length=2.0), "packed")
+
+
+def test_the_command_line_offers_every_reading_and_no_other():
+    """lmpgran transition --flat-by lists its choices without importing the campaign (start-up time):
+    they must be FLAT_BY's."""
+    from lmpgran.cli import build_parser
+
+    transition_parser = build_parser()._subparsers._group_actions[0].choices["transition"]
+    flat_by = next(a for a in transition_parser._actions if a.dest == "flat_by")
+    assert tuple(flat_by.choices) == transition.FLAT_BY and flat_by.default == "solid"
