@@ -142,6 +142,8 @@ def trajectory_parity(params: SimulationParams, n_steps: int = 2000, warmup_step
     if n_steps < 1 or check_every < 1 or warmup_steps < 0:
         raise ParameterError("n_steps", n_steps, f">= 1, with check_every = {check_every} >= 1 and "
                              f"warmup_steps = {warmup_steps} >= 0")
+    if params.start_from:
+        raise ParameterError("start_from", params.start_from, "empty: the trajectories start from the lattice bed")
     start_bed = build_bed(params)
     with lammps_session(params, start_bed, plugin_file=plugin_file) as warmup:
         warmup.run(warmup_steps)

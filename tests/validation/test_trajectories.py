@@ -6,6 +6,7 @@ Both engines are deterministic, so this test does not flake on one platform.
 import numpy as np
 import pytest
 
+from lmpgran.errors import ParameterError
 from lmpgran.model.params import SimulationParams
 from lmpgran.validation import trajectories as xt
 
@@ -37,3 +38,9 @@ def test_positions_agree_for_1000_steps_of_a_kicked_dense_bed(plugin_file, width
     # the agreement is not bitwise: round-off grows (chaos), which is why the horizon is finite
     assert result.growth_rate > 0.0 and result.max_position_difference[-1] > result.difference_at(1000)
     assert result.passed
+
+
+def test_a_run_started_from_another_is_refused():
+    """The parity starts both engines from the lattice bed it builds: a start_from would be ignored."""
+    with pytest.raises(ParameterError, match="start_from"):
+        xt.trajectory_parity(SimulationParams(start_from="9cfea0b24c3fed00"))
