@@ -19,6 +19,7 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
+from lmpgran.analysis.flat_region import PACKED_FRACTION
 from lmpgran.analysis.plots import CELL_COUNT_LABEL, CELL_COUNT_NOTE, P_OF_L_LABEL, alpha_text, save, subplots
 from lmpgran.io import dumps
 from lmpgran.optional import require
@@ -303,8 +304,12 @@ def figure3(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
     if drawn:
         level = float(points["close_packed_level"].dropna().iloc[0])    # the summaries' level of this pipe
         ax.axhline(level, color="grey", lw=0.8, ls=":", label=f"close-packed pipe ({level:.3g} per cell)")
+        ax.axhline(PACKED_FRACTION * level, color="grey", lw=0.8, ls="-.",
+                   label=f"random close packing ({PACKED_FRACTION:.3f} of it): least plateau of an "
+                         "'almost completely packed' solid")
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), title=CELL_COUNT_NOTE, title_fontsize=7)
         ax.set_xlim(-2.5 * b, 2.5 * b)                 # the bed and its dilute tails, not the whole gas
+        ax.set_ylim(0.0, max(ax.get_ylim()[1], 1.05 * level))      # the close-packed line inside the axes
         ax.set_xlabel(r"$y - y_{CM}$ [$d$]")
         ax.set_ylabel(CELL_COUNT_LABEL + " (the paper's packing fraction)")
         search = measured.searches[b]
