@@ -29,9 +29,11 @@ seed = [1, 2, 3]
 
 
 def _start(command: list[str], cwd: Path, log: Path) -> subprocess.Popen:
-    # a session of its own, as a terminal's job: the signal goes to the lmpgran process only
+    # a session of its own, as a terminal's job: the signal goes to the lmpgran process only; and
+    # SIGINT's default action, as a terminal's job has it (a suite started as a background job,
+    # e.g. `nohup ... &`, passes SIGINT on ignored, and Python then keeps ignoring it)
     return subprocess.Popen(command, stdout=open(log, "w"), stderr=subprocess.STDOUT, start_new_session=True,
-                            cwd=cwd)
+                            cwd=cwd, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _first_running(runs: Path, proc: subprocess.Popen, log: Path) -> RunDirectory:
