@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -106,7 +107,7 @@ class StructureSummary:
         """True when there is a flat region: h >= min_flat_length d."""
         return self.h >= self.min_flat_length * self.diameter
 
-    @property
+    @cached_property
     def profile_plateau(self) -> Plateau:
         """The plateau of the d x d profile about its maximum (:func:`profile_plateau`)."""
         return profile_plateau(self.offset, self.cell_profile, self.diameter)
