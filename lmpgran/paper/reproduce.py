@@ -243,9 +243,9 @@ QUICK_TRANSITION = TransitionSettings(
     max_probes=8)
 
 #: eta* searches of the full preset, started around the brackets measured at b = 20, 30, 40 d under
-#: CM = 2b (docs/results.md §4), widened by the search while their ends agree; 8000 tau averaged
+#: the paper's CM = 60 d (docs/results.md §17), widened by the search while their ends agree; 8000 tau averaged
 FULL_TRANSITION = TransitionSettings(
-    start_brackets=((20.0, 2.4, 3.0), (30.0, 1.0, 1.4), (40.0, 0.6, 0.85)), transient_time=1000.0,
+    start_brackets=((20.0, 2.4, 3.0), (30.0, 1.2, 1.7), (40.0, 0.55, 0.8)), transient_time=1000.0,
     average_time=8000.0, dump_interval=10.0, rel_tolerance=0.1, max_points=10, per_round=2,
     calibration_times=(1000.0, 2000.0), calibration_tolerance=0.05, max_probes=12)
 
