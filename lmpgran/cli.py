@@ -398,14 +398,16 @@ def build_parser() -> argparse.ArgumentParser:
 Every preset first locates eta* (where the narrow pipe's solid structure appears) at a = 9 d
 (smoke: 5 d), g calibrated to the paper's CM = 60 d (smoke: 0.75 b), then measures the widths at 0.5, 0.8, 1.25 and 2 x the
 measured eta* (smoke: 0.5 and 2): a grid of widths (smoke, quick) or a search of a* (full).
+For claim II (coexistence) the two ends of a*'s bracket at the eta just below and just above
+eta* are then run again for far longer and cut into 1D and 2D dwells by a two-state model.
 
-  --smoke   pipeline check, under a minute: b' = 10, two eta, two widths, 120 tau runs
-  --quick   about 25 minutes on 2 cores: b' = 15 (half the paper's bed): eta* searched with
-            1000 + 8000 tau runs, then 8 widths 5-40 d, 5000 tau runs
+  --smoke   pipeline check, a few minutes: b' = 10, two eta, two widths, 120 tau runs (long: 240)
+  --quick   about half an hour on 2 cores: b' = 15 (half the paper's bed): eta* searched with
+            1000 + 8000 tau runs, then 8 widths 5-40 d, 5000 tau runs (long runs: 1.5e4 tau)
   --full    the paper's study (b' = 20, 30, 40; eta* at each; four eta; CM = 60 d; runs capped at
-            1.1e4 tau).  Here (or with --slurm, in waves of job arrays) a* of each (b, eta) is
-            searched to 1 d, each run stopped once its state is decided (lmpgran boundary):
-            about 3 h on 2 cores under CM = 2b (docs/results.md §1).  Or the brute-force grid of
+            1.1e4 tau; long runs of 5e4 tau at b' = 20 and 30).  Here (or with --slurm, in waves
+            of job arrays) a* of each (b, eta) is searched to 1 d, each run stopped once its state
+            is decided (lmpgran boundary): --plan gives each stage's cost.  Or the brute-force grid of
             22 widths up to 5b' (tens of core-hours), for a cluster:
               lmpgran reproduce --full --export DIR    locate eta* and calibrate g here, then
                                                        write one Slurm job array per (b, eta)

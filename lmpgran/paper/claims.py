@@ -40,7 +40,7 @@ from lmpgran.paper.estimators import (
     narrow_rows,
     transition_widths,
 )
-from lmpgran.paper.formatting import number, plus_minus
+from lmpgran.paper.formatting import duration, number, plus_minus
 
 #: the paper's quantitative claims: id -> (claim, the paper's value)
 CLAIMS = {
@@ -108,6 +108,9 @@ class ClaimContext:
         The transition stage's searches and points.
     flat : pandas.DataFrame
         :func:`~lmpgran.paper.estimators.flat_points`: the flat points of searches and sweeps.
+    long : pandas.DataFrame
+        Claim II's analysed long runs (:func:`lmpgran.paper.long_runs.long_table`, those with a
+        state); empty without any.
     """
 
     results: pd.DataFrame
@@ -116,11 +119,14 @@ class ClaimContext:
     transitions: pd.DataFrame
     measured: Any
     flat: pd.DataFrame
+    long: pd.DataFrame
 
     @classmethod
-    def of(cls, results: pd.DataFrame, preset, measured, search: dict | None = None) -> ClaimContext:
+    def of(cls, results: pd.DataFrame, preset, measured, search: dict | None = None,
+           long: pd.DataFrame | None = None) -> ClaimContext:
         """The context of the analysed points ``results`` (none of them without a state), the searches
-        of eta*, and the search of a* (its boundary.json record, for its replicates) if there is one."""
+        of eta*, the search of a* (its boundary.json record, for its replicates) if there is one, and
+        the long runs' table if there is one."""
         transitions = transition_widths(results)
         if len(transitions):
             transitions["flat"] = [eta >= measured.searches[b]["eta_bracket"][1] if b in measured.searches else flat
@@ -128,8 +134,15 @@ class ClaimContext:
                                                            transitions["flat"])]
             transitions["seed_flips"] = [_seed_flips(search, b, eta) for b, eta in
                                          zip(transitions["bed_height"], transitions["eta"])]
+        long = pd.DataFrame() if long is None or not len(long) else long[long["state"].notna()]
         return cls(results=results, preset=preset, narrow=narrow_rows(results, preset), transitions=transitions,
-                   measured=measured, flat=flat_points(results, measured.points, preset))
+                   measured=measured, flat=flat_points(results, measured.points, preset), long=long)
+
+    def long_runs(self, side: str) -> pd.DataFrame:
+        """The analysed long runs on ``side`` of eta* ("below" or "above"), by b, eta and a."""
+        if self.long.empty:
+            return self.long
+        return self.long[self.long["side"] == side].sort_values(["bed_height", "eta", "width"])
 
     def searched(self) -> list[tuple[float, dict]]:
         """(b, search) of every transition search, by b."""
@@ -413,24 +426,83 @@ def _bistable_widths(transition) -> list[float]:
     return [w for w, s in transition.states.items() if s == "bistable"]
 
 
+def _interval_text(low, high, form=duration) -> str:
+    return f" [{form(low)}, {form(high)}]" if math.isfinite(low) and math.isfinite(high) else ""
+
+
+def long_run_text(run) -> str:
+    """What the two-state model found in one long run (a row of the long runs' table): its state, the
+    switching rate, the mean complete dwells of each state with their 95 % intervals and counts, the
+    1D occupancy and the solid fraction in each state."""
+    rate = run.switching_rate * 1000
+    text = (f"a = {run.width:g} d ({run.run_time:g} τ): {run.state}"
+            + ("" if run.state == "bistable" or not isinstance(run.state_reason, str) else f" ({run.state_reason})")
+            + f"; {number(rate, 2)}"
+            + _interval_text(run.switching_rate_low * 1000, run.switching_rate_high * 1000, lambda v: number(v, 2))
+            + f" switches per 1000 τ; 1D dwells {duration(run.dwell_low_mean)}"
+            f"{_interval_text(run.dwell_low_low, run.dwell_low_high)} τ (n = {run.dwells_low:g}), 2D "
+            f"{duration(run.dwell_high_mean)}{_interval_text(run.dwell_high_low, run.dwell_high_high)} τ "
+            f"(n = {run.dwells_high:g}); 1D occupancy {number(run.occupancy_low, 2)}")
+    if math.isfinite(run.solid_fraction_low):
+        text += f"; solid fraction {number(run.solid_fraction_low, 2)} in 1D, {number(run.solid_fraction_high, 2)} in 2D"
+    if 0 < min(run.dwells_low, run.dwells_high) < run.target_dwells:
+        text += f" (fewer than the {run.target_dwells:g} dwells a state asked for: run longer)"
+    return text
+
+
+def _long_text(runs: pd.DataFrame) -> str:
+    """"; long runs at b' = 30, eta = 2.28: ..." for the long runs of one side, by (b, eta)."""
+    if not len(runs):
+        return ""
+    parts = [f"long runs at b' = {b:g}, eta {eta:g}: " + "; ".join(long_run_text(r) for r in group.itertuples())
+             for (b, eta), group in runs.groupby(["bed_height", "eta"])]
+    return "".join(f"; {p}" for p in parts)
+
+
+def _long_values(runs: pd.DataFrame) -> list[dict]:
+    """The numbers behind :func:`long_run_text` of each long run, for claims.json."""
+    keep = ["bed_height", "eta", "width", "run_id", "run_time", "state", "state_reason", "switching_rate",
+            "switching_rate_low", "switching_rate_high", "dwells_low", "dwells_high", "dwell_low_mean", "dwell_low_low",
+            "dwell_low_high", "dwell_high_mean", "dwell_high_low", "dwell_high_high", "occupancy_low",
+            "solid_fraction_low", "solid_fraction_high"]
+    return runs[[c for c in keep if c in runs]].to_dict("records") if len(runs) else []
+
+
 def continuous_below(context: ClaimContext) -> Finding:
-    """No bistable point at any (b, eta) without a flat region."""
+    """No bistable point, nor bistable long run, at any (b, eta) without a flat region."""
     below = context.transitions[~context.transitions["flat"]]
+    long = context.long_runs("below")
     text = "; ".join(f"eta {t.eta:g}: " + _states_text(t, peaks=True) + _flips_text(t.seed_flips)
                      for t in below.itertuples())
     n_bistable = sum(len(_bistable_widths(t)) for t in below.itertuples())
-    verdict = ("agrees" if n_bistable == 0 else "disagrees: bistable points below eta*") if len(below) else "not tested"
+    n_long = int((long["state"] == "bistable").sum()) if len(long) else 0
+    verdict = ("agrees" if n_bistable + n_long == 0 else "disagrees: bistable points below eta*") if len(below) else "not tested"
     return Finding((text or "no eta without a flat region")
-                   + f" (width a [d]:state, @ the peak of P(L) [d²/τ] of 2D states; {n_bistable} bistable)",
-                   verdict, {"n_bistable": n_bistable, "etas": below["eta"].tolist()},
-                   [r for ids in below["run_ids"] for r in ids], context.all_points)
+                   + f" (width a [d]:state, @ the peak of P(L) [d²/τ] of 2D states; {n_bistable} bistable)"
+                   + _long_text(long) + (f" ({n_long} bistable)" if len(long) else ""),
+                   verdict, {"n_bistable": n_bistable, "n_bistable_long": n_long, "etas": below["eta"].tolist(),
+                             "long_runs": _long_values(long)},
+                   [r for ids in below["run_ids"] for r in ids] + (long["run_id"].tolist() if len(long) else []),
+                   context.all_points)
 
 
 def coexistence_above(context: ClaimContext) -> Finding:
     """A bistable point at a >= 0.75 sigma for every (b, eta) with a flat region.  Where a search ran
     replicates, a width there that is 1D for one seed and 2D (or bistable) for another may be the
-    two states coexisting without a run switching between them: "inconclusive", not "disagrees"."""
+    two states coexisting without a run switching between them: "inconclusive", not "disagrees".
+    Where long runs were made above eta*, they decide: "agrees" when one of them switches between
+    the states (the two-state model calls it bistable), else "disagrees"."""
     above = context.transitions[context.transitions["flat"]]
+    long = context.long_runs("above")
+    if len(long):
+        switching = long[long["state"] == "bistable"]
+        verdict = (f"agrees: {len(switching)} of {len(long)} long runs above eta* switch between the 1D and 2D states"
+                   if len(switching) else
+                   f"disagrees: none of {len(long)} long runs above eta* switches between the 1D and 2D states")
+        text = "; ".join(f"eta {t.eta:g} (σ = {number(t.sigma)} d): " + _states_text(t) for t in above.itertuples())
+        return Finding((text or "no eta with a flat region") + _long_text(long), verdict,
+                       {"long_runs": _long_values(long), "bistable_long_widths": switching["width"].tolist()},
+                       [r for ids in above["run_ids"] for r in ids] + long["run_id"].tolist(), context.all_points)
 
     def near(t, w) -> bool:
         return math.isfinite(t.sigma) and w >= t.sigma * 0.75
@@ -528,8 +600,9 @@ SCOPES: dict[str, Callable[[dict, Any], bool]] = {
     "eta_star": _of_searches, "eb_star": _of_searches, "eb_star_size_independent": _of_searches,
     "plateau_exponent": lambda run, preset: _of_searches(run, preset) or run["width"] == preset.narrow_width,
     "cluster_coefficients": lambda run, preset: _of_widths(run, preset) and run["width"] == preset.narrow_width,
-    "narrow_1d_wide_2d": _of_widths, "a_star_sigma": _of_widths, "continuous_below": _of_widths,
-    "coexistence_above": _of_widths,
+    "narrow_1d_wide_2d": _of_widths, "a_star_sigma": _of_widths,
+    "continuous_below": lambda run, preset: _of_widths(run, preset) or run["kind"] == "long",
+    "coexistence_above": lambda run, preset: _of_widths(run, preset) or run["kind"] == "long",
     "shape_sequence": lambda run, preset: (_of_widths(run, preset) and run["bed_height"] == preset.figure5_bed_height
                                            and run["eta"] == max(preset.etas)),
     "cm_independent_of_a": lambda run, preset: _of_widths(run, preset) and run["width"] < run["bed_height"],
@@ -546,19 +619,20 @@ def claim_entry(claim_id: str, finding: Finding) -> dict:
 
 
 def claims(results: pd.DataFrame, preset, measured, search: dict | None = None,
-           lost: Sequence[dict] = ()) -> list[dict]:
+           lost: Sequence[dict] = (), long: pd.DataFrame | None = None) -> list[dict]:
     """One entry per claim of :data:`CLAIMS`: the paper's value, ours, a verdict, the runs used and
     ``lost_runs``, the ids of the runs of ``lost`` (runs without an analysis) in its scope (:data:`SCOPES`).
 
     ``measured`` is the transition stage's :class:`~lmpgran.paper.solid_transition.TransitionResults`;
-    ``search`` the boundary.json record of a search of a* (its replicates), if one was run.
+    ``search`` the boundary.json record of a search of a* (its replicates), if one was run; ``long``
+    the long runs' table (:func:`lmpgran.paper.long_runs.long_table`), if any were made.
     Only analysed points (with a state) count; without any, every claim is "not tested".
     """
     analysed = results[results["state"].notna()]
     if analysed.empty:
         found = {claim_id: NOTHING_ANALYSED for claim_id in CLAIMS}
     else:
-        context = ClaimContext.of(analysed, preset, measured, search)
+        context = ClaimContext.of(analysed, preset, measured, search, long)
         found = {claim_id: check(context) for claim_id, check in CHECKS.items()}
     return [{**claim_entry(claim_id, finding),
              "lost_runs": [run["run_id"] for run in lost if SCOPES[claim_id](run, preset)]}

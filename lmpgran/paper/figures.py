@@ -604,3 +604,27 @@ def draw_all(results: pd.DataFrame, preset, directory: str | Path, measured) -> 
     directory.mkdir(parents=True, exist_ok=True)
     return {name: DrawnFigure(caption, tuple(draw(results, preset, directory, measured)))
             for name, (draw, caption) in FIGURES.items()}
+
+
+def long_run_figures(long: pd.DataFrame, directory: str | Path) -> dict[str, DrawnFigure]:
+    """Claim II's long runs as their analyses drew them (L(t) with the two-state model's 1D state
+    shaded, the solid fraction under it, the dwell histograms beside), copied into ``directory`` as
+    claim2_b<b>_eta<eta>_a<a>; runs without an analysis are left out (the report lists them)."""
+    import shutil
+
+    drawn = {}
+    directory = Path(directory)
+    for row in long.to_dict("records") if len(long) else []:
+        if isinstance(row["analysis_error"], str) or not isinstance(row.get("analysis_dir"), str):
+            continue
+        source = Path(row["run_path"]) / row["analysis_dir"] / "L_time.png"
+        name = f"claim2_b{row['bed_height']:g}_eta{row['eta']:g}_a{row['width']:g}"
+        paths = tuple(directory / f"{name}{suffix}" for suffix in (".png", ".svg"))
+        for path, suffix in zip(paths, (".png", ".svg")):
+            shutil.copyfile(source.with_suffix(suffix), path)
+        drawn[name] = DrawnFigure(
+            f"Claim II, a long run {row['side']} eta* (b' = {row['bed_height']:g}, eta = {row['eta']:g}, "
+            f"a = {row['width']:g} d, {row['run_time']:g} τ, run {row['run_id']}): L(t) with the two-state "
+            "model's low (1D) state shaded, the solid fraction under it, the complete dwells of each state beside",
+            paths)
+    return drawn

@@ -15,3 +15,8 @@ def number(value, digits: int = 3) -> str:
 def plus_minus(value, error, digits: int = 3) -> str:
     """``value ± error`` (the error to 2 significant digits), or the value alone when the error is not finite."""
     return number(value, digits) + (f" ± {number(error, 2)}" if error is not None and math.isfinite(error) else "")
+
+
+def duration(value) -> str:
+    """A time [tau] in whole tau from 100 tau on, else as :func:`number`."""
+    return f"{value:.0f}" if isinstance(value, (int, float)) and math.isfinite(value) and abs(value) >= 100 else number(value)

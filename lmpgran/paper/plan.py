@@ -11,7 +11,9 @@ after another.  Estimates follow the stages' own rules:
 - calibrations: every (b, eta) side by side, two probes, then one run held to the run time
   ("at most": every probe and held run the stage allows);
 - widths: the grid's points side by side (the longest one the path), or the search of a*
-  (:func:`lmpgran.campaign.boundary.planned_record`: its rounds one after another).
+  (:func:`lmpgran.campaign.boundary.planned_record`: its rounds one after another);
+- long runs (claim II): both ends of a*'s bracket on each side of eta*, side by side, with a*
+  assumed at :data:`lmpgran.paper.long_runs.PLANNED_WIDTH_RATIO` b (the longest run the path).
 
 Before the eta* stage has run, the sweep etas are taken from the middle of the start brackets.
 
@@ -27,7 +29,7 @@ from pathlib import Path
 from lmpgran.campaign import boundary, calibrate
 from lmpgran.errors import LmpgranError
 from lmpgran.lifecycle import cost
-from lmpgran.paper import solid_transition
+from lmpgran.paper import long_runs, solid_transition
 
 #: probes a calibration typically needs from the fit's first g before its held run (boundary's estimate too)
 TYPICAL_PROBES = 2
@@ -89,6 +91,12 @@ def widths_stage(preset, root: str | Path, per_round: int | None = None) -> dict
             "critical_path_atom_steps": record["critical_path_atom_steps"], "per_round": study.per_round}
 
 
+def long_runs_stage(preset) -> dict:
+    """Claim II's long runs: atom-steps and the critical path (the longest run)."""
+    total, longest = long_runs.planned_atom_steps(preset)
+    return {"atom_steps": total, "most_atom_steps": total, "critical_path_atom_steps": longest}
+
+
 def plan(preset, root: str | Path, cores: int) -> dict:
     """Every stage's atom-steps, critical path and wall time on ``cores`` cores [s] at the measured
     (or assumed) throughput, and the whole preset's."""
@@ -97,6 +105,8 @@ def plan(preset, root: str | Path, cores: int) -> dict:
     rate, measured = cost.measured_throughput(directory)
     stages = {"transition": transition_stage(preset), "calibrations": calibration_stage(preset),
               "search" if preset.search is not None else "sweeps": widths_stage(preset, root)}
+    if preset.long_runs is not None:
+        stages["long runs"] = long_runs_stage(preset)
     if preset.search is not None:             # the search's rounds widened to the cores (per_round: widths per line)
         wide = max(1, min(boundary.MAX_PER_ROUND, cores // len(preset.sweep_keys())))
         if wide > preset.search.get("per_round", 1):

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from lmpgran.analysis.two_state import MIN_DWELLS
 from lmpgran.campaign import store
 from lmpgran.campaign.calibrate import KEY_FIELDS
 from lmpgran.errors import LmpgranError
@@ -36,7 +37,7 @@ from lmpgran.paper.estimators import (
     k_for_inelasticity,
     narrowest_point,
 )
-from lmpgran.paper.formatting import number, plus_minus
+from lmpgran.paper.formatting import duration, number, plus_minus
 
 #: what to do about a timing.json that cannot be read back
 _FIX = "delete it and run the preset again (its runs are kept and reused)"
@@ -160,6 +161,58 @@ def _search_section(directory: Path, record: dict | None) -> str:
                       "widths: state (run time)", "narrow pipe", "replicates"], rows)
             + f"\n\nThe search's cost: {timing['total_s'] / 3600:.2f} h of wall time over "
               f"{len(timing['invocations'])} invocation(s); atom-steps {spent}.")
+
+
+def _long_runs_section(preset, long: pd.DataFrame | None) -> str:
+    """Claim II's long runs: one row per run with the two-state model's dwell statistics, and how the
+    dwells above eta* compare with the runs of the widths' stage."""
+    if preset.long_runs is None:
+        return ""
+    if long is None or not len(long):
+        return ("None were made: no (b, eta) beside eta* had both ends of a*'s bracket measured (or the widths "
+                "were exported as job arrays).")
+    rows, cycles = [], []
+    for r in long.sort_values(["bed_height", "side", "width"]).itertuples():
+        if r.state is None or (isinstance(r.state, float) and math.isnan(r.state)):
+            rows.append([f"{r.bed_height:g}", f"{r.eta:g}", r.side, f"{r.width:g}", f"{r.run_time:g}",
+                         f"no analysis ({r.analysis_error})", *["-"] * 6, f"`{r.run_id}`"])
+            continue
+        rows.append([f"{r.bed_height:g}", f"{r.eta:g}", r.side, f"{r.width:g}", f"{r.run_time:g}",
+                     r.state if r.state == "bistable" or not isinstance(r.state_reason, str)
+                     else f"{r.state} ({r.state_reason})",
+                     f"{number(r.switching_rate * 1000, 2)} [{number(r.switching_rate_low * 1000, 2)}, "
+                     f"{number(r.switching_rate_high * 1000, 2)}]",
+                     f"{duration(r.dwell_low_mean)} [{duration(r.dwell_low_low)}, {duration(r.dwell_low_high)}] "
+                     f"({r.dwells_low:g})",
+                     f"{duration(r.dwell_high_mean)} [{duration(r.dwell_high_low)}, {duration(r.dwell_high_high)}] "
+                     f"({r.dwells_high:g})",
+                     number(r.occupancy_low, 2),
+                     f"{number(r.solid_fraction_low, 2)} / {number(r.solid_fraction_high, 2)}",
+                     "-" if not math.isfinite(r.period) else
+                     f"{duration(r.period)} ({number(r.period_autocorrelation, 2)} ± {number(r.period_autocorrelation_error, 1)})",
+                     f"`{r.run_id}`"])
+        if r.side == "above" and math.isfinite(r.dwell_low_mean) and math.isfinite(r.dwell_high_mean):
+            cycles.append(f"a = {r.width:g} d at b' = {r.bed_height:g}: "
+                          f"{preset.run_time / (r.dwell_low_mean + r.dwell_high_mean):.2g}")
+    settings = preset.long_runs
+    seen = ("Cycles of one 1D and one 2D dwell that a width run of the widths' stage (at most "
+            f"{preset.run_time:g} τ) holds, above eta*: " + "; ".join(cycles) + ". Where that is about one or "
+            "less, a run there that was decided 1D or 2D saw one dwell, not a state."
+            if cycles else "No long run above eta* has complete dwells in both states to compare with the "
+                           "widths' runs.")
+    return (f"At b' = {', '.join(f'{b:g}' for b in settings.bed_heights)}, for the sweep eta just below and just "
+            "above eta*, both ends of a*'s bracket run again from the start for "
+            f"{settings.run_time:g} τ (otherwise the width run they repeat, `repeats` in `long_runs.csv`) and "
+            "segmented by the two-state hidden Markov model: bistable means it switches between two separated "
+            f"levels with at least {MIN_DWELLS} complete dwells in each (the one definition every analysis "
+            f"uses); the claim asks for {settings.target_dwells} dwells a state. Intervals are 95 % (Poisson for "
+            "the rate, bootstrap over the dwells for their means); dwell columns give the count in brackets. "
+            "The period is L's strongest recurrence with its autocorrelation there and Bartlett's error. "
+            "The figures below show each run.\n\n"
+            + _table(["b [d]", "eta [1/τ]", "side of eta*", "a [d]", "run [τ]", "state",
+                      "switches per 1000 τ", "1D dwell [τ] (n)", "2D dwell [τ] (n)", "1D occupancy",
+                      "solid fraction 1D / 2D", "period [τ] (autocorrelation)", "run"], rows)
+            + "\n\n" + seen)
 
 
 def _parameters_section(preset, results: pd.DataFrame) -> str:
@@ -357,7 +410,8 @@ def _lost_section(found: list[dict], lost: Sequence[dict]) -> str:
 
 
 def write_report(results: pd.DataFrame, preset, directory: str | Path,
-                 figures: Mapping[str, tuple[str, Sequence[Path]]], measured, lost: Sequence[dict] = ()) -> Path:
+                 figures: Mapping[str, tuple[str, Sequence[Path]]], measured, lost: Sequence[dict] = (),
+                 long: pd.DataFrame | None = None) -> Path:
     """Write ``report.md`` and ``claims.json`` into ``directory``; returns the report's path.
 
     Parameters
@@ -370,12 +424,14 @@ def write_report(results: pd.DataFrame, preset, directory: str | Path,
     lost : sequence of dict
         The runs without an analysis (:func:`lmpgran.paper.reproduce.lost_runs`): the report
         lists them and the claims that lost each.
+    long : pandas.DataFrame, optional
+        Claim II's long runs (:func:`lmpgran.paper.long_runs.long_table`).
     """
     directory = Path(directory)
     if results.empty:
         raise LmpgranError(f"no points in the results of {directory}")
     search = _search_record(directory)
-    found = claims(results, preset, measured, search, lost)
+    found = claims(results, preset, measured, search, lost, long)
     write_json(directory / "claims.json", found, default=float)
     claim_rows = [[c["claim"], c["paper"], c["ours"], c["verdict"], c["used"]] for c in found]
     disagreements = [c for c in found if not c["verdict"].startswith("agrees")]
@@ -397,6 +453,7 @@ def write_report(results: pd.DataFrame, preset, directory: str | Path,
         ("### Runs left out\n\n" + section) if (section := _lost_section(found, lost)) else "",
         "## Solid transition\n\n" + _solid_transition_section(preset, measured, found),
         ("## The search of a*\n\n" + section) if (section := _search_section(directory, search)) else "",
+        ("## Claim II: long runs beside a*\n\n" + section) if (section := _long_runs_section(preset, long)) else "",
         "## Figures\n\n" + figure_text,
         "## Restitution: the printed formula and the one used\n\n" + _restitution_section(results, preset),
         "## Which L\n\n" + _which_L_section(results, preset),

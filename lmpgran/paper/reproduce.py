@@ -1,11 +1,12 @@
-"""Reproduce the paper: transition -> calibrations -> widths -> analyses -> figures -> report, per preset.
+"""Reproduce the paper: transition -> calibrations -> widths -> long runs -> analyses -> figures -> report, per preset.
 
 A preset fixes the bed heights b, the widths a, the run lengths and how eta* is located; its
 sweep etas are multiples of the eta* it measures first (:mod:`lmpgran.paper.solid_transition`).
 The widths of each (b, eta) are either a grid (``widths``, one sweep per (b, eta)) or, for a
 preset with ``search`` settings, the adaptive search of a* of :mod:`lmpgran.campaign.boundary`
-at the calibrated g, with each narrow pipe run to ``run_time`` for its h and sigma.
-Everything of one preset lives in ``<root>/<preset>/``::
+at the calibrated g, with each narrow pipe run to ``run_time`` for its h and sigma.  Then claim
+II's long runs (:mod:`lmpgran.paper.long_runs`) repeat the ends of a*'s bracket beside eta* for
+far longer.  Everything of one preset lives in ``<root>/<preset>/``::
 
     transition/             the eta* searches at the narrow width: runs/, b<b>/transition.json
     transition_results.parquet   one row per measured point of those searches, analysed
@@ -14,6 +15,7 @@ Everything of one preset lives in ``<root>/<preset>/``::
     sweeps/<name>/          one sweep per (b, eta): the widths at the calibrated g (a grid)
     runs/<run id>/          the sweep points, each analysed into analysis/ (a grid)
     search/                 the search of a* (a preset with search settings): boundary.json, runs/
+    long/runs/<run id>/     claim II's long runs; long_runs.parquet, .csv: one row per long run
     preset.json             the preset's values
     layout.json             where the points are (grid here, grid in an exported Slurm directory, or search)
     results.parquet, .csv   one row per point: parameters, status and its analysis summary
@@ -49,7 +51,7 @@ from lmpgran.io.jsonfile import TEXT, one_of, read_json, write_json
 from lmpgran.lifecycle import cost
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
-from lmpgran.paper import report, solid_transition
+from lmpgran.paper import long_runs, report, solid_transition
 from lmpgran.paper.constants import PAPER_WIDTHS
 from lmpgran.paper.solid_transition import TransitionSettings
 
@@ -57,7 +59,7 @@ RESULTS_FILE, LAYOUT_FILE, TABLE_FILE = store.RESULTS_FILE, store.LAYOUT_FILE, s
 REPORT_FILE, CLAIMS_FILE, FIGURES_DIR, LOCK_FILE = store.REPORT_FILE, store.CLAIMS_FILE, store.FIGURES_DIR, store.PRESET_LOCK
 #: the files every invocation may (re)write in a preset directory, besides FIGURES_DIR
 OUTPUT_FILES = (RESULTS_FILE, store.RESULTS_CSV, solid_transition.POINTS_TABLE, store.TIMING_FILE,
-                store.PRESET_FILE, LAYOUT_FILE, REPORT_FILE, CLAIMS_FILE)
+                store.PRESET_FILE, LAYOUT_FILE, REPORT_FILE, CLAIMS_FILE, long_runs.LONG_TABLE, long_runs.LONG_CSV)
 #: the part of layout.json that is read back
 LAYOUT_SCHEMA = {"mode": one_of("local", "exported", "search"), "export_dir?": TEXT}
 #: what to do about a preset file that cannot be read back
@@ -113,6 +115,9 @@ class Preset:
         Settings of :class:`lmpgran.campaign.boundary.Study` (first_width, resolution,
         segment_time, rule, ...) for the search of a* that replaces the grid of ``widths`` when
         the preset runs (not when it is exported as job arrays); None: always the grid.
+    long_runs : LongRunSettings, optional
+        Claim II's long runs (:mod:`lmpgran.paper.long_runs`), made after the widths when the
+        preset runs here (not for a grid exported as job arrays); None: none.
     """
 
     name: str
@@ -138,6 +143,7 @@ class Preset:
     max_width_ratio: float = math.inf
     sweep_etas: tuple[tuple[float, tuple[float, ...]], ...] = ()
     search: dict | None = None
+    long_runs: long_runs.LongRunSettings | None = None
 
     def target_cm_for(self, bed_height: float) -> float:
         """Calibrated CM_y at ``bed_height`` [d], by the preset's calibration rule."""
@@ -255,16 +261,23 @@ FULL_TRANSITION = TransitionSettings(
 FULL_SEARCH = {"first_width": 0.9, "resolution": 1.0, "rel_resolution": 0.05, "segment_time": 1000.0,
                "min_width": 3.0, "max_width": 200.0, "replicates": 2}
 
+#: claim II's long runs of the full preset: at the paper's b' = 20 (its Figs. 5-6) and 30, 5e4 tau, in
+#: which dwells of a few hundred to a few thousand tau come in tens
+FULL_LONG_RUNS = long_runs.LongRunSettings(bed_heights=(20.0, 30.0), run_time=50000.0)
+#: the quick preset's: its one b, 1.5e4 tau (three times its width runs; enough to show the method)
+QUICK_LONG_RUNS = long_runs.LongRunSettings(bed_heights=(15.0,), run_time=15000.0)
+
 #: the sweep etas as multiples of the measured eta*: two below, two above the transition
 ETA_MULTIPLES = (0.5, 0.8, 1.25, 2.0)
 
 PRESETS = {
     "smoke": Preset(
-        name="smoke", description="pipeline check only (about a minute): tiny bed, two widths, short runs",
+        name="smoke", description="pipeline check only (a few minutes): tiny bed, two widths, short runs",
         bed_heights=(10.0,), eta_multiples=(0.5, 2.0), transition=SMOKE_TRANSITION, widths=(5.0, 12.0),
         narrow_width=5.0, cm_rule=calibrate.CmRule(cm_ratio=0.75), calibration_transient=20.0, calibration_average=40.0, calibration_tolerance=0.5,
         max_probes=2, run_time=120.0, sample_interval=0.1, profile_interval=1.0, restart_interval=60.0,
-        dump_interval=10.0, figure3_bed_height=10.0, figure5_bed_height=10.0),
+        dump_interval=10.0, figure3_bed_height=10.0, figure5_bed_height=10.0,
+        long_runs=long_runs.LongRunSettings(bed_heights=(10.0,), run_time=240.0)),
     "quick": Preset(
         name="quick", description="half-size bed b' = 15: eta* located at a = 9 d, then 8 widths at 0.5, 0.8, "
                                   "1.25 and 2 eta*, 5000 tau runs (about 25 minutes on 2 cores)",
@@ -272,7 +285,7 @@ PRESETS = {
         widths=(5.0, 9.0, 12.0, 17.0, 20.0, 24.0, 30.0, 40.0), narrow_width=9.0, calibration_transient=300.0,
         calibration_average=700.0, calibration_tolerance=0.05, max_probes=8, run_time=5000.0,
         sample_interval=0.25, profile_interval=2.5, restart_interval=250.0, dump_interval=10.0,
-        figure3_bed_height=15.0, figure5_bed_height=15.0),
+        figure3_bed_height=15.0, figure5_bed_height=15.0, long_runs=QUICK_LONG_RUNS),
     "full": Preset(
         name="full", description="the paper's study: b' = 20, 30, 40, eta* located at a = 9 d, four eta around "
                                  "it, a* of each searched to 1 d with runs stopped once their state is decided "
@@ -281,7 +294,7 @@ PRESETS = {
         widths=PAPER_WIDTHS, narrow_width=9.0, calibration_transient=1000.0, calibration_average=2000.0,
         calibration_tolerance=0.02, max_probes=12, run_time=11000.0, sample_interval=0.25,
         profile_interval=5.0, restart_interval=500.0, dump_interval=50.0, figure3_bed_height=30.0, figure5_bed_height=20.0,
-        max_width_ratio=5.0, search=FULL_SEARCH),
+        max_width_ratio=5.0, search=FULL_SEARCH, long_runs=FULL_LONG_RUNS),
 }
 
 
@@ -501,12 +514,14 @@ def write_results(frame: pd.DataFrame, directory: Path) -> None:
     frame.to_csv(directory / store.RESULTS_CSV, index=False)
 
 
-def lost_runs(results: pd.DataFrame, points: pd.DataFrame) -> list[dict]:
-    """Every point of the results and of the transition searches without an analysis: its kind
-    ("transition" for a point of an eta* search, else "width"), run id, b, eta, a and why."""
+def lost_runs(results: pd.DataFrame, points: pd.DataFrame, long: pd.DataFrame | None = None) -> list[dict]:
+    """Every point of the results, of the transition searches and of the long runs without an
+    analysis: its kind ("transition" for a point of an eta* search, "long" for a long run, else
+    "width"), run id, b, eta, a and why."""
+    tables_ = (("transition", points), ("width", results), ("long", pd.DataFrame() if long is None else long))
     return [{"kind": kind, "run_id": row["run_id"], "bed_height": row["bed_height"], "eta": row["eta"],
              "width": row["width"], "reason": row["analysis_error"]}
-            for kind, table in (("transition", points), ("width", results)) if "analysis_error" in table
+            for kind, table in tables_ if "analysis_error" in table
             for row in table[table["analysis_error"].notna()].to_dict("records")]
 
 
@@ -546,10 +561,31 @@ def run_transition_stage(preset: Preset, root: str | Path, executor: Executor) -
              + ("" if search.monotonic else " (NOT monotonic)") + ("" if search.converged else " (not converged)"))
 
 
+def planned_long_runs(preset: Preset, root: str | Path, results: pd.DataFrame) -> list[long_runs.LongRun]:
+    """The long runs of claim II (:func:`lmpgran.paper.long_runs.planned_runs`) of a preset whose
+    widths ran here; none for a grid exported as job arrays."""
+    if preset.long_runs is None or _layout(preset, root)["mode"] == "exported":
+        return []
+    return long_runs.planned_runs(preset, results, solid_transition.stored_searches(preset, preset_dir(preset, root)))
+
+
+def run_long_stage(preset: Preset, root: str | Path, executor: Executor) -> None:
+    """Claim II's long runs of the preset, planned from its analysed widths, given to ``executor``."""
+    planned = planned_long_runs(preset, root, collect_results(preset, root, analyse=True))
+    if not planned:
+        _say("long runs: no bracket of a* beside eta* to run long")
+        return
+    rate, measured = cost.measured_throughput(preset_dir(preset, root))
+    _say(cost.plan_text(f"claim II's long runs, {len(planned)} of {preset.long_runs.run_time:g} tau",
+                        sum(cost.atom_steps(r.params) for r in planned), cores_of(executor), rate, measured))
+    long_runs.run_long_runs(planned, preset_dir(preset, root), executor, _say, preset.name)
+
+
 def read_inputs(preset: Preset, root: str | Path, analyse: bool, allow_missing: bool
-                ) -> tuple[pd.DataFrame, solid_transition.TransitionResults, list[dict]]:
-    """(results, the transition stage's results, the lost runs) of a preset whose sweep etas are set,
-    read (and with ``analyse`` analysed where needed) without writing any of the preset's tables.
+                ) -> tuple[pd.DataFrame, solid_transition.TransitionResults, pd.DataFrame, list[dict]]:
+    """(results, the transition stage's results, the long runs' table, the lost runs) of a preset
+    whose sweep etas are set, read (and with ``analyse`` analysed where needed) without writing any
+    of the preset's tables.
 
     Without ``allow_missing``, lost runs (:func:`lost_runs`) are refused in one line.
     """
@@ -558,7 +594,9 @@ def read_inputs(preset: Preset, root: str | Path, analyse: bool, allow_missing: 
     searches = solid_transition.stored_searches(preset, directory)
     measured = solid_transition.TransitionResults(
         searches, solid_transition.points_table(preset, directory, searches, analyse))
-    lost = lost_runs(results, measured.points)
+    planned = planned_long_runs(preset, root, results)
+    long = long_runs.long_table(planned, directory, preset.long_runs.target_dwells, analyse) if planned else pd.DataFrame()
+    lost = lost_runs(results, measured.points, long)
     if lost and not allow_missing:
         first = lost[0]
         raise InputFileError(
@@ -566,7 +604,7 @@ def read_inputs(preset: Preset, root: str | Path, analyse: bool, allow_missing: 
             f"(first: {first['kind']} run {first['run_id']} at b = {first['bed_height']:g}, eta = {first['eta']:g}, "
             f"a = {first['width']:g}: {first['reason']}); run lmpgran reproduce --{preset.name} without --report-only "
             "to run and analyse them, or give --allow-missing to report without them")
-    return results, measured, lost
+    return results, measured, long, lost
 
 
 def reproduce(preset: Preset, root: str | Path = "reproduce", executor: Executor = LocalWorkers(2), mode: str = "run",
@@ -654,24 +692,30 @@ def _reproduce_locked(preset: Preset, root: str | Path, executor: Executor, mode
         else:
             with timer.stage("sweeps"):
                 run_sweeps(preset, root, gravities, executor, progress)
+        if preset.long_runs is not None:
+            with timer.stage("long runs"):
+                run_long_stage(preset, root, executor)
     elif mode == "collect":
         with timer.stage("collect"):
             collect_full(preset, root, cluster_dir)
     with timer.stage("results"):
         if mode != "report":
             inputs = read_inputs(preset, root, analyse=True, allow_missing=True)
-        results, measured, lost = inputs
+        results, measured, long, lost = inputs
         write_results(results, directory)
         solid_transition.write_points_table(measured.points, directory)
+        if len(long):
+            long_runs.write_table(long, directory)
     from lmpgran.paper import figures  # matplotlib only once there is something to draw
 
     with timer.stage("figures"):
         drawn = figures.draw_all(results, preset, directory / "figures", measured)
+        drawn.update(figures.long_run_figures(long, directory / "figures"))
         searched = directory / SEARCH_NAME / boundary.RESULT_FILE
         if _layout(preset, root)["mode"] == "search" and searched.exists():
             paths = figures.boundary_phase_diagram(read_json(searched, _FIX), directory / "figures" / "fig7_search")
             drawn["fig7_search"] = figures.DrawnFigure("Fig. 7 by search: the a* bracket of each (b, eta)", tuple(paths))
     with timer.stage("report"):
-        path = report.write_report(results, preset, directory, drawn, measured, lost)
+        path = report.write_report(results, preset, directory, drawn, measured, lost, long)
     _say(f"report: {path} ({timer.record['total_s']:.0f} s in this invocation)")
     return path

@@ -296,3 +296,44 @@ def test_a_fit_whose_critical_point_is_its_first_flat_point_is_inconclusive():
     found = check("plateau_exponent", paper_like({LOW: False, HIGH: False}), jump)
     assert found.values["30"]["critical_at_bound"]
     assert found.verdict.startswith("inconclusive: at some b the fitted (e'b')* sits at the smallest flat e'b'")
+
+
+def long_run(side: str, eta: float, width: float, state: str, **values) -> dict:
+    """A row of the long runs' table (lmpgran.paper.long_runs.long_table) with made-up dwell statistics."""
+    row = {"bed_height": B, "eta": eta, "width": width, "side": side, "state": state, "run_id": f"long-{eta:g}-{width:g}",
+           "run_time": 50000.0, "target_dwells": 20, "analysis_error": None,
+           "state_reason": "" if state == "bistable" else "the two states overlap (Ashman's D = 1.2 < 2)",
+           "switching_rate": 0.00059, "switching_rate_low": 0.0004, "switching_rate_high": 0.0008,
+           "dwells_low": 14, "dwells_high": 13, "dwell_low_mean": 700.0, "dwell_low_low": 560.0,
+           "dwell_low_high": 850.0, "dwell_high_mean": 1000.0, "dwell_high_low": 800.0, "dwell_high_high": 1200.0,
+           "occupancy_low": 0.41, "solid_fraction_low": 0.096, "solid_fraction_high": 0.009}
+    return {**row, **values}
+
+
+def check_with_long(name: str, rows: list[dict]) -> claims.Finding:
+    context = claims.ClaimContext.of(paper_like(), PRESET, measured_of(PAPER_SEARCH), None, pd.DataFrame(rows))
+    return claims.CHECKS[name](context)
+
+
+def test_long_runs_above_eta_star_decide_the_coexistence():
+    """Above eta* (1.0 here) the long runs decide: one bistable run agrees, none disagrees, whatever the
+    short runs said (paper_like has a bistable width above eta*); the statistics are quoted."""
+    switching = [long_run("above", HIGH, 30.0, "bistable"), long_run("above", HIGH, 45.0, "2D")]
+    found = check_with_long("coexistence_above", switching)
+    assert found.verdict == "agrees: 1 of 2 long runs above eta* switch between the 1D and 2D states"
+    assert ("a = 30 d (50000 τ): bistable; 0.59 [0.4, 0.8] switches per 1000 τ; 1D dwells 700 [560, 850] τ "
+            "(n = 14), 2D 1000 [800, 1200] τ (n = 13); 1D occupancy 0.41; solid fraction 0.096 in 1D, "
+            "0.009 in 2D (fewer than the 20 dwells a state asked for: run longer)") in found.ours
+    assert found.values["bistable_long_widths"] == [30.0] and "long-1-30" in found.runs
+    none = check_with_long("coexistence_above", [long_run("above", HIGH, 30.0, "1D", dwells_low=0, dwells_high=0)])
+    assert none.verdict == "disagrees: none of 1 long runs above eta* switches between the 1D and 2D states"
+    assert "the two states overlap" in none.ours and "run longer" not in none.ours   # no dwells: not a matter of time
+    # an unanalysed long run takes no part: the short runs decide again
+    unanalysed = long_run("above", HIGH, 30.0, None, analysis_error="its run is running")
+    assert check_with_long("coexistence_above", [unanalysed]).verdict == "agrees"
+
+
+def test_a_bistable_long_run_below_eta_star_disagrees_with_a_continuous_transition():
+    assert check_with_long("continuous_below", [long_run("below", LOW, 30.0, "1D")]).verdict == "agrees"
+    found = check_with_long("continuous_below", [long_run("below", LOW, 30.0, "bistable")])
+    assert found.verdict == "disagrees: bistable points below eta*" and found.values["n_bistable_long"] == 1

@@ -125,6 +125,23 @@ def test_the_transition_stage_sets_the_sweep_etas_and_the_eta_star_claims(smoke)
     assert points["analysis_dir"].notna().all()                  # analysed: Fig. 3 draws their profiles
 
 
+def test_claim_two_long_runs_repeat_the_ends_of_a_stars_bracket_for_longer(smoke):
+    """Each long run is a width run of the sweeps made longer (same b, eta, a), complete, drawn, and
+    read by the claims of claim II on its side of eta*."""
+    directory, text = smoke
+    long = pd.read_csv(directory / reproduce.long_runs.LONG_CSV)
+    results = pd.read_csv(directory / "results.csv")
+    assert len(long) >= 1 and set(long["run_time"]) == {SMOKE.long_runs.run_time} and set(long["status"]) == {"complete"}
+    for row in long.itertuples():
+        short = results[results["run_id"] == row.repeats].iloc[0]
+        assert (short.bed_height, short.eta, short.width) == (row.bed_height, row.eta, row.width)
+        assert (directory / "figures" / f"claim2_b{row.bed_height:g}_eta{row.eta:g}_a{row.width:g}.png").stat().st_size > 0
+    assert "## Claim II: long runs beside a*" in text
+    entries = {c["id"]: c for c in json.loads((directory / "claims.json").read_text())}
+    for side, claim in (("above", "coexistence_above"), ("below", "continuous_below")):
+        assert set(long.loc[long["side"] == side, "run_id"]) <= set(entries[claim]["runs"])
+
+
 def test_rerun_skips_everything_and_report_only_runs_nothing(smoke):
     directory, _ = smoke
     before = _status_mtimes(directory)
@@ -134,7 +151,8 @@ def test_rerun_skips_everything_and_report_only_runs_nothing(smoke):
         path.unlink()
     assert cli.main(["reproduce", "--smoke", "--report-only", "--root", str(directory.parent)]) == 0
     assert _status_mtimes(directory) == before     # no transition point, probe or sweep point was started again
-    assert (directory / "report.md").exists() and len(list((directory / "figures").iterdir())) == 14
+    n_long = len(pd.read_csv(directory / reproduce.long_runs.LONG_CSV))     # each long run's figure, PNG and SVG
+    assert (directory / "report.md").exists() and len(list((directory / "figures").iterdir())) == 14 + 2 * n_long
     invocations = json.loads((directory / store.TIMING_FILE).read_text())["invocations"]
     assert [i["mode"] for i in invocations] == ["run", "run", "report"]
     assert "transition" in invocations[0]["stages"] and "transition" not in invocations[2]["stages"]

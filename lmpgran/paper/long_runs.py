@@ -1,0 +1,180 @@
+"""Claim II's long runs: the widths around a* run long enough to count the switches between states.
+
+After a preset's widths (grid or search) the bracket of a* of each (b, eta) is known
+(:func:`lmpgran.paper.estimators.transition_widths`: the widest 1D width, the narrowest that is
+not).  At each b of :class:`LongRunSettings`, for the sweep eta just below eta* and the one just
+above it, both ends of that bracket are run again from the start for ``run_time``, with the
+parameters of the run they repeat otherwise unchanged, and analysed like every run: the two-state
+model (:mod:`lmpgran.analysis.two_state`) gives each its dwells, occupancy, switching rate and the
+solid fraction in each state, which the checks of claim II read (:mod:`lmpgran.paper.claims`).
+
+Directory: ``<preset>/long/runs/<run id>/``; ``long_runs.parquet`` and ``.csv`` in the preset's
+directory hold one row per long run.
+
+Units: lengths [d], eta [1/tau], times [tau].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from lmpgran.analysis import run_analysis
+from lmpgran.analysis.base import is_number
+from lmpgran.analysis.summary import TABLE_UNITS
+from lmpgran.campaign import store
+from lmpgran.campaign.executors import Executor, failed
+from lmpgran.campaign.tasks import Task
+from lmpgran.engines.lammps import restitution
+from lmpgran.errors import ParameterError
+from lmpgran.io import tables
+from lmpgran.lifecycle import cost
+from lmpgran.lifecycle.rundir import RunDirectory
+from lmpgran.model.params import SimulationParams
+from lmpgran.paper.estimators import transition_widths
+
+#: the long runs' directory in a preset's, and their table there
+LONG_DIR, LONG_TABLE, LONG_CSV = "long", "long_runs.parquet", "long_runs.csv"
+#: a* assumed before the widths are run, as a multiple of b (for the plan only) [-]
+PLANNED_WIDTH_RATIO = 0.8
+#: the columns a long run's row adds to :func:`lmpgran.campaign.store.result_row`'s
+LONG_COLUMNS = {"side": "-", "repeats": "-", "run_time": "tau", "target_dwells": "-"}
+
+
+@dataclass(frozen=True)
+class LongRunSettings:
+    """Which long runs a preset makes for claim II.
+
+    Attributes
+    ----------
+    bed_heights : tuple of float
+        b of the long runs [d] (each a b of the preset).
+    run_time : float
+        Length of each long run [tau].
+    target_dwells : int
+        Complete dwells in each state the claim asks for; a run with fewer is reported as too short [-].
+    """
+
+    bed_heights: tuple[float, ...]
+    run_time: float
+    target_dwells: int = 20
+
+    def __post_init__(self):
+        if not self.bed_heights or not all(is_number(b) and b > 0 for b in self.bed_heights):
+            raise ParameterError("bed_heights", self.bed_heights, "one or more b > 0 [d]")
+        if not (is_number(self.run_time) and self.run_time > 0):
+            raise ParameterError("run_time", self.run_time, "a time > 0 [tau]")
+        if not (isinstance(self.target_dwells, int) and not isinstance(self.target_dwells, bool)
+                and self.target_dwells >= 1):
+            raise ParameterError("target_dwells", self.target_dwells, "a whole number >= 1")
+
+
+@dataclass(frozen=True)
+class LongRun:
+    """One long run: ``side`` of eta* ("below" or "above"), its parameters, and the run id of the
+    width run it repeats for longer."""
+
+    side: str
+    params: SimulationParams
+    repeats: str
+
+
+def etas_beside(etas, eta_bracket) -> dict[str, float]:
+    """The largest of ``etas`` at or below the bracket's low end ("below") and the smallest at or
+    above its high end ("above") [1/tau]; a side without one is left out."""
+    low, high = eta_bracket
+    found = {"below": max((e for e in etas if e <= low), default=None),
+             "above": min((e for e in etas if e >= high), default=None)}
+    return {side: eta for side, eta in found.items() if eta is not None}
+
+
+def planned_runs(preset, results: pd.DataFrame, searches: dict) -> list[LongRun]:
+    """The long runs of ``preset`` (none without long-run settings): at each of its b with an eta*
+    bracket in ``searches``, for the eta on each side of eta*, the two ends of a*'s bracket among the
+    analysed widths of ``results`` (an open end is left out), each the run of that width made longer."""
+    settings = preset.long_runs
+    analysed = results[results["state"].notna()] if len(results) else results
+    if settings is None or analysed.empty:
+        return []
+    runs = []
+    brackets = transition_widths(analysed).set_index(["bed_height", "eta"])
+    for b in settings.bed_heights:
+        if b not in searches:
+            continue
+        for side, eta in etas_beside(preset.etas_for(b), searches[b]["eta_bracket"]).items():
+            if (b, eta) not in brackets.index:
+                continue
+            line = brackets.loc[(b, eta)]
+            for width in (line["a_star_low"], line["a_star_high"]):
+                if not (0 < width < math.inf):
+                    continue
+                row = analysed[(analysed["bed_height"] == b) & (analysed["eta"] == eta) & (analysed["width"] == width)]
+                short = RunDirectory(row["run_path"].iloc[0]).params()
+                runs.append(LongRun(side, short.replace(run_time=float(settings.run_time)), short.run_id))
+    return runs
+
+
+def planned_atom_steps(preset) -> tuple[float, float]:
+    """(atom-steps of all long runs, of the longest one) before the widths are run, with a* taken as
+    :data:`PLANNED_WIDTH_RATIO` b and each bracket's two ends [-]."""
+    settings = preset.long_runs
+    if settings is None:
+        return 0.0, 0.0
+    each = []
+    for b in settings.bed_heights:
+        for eta in list(etas_beside(preset.etas_for(b), _middle_bracket(preset, b)).values()):
+            base = preset.calibration_base(b, eta)
+            params = base.replace(width=float(round(PLANNED_WIDTH_RATIO * b)), run_time=float(settings.run_time))
+            each += [cost.atom_steps(params)] * 2
+    return sum(each), max(each, default=0.0)
+
+
+def _middle_bracket(preset, b: float) -> tuple[float, float]:
+    """eta*'s bracket at b as the sweep etas place it: between the middle two multiples [1/tau]."""
+    etas = sorted(preset.etas_for(b))
+    middle = len(etas) // 2
+    return (etas[middle - 1], etas[middle]) if len(etas) > 1 else (etas[0], etas[0])
+
+
+def runs_root(directory: Path) -> Path:
+    """Where the long runs of the preset in ``directory`` live."""
+    return Path(directory) / LONG_DIR / store.RUNS_DIR
+
+
+def run_long_runs(runs: list[LongRun], directory: Path, executor: Executor, say, preset_name: str) -> None:
+    """Run every one of ``runs`` to its end, given to ``executor``; complete ones are skipped."""
+    root = runs_root(directory)
+    tasks = [Task(run.params, str(root), None, "long") for run in runs]
+
+    def look(running: set[str]) -> list[Task]:
+        return [t for t in tasks if t.params.run_id not in running and t.end_reached() is None]
+
+    def done(task: Task, error: str | None) -> None:
+        if error:
+            raise failed(task, error, f"fix it and run lmpgran reproduce --{preset_name} again to resume")
+        p = task.params
+        say(f"  long run b = {p.bed_height:g} d, eta = {p.eta:g}, a = {p.width:g} d: {p.run_time:g} tau done")
+
+    executor.run(look, done, root, say)
+
+
+def long_table(runs: list[LongRun], directory: Path, target_dwells: int, analyse: bool = True) -> pd.DataFrame:
+    """One row per long run: :func:`lmpgran.campaign.store.result_row` (analysed with e' measured in
+    LAMMPS, or with ``analyse`` False only the stored summary read) and :data:`LONG_COLUMNS`."""
+    rows = []
+    for run in runs:
+        settings = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(run.params))
+        row = store.result_row(run.params, RunDirectory.for_params(run.params, runs_root(directory)), settings, analyse)
+        rows.append({**row, "side": run.side, "repeats": run.repeats, "run_time": run.params.run_time,
+                     "target_dwells": target_dwells})
+    return pd.DataFrame(rows)
+
+
+def write_table(frame: pd.DataFrame, directory: Path) -> None:
+    """long_runs.parquet (with units) and long_runs.csv."""
+    units = {**tables.parameter_units(), **TABLE_UNITS, **store.RESULT_UNITS, **LONG_COLUMNS}
+    tables.write_parquet(frame, Path(directory) / LONG_TABLE, units)
+    frame.to_csv(Path(directory) / LONG_CSV, index=False)

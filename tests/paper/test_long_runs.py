@@ -1,0 +1,74 @@
+"""Claim II's long runs: which widths and etas are run long, and what the claims read from them."""
+
+import math
+from dataclasses import replace
+
+import pandas as pd
+import pytest
+
+from lmpgran.errors import ParameterError
+from lmpgran.lifecycle.rundir import RunDirectory
+from lmpgran.model.params import SimulationParams
+from lmpgran.paper import long_runs, plan
+from lmpgran.paper.reproduce import PRESETS
+
+B = 20.0
+PRESET = replace(PRESETS["quick"], name="test", bed_heights=(B,), sweep_etas=((B, (0.5, 1.0, 2.0, 4.0)),),
+                 long_runs=long_runs.LongRunSettings(bed_heights=(B,), run_time=30000.0))
+
+
+def test_the_etas_beside_eta_star_are_the_nearest_sweep_etas_outside_its_bracket():
+    assert long_runs.etas_beside((0.5, 0.8, 1.25, 2.0), (0.9, 1.1)) == {"below": 0.8, "above": 1.25}
+    assert long_runs.etas_beside((0.5, 0.9, 1.1), (0.9, 1.1)) == {"below": 0.9, "above": 1.1}   # the ends count
+    assert long_runs.etas_beside((1.25, 2.0), (0.9, 1.1)) == {"above": 1.25}                     # none below
+
+
+def _results(tmp_path, states: dict[float, dict[float, str]]) -> pd.DataFrame:
+    """A results table of runs whose params.json exist: per eta, width -> state."""
+    rows = []
+    for eta, by_width in states.items():
+        for width, state in by_width.items():
+            params = SimulationParams(width=width, bed_height=B, eta=eta, gravity=0.001, run_time=5000.0, seed=3)
+            run_dir = RunDirectory.for_params(params, tmp_path / "runs")
+            run_dir.path.mkdir(parents=True)
+            run_dir.write_params(params)
+            rows.append({"bed_height": B, "eta": eta, "width": width, "state": state, "run_id": params.run_id,
+                         "run_path": str(run_dir.path), "status": "complete", "sigma": math.nan, "h": math.nan,
+                         "flat_region": math.nan, "peaks_of_P": None})
+    return pd.DataFrame(rows)
+
+
+def test_the_long_runs_are_the_ends_of_a_stars_bracket_on_each_side_of_eta_star(tmp_path):
+    """eta* in (1.5, 2.5]: 1.0 is below it, 4.0 above (2.0 lies inside the bracket and is not run long).
+    Below, a* in [12, 16) gives two runs; above, every width is 1D, so a*'s upper end is open and
+    only its lower one (the widest, 16 d) is run."""
+    results = _results(tmp_path, {1.0: {9.0: "1D", 12.0: "1D", 16.0: "2D"}, 2.0: {9.0: "1D", 16.0: "2D"},
+                                  4.0: {9.0: "1D", 16.0: "1D"}})
+    runs = long_runs.planned_runs(PRESET, results, {B: {"eta_bracket": (1.5, 2.5)}})
+    got = sorted((r.side, r.params.eta, r.params.width) for r in runs)
+    assert got == [("above", 4.0, 16.0), ("below", 1.0, 12.0), ("below", 1.0, 16.0)]
+    for run in runs:                         # the width run made longer, everything else kept (its seed too)
+        short = results[(results["eta"] == run.params.eta) & (results["width"] == run.params.width)].iloc[0]
+        assert run.repeats == short["run_id"] and run.params.run_time == 30000.0 and run.params.seed == 3
+        assert run.params.run_id != run.repeats
+    # no eta* bracket at this b, or no long-run settings: nothing
+    assert long_runs.planned_runs(PRESET, results, {}) == []
+    assert long_runs.planned_runs(replace(PRESET, long_runs=None), results, {B: {"eta_bracket": (1.5, 2.5)}}) == []
+
+
+def test_the_plan_counts_two_long_runs_a_side_at_the_assumed_width():
+    """Before eta* is measured, it lies between the middle two sweep etas (1 and 2): those two, two widths
+    each, 30000 tau at a = 0.8 b = 16 d."""
+    total, longest = long_runs.planned_atom_steps(PRESET)
+    one = [SimulationParams(width=16.0, bed_height=B, eta=eta, k=PRESET.k, run_time=30000.0) for eta in (1.0, 2.0)]
+    each = [p.n_disks * p.n_steps for p in one]
+    assert total == 2 * sum(each) and longest == max(each)
+    assert plan.long_runs_stage(PRESET)["critical_path_atom_steps"] == longest
+
+
+def test_bad_long_run_settings_are_refused_naming_the_field():
+    for values, field in (({"bed_heights": (), "run_time": 1e4}, "bed_heights"),
+                          ({"bed_heights": (20.0,), "run_time": 0.0}, "run_time"),
+                          ({"bed_heights": (20.0,), "run_time": 1e4, "target_dwells": 0}, "target_dwells")):
+        with pytest.raises(ParameterError, match=f"parameter '{field}'"):
+            long_runs.LongRunSettings(**values)
