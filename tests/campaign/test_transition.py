@@ -231,11 +231,18 @@ def test_a_packed_plateau_shorter_than_min_flat_length_is_not_flat():
     assert not transition.is_flat(summary_with_plateau(1.09, length=2.0), "packed")
 
 
-def test_the_command_line_offers_every_reading_and_no_other():
+def test_the_command_line_offers_every_reading_and_no_other(capsys):
     """lmpgran transition --flat-by lists its choices without importing the campaign (start-up time):
-    they must be FLAT_BY's."""
+    they must be FLAT_BY's, in its order, solid by default."""
     from lmpgran.cli import build_parser
 
-    transition_parser = build_parser()._subparsers._group_actions[0].choices["transition"]
-    flat_by = next(a for a in transition_parser._actions if a.dest == "flat_by")
-    assert tuple(flat_by.choices) == transition.FLAT_BY and flat_by.default == "solid"
+    parser = build_parser()
+    with pytest.raises(SystemExit):
+        parser.parse_args(["transition", "--help"])
+    assert "--flat-by {" + ",".join(transition.FLAT_BY) + "}" in capsys.readouterr().out
+    assert parser.parse_args(["transition"]).flat_by == "solid"
+    for reading in transition.FLAT_BY:
+        assert parser.parse_args(["transition", "--flat-by", reading]).flat_by == reading
+    for other in ("plateau", "SOLID", ""):
+        with pytest.raises(SystemExit):
+            parser.parse_args(["transition", "--flat-by", other])
