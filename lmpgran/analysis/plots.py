@@ -13,6 +13,7 @@ import pandas as pd
 from lmpgran.optional import require
 
 Figure = require("matplotlib.figure", extra="plot").Figure
+MaxNLocator = require("matplotlib.ticker", extra="plot").MaxNLocator
 
 #: resolution of every PNG [dots per inch]
 DPI = 200
@@ -160,10 +161,11 @@ def shade_states(ax, model) -> None:
         ax.axvspan(end[lo], end[hi], color="tab:blue", alpha=0.12, lw=0, label="low (1D) state" if i == 0 else None)
 
 
-def plot_state(series: pd.DataFrame, results, column: str, path: str | Path, solid=None) -> Path:
+def plot_state(series: pd.DataFrame, results, column: str, path: str | Path, solid=None, title: str = "") -> Path:
     """L(t) [d^2/tau] of the series' ``column`` with the two-state model's low state shaded, and beside it
     the histograms of the complete dwells of each state; when ``solid`` = (times [tau], solid fractions)
-    is given, the solid fraction under it and its histogram in each state.  Returns the PNG's path."""
+    is given, the solid fraction under it and its histogram in each state; ``title`` (e.g. the run's
+    parameters) above it all.  Returns the PNG's path."""
     from lmpgran.analysis.two_state import state_of_samples
 
     model = results.two_state
@@ -190,9 +192,12 @@ def plot_state(series: pd.DataFrame, results, column: str, path: str | Path, sol
                       label=f"{name}: {len(values)}, mean {values.mean():.3g}")
     hist.set_xlabel(r"complete dwell [$\tau$]")
     hist.set_ylabel("dwells [-]")
+    hist.yaxis.set_major_locator(MaxNLocator(integer=True))       # a count of dwells
     hist.set_title(f"{model.switching_rate * 1000:.3g} switches per 1000 τ", fontsize=9)
     if any(len(d) for d, _, _ in dwells):
         hist.legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
     if solid is not None:
         below = axes[1, 0]
         below.sharex(ax)

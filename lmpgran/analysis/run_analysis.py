@@ -313,7 +313,9 @@ def _analysed(run_dir: RunDirectory, params, series: pd.DataFrame, settings: Ana
     _write_table(pd.DataFrame({"centre": order.histogram.centres, "density": order.histogram.density,
                                "error": order.histogram.error}), out / "p_of_L.parquet")
     figures = {"p_of_L": plots.plot_order_parameter(order, out / "p_of_L.png", settings.definition),
-               "L_time": plots.plot_state(window, state, SERIES_COLUMN[settings.definition], out / "L_time.png", solid)}
+               "L_time": plots.plot_state(window, state, SERIES_COLUMN[settings.definition], out / "L_time.png", solid,
+                                          title=f"run {params.run_id}: a = {params.width:g} d, b = {params.bed_height:g} d, "
+                                                f"eta = {params.eta:g} 1/τ, g = {params.gravity:.4g} d/τ²")}
     if structure is not None:
         summary.update(structure_source=structure_source, n_structure_frames=len(structure.solid_fraction),
                        solid_fraction=structure.solid_fraction_mean,
