@@ -402,7 +402,7 @@ For claim II (coexistence) the two ends of a*'s bracket at the eta just below an
 eta* are then run again for far longer and cut into 1D and 2D dwells by a two-state model.
 
   --smoke   pipeline check, a few minutes: b' = 10, two eta, two widths, 120 tau runs (long: 240)
-  --quick   about half an hour on 2 cores: b' = 15 (half the paper's bed): eta* searched with
+  --quick   under an hour on 2 cores (--plan): b' = 15 (half the paper's bed): eta* searched with
             1000 + 8000 tau runs, then 8 widths 5-40 d, 5000 tau runs (long runs: 1.5e4 tau)
   --full    the paper's study (b' = 20, 30, 40; eta* at each; four eta; CM = 60 d; runs capped at
             1.1e4 tau; long runs of 5e4 tau at b' = 20 and 30).  Here (or with --slurm, in waves

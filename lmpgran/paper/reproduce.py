@@ -280,7 +280,7 @@ PRESETS = {
         long_runs=long_runs.LongRunSettings(bed_heights=(10.0,), run_time=240.0)),
     "quick": Preset(
         name="quick", description="half-size bed b' = 15: eta* located at a = 9 d, then 8 widths at 0.5, 0.8, "
-                                  "1.25 and 2 eta*, 5000 tau runs (about 25 minutes on 2 cores)",
+                                  "1.25 and 2 eta*, 5000 tau runs, long runs of 1.5e4 tau beside a* (under an hour on 2 cores)",
         bed_heights=(15.0,), eta_multiples=ETA_MULTIPLES, transition=QUICK_TRANSITION,
         widths=(5.0, 9.0, 12.0, 17.0, 20.0, 24.0, 30.0, 40.0), narrow_width=9.0, calibration_transient=300.0,
         calibration_average=700.0, calibration_tolerance=0.05, max_probes=8, run_time=5000.0,
