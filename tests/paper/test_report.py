@@ -66,3 +66,32 @@ def test_the_solid_transition_section_opens_with_the_brackets_and_their_ratio_to
     assert "b' = 20: eta* in (2.592, 2.8], (e'b')* in (1.25, 1.35]" in text
     assert "b' = 30: eta* in (1.423, 1.509], (e'b')* in (1.04, 1.11] (not converged)" in text
     assert "ours is 3.7-3.9 times its (e'b')*" in text and "CM = 60 d" in text
+
+
+def test_the_long_runs_section_gives_each_runs_dwells_and_the_cycles_a_search_run_holds():
+    """One switching run above eta* (mean dwells 700 and 1000 tau: a run of at most 11000 tau holds
+    11000 / 1700 = 6.5 cycles), one run with no analysis yet: both rows are there, the second says why."""
+    from dataclasses import replace
+
+    import pandas as pd
+
+    from lmpgran.paper.reproduce import PRESETS
+
+    preset = replace(PRESETS["full"], run_time=11000.0)
+    nan = math.nan
+    switching = {"bed_height": 30.0, "eta": 2.28, "side": "above", "width": 24.0, "run_time": 50000.0,
+                 "state": "bistable", "state_reason": "", "analysis_error": None, "run_id": "aaaa",
+                 "switching_rate": 0.00059, "switching_rate_low": 0.0004, "switching_rate_high": 0.0008,
+                 "dwell_low_mean": 700.0, "dwell_low_low": 560.0, "dwell_low_high": 850.0, "dwells_low": 14,
+                 "dwell_high_mean": 1000.0, "dwell_high_low": 800.0, "dwell_high_high": 1200.0, "dwells_high": 13,
+                 "occupancy_low": 0.41, "solid_fraction_low": 0.096, "solid_fraction_high": 0.009,
+                 "period": nan, "period_autocorrelation": nan, "period_autocorrelation_error": nan}
+    unanalysed = {**{k: nan for k in switching}, "bed_height": 30.0, "eta": 2.28, "side": "above", "width": 25.0,
+                  "run_time": 50000.0, "state": None, "state_reason": None, "run_id": "bbbb",
+                  "analysis_error": "its run is running"}
+    text = report._long_runs_section(preset, pd.DataFrame([switching, unanalysed]))
+    assert ("| 30 | 2.28 | above | 24 | 50000 | bistable | 0.59 [0.4, 0.8] | 700 [560, 850] (14) | "
+            "1000 [800, 1200] (13) | 0.41 | 0.096 / 0.009 | - | `aaaa` |") in text
+    assert "| 30 | 2.28 | above | 25 | 50000 | no analysis (its run is running) |" in text
+    assert "a = 24 d at b' = 30: 6.5" in text
+    assert report._long_runs_section(replace(preset, long_runs=None), pd.DataFrame([switching])) == ""
