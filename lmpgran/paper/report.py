@@ -65,7 +65,8 @@ CANNOT_SHOW = {
               "and two narrow sweep runs, so its interval is wide; the σ'/b' fit has one degree of freedom. "
               "Eight widths locate a* only to a bracket between neighbouring widths, and "
               "5000 τ runs hold few switches between coexisting states, so a bistable point may be classified "
-              "1D or 2D when one state happens to dominate. Its g is calibrated to the paper's CM ≈ 60 d, which "
+              "1D or 2D when one state happens to dominate; the long runs beside a* (1.5e4 τ) hold the 20 dwells "
+              "a state that claim II asks for only where dwells last a few hundred τ or less. Its g is calibrated to the paper's CM ≈ 60 d, which "
               "in so small a bed (b' = 15) is 4 b: a far more fluid bed than the paper's b' = 20-40."),
     "smoke": ("**What this preset cannot show.** Anything about the physics: it checks that every stage of "
               "the pipeline runs and writes its outputs. Its bed (b' = 10, held at CM = 0.75 b), runs (120 τ; "
