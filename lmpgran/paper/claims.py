@@ -490,15 +490,24 @@ def coexistence_above(context: ClaimContext) -> Finding:
     """A bistable point at a >= 0.75 sigma for every (b, eta) with a flat region.  Where a search ran
     replicates, a width there that is 1D for one seed and 2D (or bistable) for another may be the
     two states coexisting without a run switching between them: "inconclusive", not "disagrees".
-    Where long runs were made above eta*, they decide: "agrees" when one of them switches between
-    the states (the two-state model calls it bistable), else "disagrees"."""
+    Where long runs were made above eta*, they decide: "agrees" when at every (b, eta) of them one
+    switches between the states (the two-state model calls it bistable), else "disagrees", naming
+    the (b, eta) without one."""
     above = context.transitions[context.transitions["flat"]]
     long = context.long_runs("above")
     if len(long):
         switching = long[long["state"] == "bistable"]
-        verdict = (f"agrees: {len(switching)} of {len(long)} long runs above eta* switch between the 1D and 2D states"
-                   if len(switching) else
-                   f"disagrees: none of {len(long)} long runs above eta* switches between the 1D and 2D states")
+        lines = {key: (group["state"] == "bistable").any() for key, group in long.groupby(["bed_height", "eta"])}
+
+        def named(keys) -> str:
+            return ", ".join(f"b' = {b:g}, eta = {eta:g}" for b, eta in keys)
+
+        missing = [key for key, found in lines.items() if not found]
+        verdict = (f"agrees: {len(switching)} of {len(long)} long runs above eta* switch between the 1D and 2D "
+                   "states, at every (b, eta)" if not missing else
+                   f"disagrees: no long run switches between the 1D and 2D states at {named(missing)}"
+                   + (f" (one does at {named(k for k, found in lines.items() if found)})" if len(missing) < len(lines)
+                      else ""))
         text = "; ".join(f"eta {t.eta:g} (σ = {number(t.sigma)} d): " + _states_text(t) for t in above.itertuples())
         return Finding((text or "no eta with a flat region") + _long_text(long), verdict,
                        {"long_runs": _long_values(long), "bistable_long_widths": switching["width"].tolist()},

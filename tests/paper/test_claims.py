@@ -320,14 +320,19 @@ def test_long_runs_above_eta_star_decide_the_coexistence():
     short runs said (paper_like has a bistable width above eta*); the statistics are quoted."""
     switching = [long_run("above", HIGH, 30.0, "bistable"), long_run("above", HIGH, 45.0, "2D")]
     found = check_with_long("coexistence_above", switching)
-    assert found.verdict == "agrees: 1 of 2 long runs above eta* switch between the 1D and 2D states"
+    assert found.verdict == "agrees: 1 of 2 long runs above eta* switch between the 1D and 2D states, at every (b, eta)"
     assert ("a = 30 d (50000 τ): bistable; 0.59 [0.4, 0.8] switches per 1000 τ; 1D dwells 700 [560, 850] τ "
             "(n = 14), 2D 1000 [800, 1200] τ (n = 13); 1D occupancy 0.41; solid fraction 0.096 in 1D, "
             "0.009 in 2D (fewer than the 20 dwells a state asked for: run longer)") in found.ours
     assert found.values["bistable_long_widths"] == [30.0] and "long-1-30" in found.runs
     none = check_with_long("coexistence_above", [long_run("above", HIGH, 30.0, "1D", dwells_low=0, dwells_high=0)])
-    assert none.verdict == "disagrees: none of 1 long runs above eta* switches between the 1D and 2D states"
+    assert none.verdict == "disagrees: no long run switches between the 1D and 2D states at b' = 30, eta = 1"
     assert "the two states overlap" in none.ours and "run longer" not in none.ours   # no dwells: not a matter of time
+    # at a second b one run switches: the verdict names the (b, eta) where none does, and the other
+    other_b = long_run("above", HIGH, 40.0, "bistable", bed_height=40.0)
+    mixed = check_with_long("coexistence_above", [long_run("above", HIGH, 30.0, "2D"), other_b])
+    assert mixed.verdict == ("disagrees: no long run switches between the 1D and 2D states at b' = 30, eta = 1 "
+                             "(one does at b' = 40, eta = 1)")
     # an unanalysed long run takes no part: the short runs decide again
     unanalysed = long_run("above", HIGH, 30.0, None, analysis_error="its run is running")
     assert check_with_long("coexistence_above", [unanalysed]).verdict == "agrees"
