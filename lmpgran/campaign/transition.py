@@ -9,6 +9,8 @@ Units: eta [1/tau], g [d/tau^2], lengths [d].
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -19,8 +21,8 @@ import pandas as pd
 
 from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, PACKED_FRACTION, StructureSummary, check_min_flat_length
 from lmpgran.campaign import calibrate, store
-from lmpgran.errors import CalibrationError, ParameterError
-from lmpgran.io.jsonfile import write_json
+from lmpgran.errors import CalibrationError, ParameterError, RunDirectoryError
+from lmpgran.io.jsonfile import BOOL, NUMBER, OBJECT, WHOLE, read_json, write_json
 from lmpgran.campaign.executors import Executor, LocalWorkers, cores_of, failed
 from lmpgran.campaign.tasks import Pending, Task, planned
 from lmpgran.lifecycle import cost
@@ -161,7 +163,6 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
     other seeds' runs are then pending together).
     """
     from lmpgran.engines.lammps.restitution import cached_inelasticity
-    from lmpgran.io.dumps import iter_frames
 
     runs_root = Path(runs_root)
     at_eta = base.replace(eta=eta)
@@ -178,32 +179,91 @@ def measure_point(base: SimulationParams, eta: float, target_cm: float, g_start:
             waiting.extend(pending.tasks)
     if waiting:
         raise Pending(*waiting)
+    seen = snapshot_structure(run_dirs, params, transient_time, min_flat_length, from_start, flat_by)
+    window_start = seen.window_start_step * params.time_step
+    run_cm = averaged_cm(run_dirs, window_start)
+    inelasticity = cached_inelasticity(params)
+    b = params.bed_height / params.diameter
+    return TransitionPoint(
+        eta=eta, gravity=found.gravity, calibrated=found.converged, cm=found.cm, inelasticity=inelasticity,
+        eb=inelasticity * b, solid_fraction=seen.solid_fraction, solid_fraction_error=seen.solid_fraction_error,
+        h=seen.h, h_over_b2=seen.h / (params.diameter * b * b), plateau_level=seen.plateau_level,
+        close_packed_level=seen.close_packed_level, profile_maximum=seen.profile_maximum, flat=seen.flat,
+        profile_plateau=seen.profile_plateau, profile_plateau_level=seen.profile_plateau_level,
+        window_start=window_start, stationary=seen.stationary, h_by_seed=seen.h_by_seed,
+        run_id=run_dirs[0].path.name, run_cm=run_cm, cm_on_target=abs(run_cm - target_cm) <= tolerance * target_cm)
+
+
+@dataclass(frozen=True)
+class SnapshotStructure:
+    """What a point reads from its runs' snapshots: the pooled solid structure after each run's
+    transient, stored beside the first seed's run (:data:`STRUCTURE_FILE`) so that a point is replayed
+    without its dumps."""
+
+    solid_fraction: float         # time mean of the solid fraction [-]
+    solid_fraction_error: float   # its batch-means standard error [-]
+    h: float                      # flat-region length [d]
+    plateau_level: float          # d x d profile over the flat region [-]
+    close_packed_level: float     # the d x d profile of a close-packed pipe [-]
+    profile_maximum: float        # [-]
+    flat: bool                    # by the point's flat_by (is_flat)
+    profile_plateau: float        # [d]
+    profile_plateau_level: float  # [-]
+    window_start_step: int        # latest first kept snapshot over the seeds [step]
+    stationary: bool
+    h_by_seed: tuple[float, ...]  # [d]
+
+
+#: the stored snapshot structures of a point, in its first seed's run directory (one per reading)
+STRUCTURE_FILE = "point_structure-{key}.json"
+#: part of every reading's key: raised whenever what a snapshot's structure is changes, so that
+#: structures stored by older code are read again from the dumps
+STRUCTURE_VERSION = 1
+
+
+def snapshot_structure(run_dirs: list, params: SimulationParams, transient_time: float, min_flat_length: float,
+                       from_start: bool, flat_by: str) -> SnapshotStructure:
+    """The structure of a point's complete runs ``run_dirs`` (the seeds' :class:`RunDirectory`):
+    stored beside the first run under a key of the runs and the reading, else read from their dumps
+    and stored.  ``transient_time`` [tau] and ``min_flat_length`` [d] as for :func:`measure_point`."""
+    from lmpgran.io.dumps import iter_frames
+
+    reading = {"version": STRUCTURE_VERSION, "runs": [run_dir.path.name for run_dir in run_dirs],
+               "transient_time": transient_time,
+               "min_flat_length": min_flat_length, "from_start": from_start, "flat_by": flat_by}
+    key = hashlib.sha256(json.dumps(reading, sort_keys=True).encode()).hexdigest()[:16]
+    path = run_dirs[0] / STRUCTURE_FILE.format(key=key)
+    if path.exists():
+        record = read_json(path, f"delete {path} to read the runs' dumps again", _STRUCTURE_SCHEMA)
+        return SnapshotStructure(**{**record["structure"], "h_by_seed": tuple(record["structure"]["h_by_seed"])})
     runs = []
     for run_dir in run_dirs:            # each run from where its CM is stationary, then its solid fraction too
+        dump = run_dir / "dump.lammpstrj"
+        if not dump.exists():
+            raise RunDirectoryError(f"{dump}: missing, and {path.name} is not stored (a packed run keeps the "
+                                    "structures of the readings made before it was packed): run the point again")
         first_step = 0
         if not from_start:                  # from_start reads no series: nothing is cut
             series = run_dir.series_columns(cache=False)
             first_step = params.steps(cm_stationary_from(series["time"], series["cm_y"], transient_time))
-        runs.append((run_dir.path.name, [frame for frame in iter_frames(run_dir / "dump.lammpstrj")
-                                         if frame.step >= first_step]))
-    structure, starts, stationary, h_by_seed = pooled_structure([frames for _, frames in runs], params.width,
-                                                                params.diameter, min_flat_length, cut=not from_start)
-    window_start = max(starts) * params.time_step
-    run_cm = averaged_cm(run_dirs, window_start)
-    inelasticity = cached_inelasticity(params)
-    b = params.bed_height / params.diameter
+        runs.append([frame for frame in iter_frames(dump) if frame.step >= first_step])
+    structure, starts, stationary, h_by_seed = pooled_structure(runs, params.width, params.diameter,
+                                                                min_flat_length, cut=not from_start)
     plateau = structure.profile_plateau
-    return TransitionPoint(
-        eta=eta, gravity=found.gravity, calibrated=found.converged, cm=found.cm, inelasticity=inelasticity,
-        eb=inelasticity * b, solid_fraction=structure.solid_fraction_mean,
-        solid_fraction_error=structure.solid_fraction_error, h=structure.h,
-        h_over_b2=structure.h / (params.diameter * b * b), plateau_level=structure.plateau_level,
-        close_packed_level=structure.close_packed_level, profile_maximum=structure.profile_maximum,
-        flat=is_flat(structure, flat_by), profile_plateau=plateau.length, profile_plateau_level=plateau.level,
-        window_start=window_start, stationary=stationary,
-        h_by_seed=h_by_seed, run_id=runs[0][0], run_cm=run_cm,
-        cm_on_target=abs(run_cm - target_cm) <= tolerance * target_cm)
+    seen = SnapshotStructure(
+        solid_fraction=structure.solid_fraction_mean, solid_fraction_error=structure.solid_fraction_error,
+        h=structure.h, plateau_level=structure.plateau_level, close_packed_level=structure.close_packed_level,
+        profile_maximum=structure.profile_maximum, flat=is_flat(structure, flat_by), profile_plateau=plateau.length,
+        profile_plateau_level=plateau.level, window_start_step=int(max(starts)), stationary=stationary,
+        h_by_seed=h_by_seed)
+    write_json(path, {"reading": reading, "structure": asdict(seen)}, default=float)
+    return seen
 
+
+_STRUCTURE_SCHEMA = {"reading": OBJECT, "structure": {
+    **{name: NUMBER for name in ("solid_fraction", "solid_fraction_error", "h", "plateau_level", "close_packed_level",
+                                 "profile_maximum", "profile_plateau", "profile_plateau_level")},
+    "flat": BOOL, "stationary": BOOL, "window_start_step": WHOLE, "h_by_seed": [NUMBER]}}
 
 def is_flat(structure: StructureSummary, flat_by: str) -> bool:
     """Whether the time-averaged structure has a flat region, read by ``flat_by``: "solid" its

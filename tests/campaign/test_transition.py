@@ -246,3 +246,29 @@ def test_the_command_line_offers_every_reading_and_no_other(capsys):
     for other in ("plateau", "SOLID", ""):
         with pytest.raises(SystemExit):
             parser.parse_args(["transition", "--flat-by", other])
+
+
+def test_a_points_snapshot_structure_is_stored_and_read_back_without_the_dumps(tmp_path):
+    """The structure read from a run's dump (40 molten then 60 solid snapshots, averaged from t = 0) is
+    stored beside the run: read again with the dump gone it is the same record, field for field, and
+    equals pooled_structure's reading of the same frames (the independent path); a reading with other
+    settings has nothing stored and, the dump being gone, is refused naming the dump."""
+    from lmpgran.errors import RunDirectoryError
+    from lmpgran.io.dumps import append_frame
+    from lmpgran.lifecycle.rundir import RunDirectory
+
+    params = SimulationParams(width=9.0, bed_height=15.0, gravity=1e-3)
+    run = tmp_path / "run"
+    run.mkdir()
+    snapshots = _snapshots(40, 60)
+    for i, x in enumerate(snapshots):
+        append_frame(run / "dump.lammpstrj", 10 * i, x, np.zeros_like(x), params)
+    first = transition.snapshot_structure([RunDirectory(run)], params, 0.0, 3.0, True, "solid")
+    pooled, _, stationary, _ = transition.pooled_structure([_frames(snapshots)], 9.0, cut=False)
+    assert first.solid_fraction == pytest.approx(pooled.solid_fraction_mean, rel=1e-6)
+    assert first.h == pytest.approx(pooled.h, rel=1e-6) and first.stationary == stationary
+    assert len(list(run.glob("point_structure-*.json"))) == 1
+    (run / "dump.lammpstrj").unlink()
+    assert transition.snapshot_structure([RunDirectory(run)], params, 0.0, 3.0, True, "solid") == first
+    with pytest.raises(RunDirectoryError, match="dump.lammpstrj: missing"):
+        transition.snapshot_structure([RunDirectory(run)], params, 0.0, 3.0, True, "profile")
