@@ -465,6 +465,23 @@ One process at a time works in a preset directory.""")
                       help="list only runs with this parameter value (any parameter, status or state; "
                            "numbers match as numbers: eta=1 is eta=1.0); repeatable, all must hold")
 
+    pk = commands.add_parser(
+        "pack", help="pack a study directory without its bulk, to go on elsewhere",
+        description="Write ROOT (a preset, study or sweeps directory) into ARCHIVE (.tar.xz) with what its stages "
+                    "replay and its report reads: complete, analysed runs keep params, status, manifest, series, "
+                    "structure, analyses and their dump's last frame; other runs go whole; running ones are left "
+                    "out (stop the study first). With --after, only what those archives lack. See docs/studies.md.")
+    pk.add_argument("root", type=Path, metavar="ROOT", help="the study directory to pack")
+    pk.add_argument("archive", type=Path, metavar="ARCHIVE", help="the new .tar.xz (never overwritten)")
+    pk.add_argument("--after", action="append", default=[], type=Path, metavar="ARCHIVE",
+                    help="an earlier archive of ROOT: files it holds unchanged are left out (repeatable)")
+    up = commands.add_parser(
+        "unpack", help="rebuild a study directory from archives written by lmpgran pack",
+        description="Extract ARCHIVE... in order into --into DIR (made if missing), modification times kept; then "
+                    "run the study's command with that directory to go on.")
+    up.add_argument("archives", nargs="+", type=Path, metavar="ARCHIVE", help="archives, oldest first")
+    up.add_argument("--into", required=True, type=Path, metavar="DIR", help="the study directory to rebuild")
+
     _add_sweep_parser(commands)
 
     plug = commands.add_parser("plugin", help="build the bottom/reset LAMMPS plugin")
@@ -828,6 +845,23 @@ def _runs(args) -> int:
     return 0
 
 
+def _pack(args) -> int:
+    from lmpgran.campaign import archive
+
+    packed = archive.pack(args.root, args.archive, args.after)
+    print(f"{packed.archive}: {packed.members} files, {packed.bytes_read / 1e6:.1f} MB read, "
+          f"{packed.bytes_written / 1e6:.1f} MB written; runs: {packed.thinned} thinned, {packed.whole} whole, "
+          f"{packed.running} running (left out)")
+    return 0
+
+
+def _unpack(args) -> int:
+    from lmpgran.campaign import archive
+
+    print(f"{args.into}: {archive.unpack(args.archives, args.into)} files unpacked")
+    return 0
+
+
 def _plugin_build(args) -> int:
     if not args.include:
         print(plugin.ensure_wheel_plugin(args.compiler))
@@ -886,6 +920,10 @@ def main(argv: list[str] | None = None) -> int:
             return _analyze(args)
         if args.command == "runs":
             return _runs(args)
+        if args.command == "pack":
+            return _pack(args)
+        if args.command == "unpack":
+            return _unpack(args)
         if args.command == "crosscheck":
             return _crosscheck(args)
         if args.command == "calibrate":

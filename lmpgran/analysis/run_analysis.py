@@ -62,9 +62,10 @@ from lmpgran.lifecycle.rundir import RunDirectory, write_failure
 MIN_DISCARD = 0.1
 #: the directory of a run holding its analyses, and the files in it and in each analysis
 ANALYSIS_DIR, INDEX_FILE, SETTINGS_FILE, SUMMARY_FILE = "analysis", "index.json", "settings.json", "summary.json"
-#: the run's files an analysis reads; a stored analysis older than any of them is made again
-INPUT_FILES = ("params.json", "series.dat", "series.parquet", "profile.dat", "profile.parquet", "structure.dat",
-               "structure.parquet", "solid_profile.dat", "solid_profile.parquet", "dump.lammpstrj")
+#: the run's files an analysis reads; a stored analysis older than any of them is made again (their
+#: Parquet caches are not among them: a cache is read only while it matches its text, so one written
+#: after the analysis, as on a run unpacked without its caches, changes nothing)
+INPUT_FILES = ("params.json", "series.dat", "profile.dat", "structure.dat", "solid_profile.dat", "dump.lammpstrj")
 #: the unit of each column of an analysis's tables, by file (written with lmpgran.io.tables): P(L)
 #: and its Poisson error at the histogram's bin centres of L; the solid structure and the d x d
 #: cell profile at offsets y - y_CM
@@ -249,6 +250,8 @@ def analyze_run(path: str | Path, definition: str = DEFAULT_DEFINITION, discard:
     """
     settings = AnalysisSettings(definition, discard, n_bootstrap, inelasticity)
     run_dir = RunDirectory(path)
+    run_dir.check_not_packed("its stored analyses are read as they are; to analyse it with other settings, "
+                             "run it again where it was packed or afresh")
     params = run_dir.params()
     series = run_dir.series()
     check_discard(path, series, settings.discard)

@@ -21,7 +21,7 @@ import pandas as pd
 
 from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, PACKED_FRACTION, StructureSummary, check_min_flat_length
 from lmpgran.campaign import calibrate, store
-from lmpgran.errors import CalibrationError, ParameterError, RunDirectoryError
+from lmpgran.errors import CalibrationError, ParameterError
 from lmpgran.io.jsonfile import BOOL, NUMBER, OBJECT, WHOLE, read_json, write_json
 from lmpgran.campaign.executors import Executor, LocalWorkers, cores_of, failed
 from lmpgran.campaign.tasks import Pending, Task, planned
@@ -238,15 +238,13 @@ def snapshot_structure(run_dirs: list, params: SimulationParams, transient_time:
         return SnapshotStructure(**{**record["structure"], "h_by_seed": tuple(record["structure"]["h_by_seed"])})
     runs = []
     for run_dir in run_dirs:            # each run from where its CM is stationary, then its solid fraction too
-        dump = run_dir / "dump.lammpstrj"
-        if not dump.exists():
-            raise RunDirectoryError(f"{dump}: missing, and {path.name} is not stored (a packed run keeps the "
-                                    "structures of the readings made before it was packed): run the point again")
+        run_dir.check_not_packed(f"{path.name} is not stored for this reading (a packed run keeps the "
+                                 "structures read before it was packed): measure the point where its dumps are")
         first_step = 0
         if not from_start:                  # from_start reads no series: nothing is cut
             series = run_dir.series_columns(cache=False)
             first_step = params.steps(cm_stationary_from(series["time"], series["cm_y"], transient_time))
-        runs.append([frame for frame in iter_frames(dump) if frame.step >= first_step])
+        runs.append([frame for frame in iter_frames(run_dir / "dump.lammpstrj") if frame.step >= first_step])
     structure, starts, stationary, h_by_seed = pooled_structure(runs, params.width, params.diameter,
                                                                 min_flat_length, cut=not from_start)
     plateau = structure.profile_plateau

@@ -102,6 +102,28 @@ def last_frame_step(path: str | Path) -> int | None:
 
     return insitu.last_block_step(path, lambda line: line.strip() == b"ITEM: TIMESTEP", measure)
 
+def last_frame_text(path: str | Path) -> bytes:
+    """The text of the last whole frame of a text dump, exactly as written (b"" when it holds none)."""
+    import mmap
+
+    step = last_frame_step(path)
+    if step is None:
+        return b""
+    with open(path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as data:
+        start = end = data.rfind(b"ITEM: TIMESTEP\n%d\n" % step)
+
+        def skip(lines: int) -> int:
+            at = end
+            for _ in range(lines):
+                at = data.find(b"\n", at) + 1
+            return at
+
+        end = skip(4)           # ITEM: TIMESTEP, the step, ITEM: NUMBER OF ATOMS, the number
+        n_atoms = int(data[data.rfind(b"\n", start, end - 1) + 1:end])
+        end = skip(5 + n_atoms)  # ITEM: BOX BOUNDS and its 3 lines, ITEM: ATOMS, one line per atom
+        return data[start:end]
+
+
 # ----- readers ---------------------------------------------------------------
 #: bytes read from a dump at a time; a reader holds about this plus one frame
 READ_CHUNK_BYTES = 1 << 20

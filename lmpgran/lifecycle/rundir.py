@@ -17,6 +17,8 @@ Layout of ``runs/<run id>/``::
                        the latest, at the last multiple of restart_interval
     status.json        state: running | interrupted | failed | stopped (at a step asked for) | complete
     manifest.json      versions, plugin hash, command line, timings
+    packed.json        a run thinned by ``lmpgran pack`` (lmpgran.campaign.archive): what it dropped;
+                       its dump is then its last frame alone and it is not analysed afresh
 
 The id is a hash of the canonical parameters, so the same parameters always
 map to the same directory; runs of the NumPy reference engine go to
@@ -55,6 +57,9 @@ if TYPE_CHECKING:
 #: LAMMPS restart files (.bin) and reference-engine checkpoints (.npz)
 _RESTART = re.compile(r"restart\.(\d+)\.(bin|npz)")
 
+
+#: the marker of a run thinned by lmpgran pack (lmpgran.campaign.archive)
+PACKED_FILE = "packed.json"
 
 #: the in-situ text files a resume cuts back and appends to
 INSITU_TEXT_FILES = ("series.dat", "profile.dat", "structure.dat", "solid_profile.dat")
@@ -243,6 +248,13 @@ class RunDirectory:
     def manifest(self) -> dict:
         return read_json(self / "manifest.json", "restore it, or delete the run directory to run the run again",
                          MANIFEST_SCHEMA, RunDirectoryError)
+
+    def check_not_packed(self, purpose: str) -> None:
+        """Refuse with RunDirectoryError (ending in ``purpose``) a run thinned by lmpgran pack: its dump is
+        cut to the last frame and its profiles are gone, so nothing may be measured on it afresh."""
+        if (self / PACKED_FILE).exists():
+            raise RunDirectoryError(f"{self.path}: packed (its dump holds the last frame alone and {PACKED_FILE} "
+                                    f"lists what it dropped): {purpose}")
 
     def check_writable(self, purpose: str) -> None:
         """Make the directory if missing; a RunDirectoryError ending in ``purpose`` (what would be written

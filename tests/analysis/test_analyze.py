@@ -132,10 +132,12 @@ def test_analyses_are_addressed_by_their_settings_and_reused(short_run, monkeypa
     assert (run_analysis.analysis_directory(short_run.path, without) / "summary.json").exists()
     index = json.loads((short_run.path / "analysis" / "index.json").read_text())
     assert {without.key, with_e.key} <= set(index["analyses"]) and index["latest"] == with_e.key
-    # an input newer than the stored analysis: made again
-    series = short_run.path / "series.parquet"
+    # a Parquet cache newer than the stored analysis (as on a run unpacked without its caches): reused;
+    # the series it caches newer: made again
     later = (run_analysis.analysis_directory(short_run.path, without) / "summary.json").stat().st_mtime + 10
-    os.utime(series, (later, later))
+    os.utime(short_run.path / "series.parquet", (later, later))
+    assert run_analysis.load_or_analyze(short_run.path, without) == stored and len(calls) == 1
+    os.utime(short_run.path / "series.dat", (later, later))
     assert run_analysis.load_or_analyze(short_run.path, without) == stored and len(calls) == 2
 
 

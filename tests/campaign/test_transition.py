@@ -251,11 +251,11 @@ def test_the_command_line_offers_every_reading_and_no_other(capsys):
 def test_a_points_snapshot_structure_is_stored_and_read_back_without_the_dumps(tmp_path):
     """The structure read from a run's dump (40 molten then 60 solid snapshots, averaged from t = 0) is
     stored beside the run: read again with the dump gone it is the same record, field for field, and
-    equals pooled_structure's reading of the same frames (the independent path); a reading with other
-    settings has nothing stored and, the dump being gone, is refused naming the dump."""
+    equals pooled_structure's reading of the same frames (the independent path); once the run is marked
+    packed, a reading with other settings has nothing stored and is refused."""
     from lmpgran.errors import RunDirectoryError
     from lmpgran.io.dumps import append_frame
-    from lmpgran.lifecycle.rundir import RunDirectory
+    from lmpgran.lifecycle.rundir import PACKED_FILE, RunDirectory
 
     params = SimulationParams(width=9.0, bed_height=15.0, gravity=1e-3)
     run = tmp_path / "run"
@@ -270,5 +270,6 @@ def test_a_points_snapshot_structure_is_stored_and_read_back_without_the_dumps(t
     assert len(list(run.glob("point_structure-*.json"))) == 1
     (run / "dump.lammpstrj").unlink()
     assert transition.snapshot_structure([RunDirectory(run)], params, 0.0, 3.0, True, "solid") == first
-    with pytest.raises(RunDirectoryError, match="dump.lammpstrj: missing"):
+    (run / PACKED_FILE).write_text("{}")
+    with pytest.raises(RunDirectoryError, match="packed"):
         transition.snapshot_structure([RunDirectory(run)], params, 0.0, 3.0, True, "profile")

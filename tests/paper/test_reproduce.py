@@ -158,6 +158,27 @@ def test_rerun_skips_everything_and_report_only_runs_nothing(smoke):
     assert "transition" in invocations[0]["stages"] and "transition" not in invocations[2]["stages"]
 
 
+def test_a_packed_reproduction_goes_on_where_it_is_unpacked_without_running_anything(smoke, tmp_path):
+    """lmpgran pack of the smoke root, unpacked elsewhere: every run of it analysed (its dump cut to one
+    frame, profiles dropped), the preset run again there replays every stage (transition points, probes,
+    sweep points, long runs) without starting a run or analysing one afresh -- a packed run refuses
+    that -- and claims the same verdicts with the same numbers as where it ran."""
+    from lmpgran.campaign import archive
+
+    directory, _ = smoke
+    packed = archive.pack(directory.parent, tmp_path / "smoke.tar.xz")
+    assert packed.thinned > 0 and packed.running == 0
+    into = tmp_path / "into"
+    archive.unpack([packed.archive], into)
+    assert any((into / "smoke").rglob("packed.json"))
+    before = _status_mtimes(into)
+    assert cli.main(["reproduce", "--smoke", "--root", str(into), "--no-progress"]) == 0
+    assert _status_mtimes(into) == before
+    here, there = (json.loads((d / "claims.json").read_text()) for d in (directory, into / "smoke"))
+    assert [(c["id"], c["verdict"], c["ours"], c["values"]) for c in there] == \
+        [(c["id"], c["verdict"], c["ours"], c["values"]) for c in here]
+
+
 def _stored_search(directory: Path, preset, bed_height: float, eta_bracket, eb_bracket) -> None:
     """A transition.json as the transition stage writes it, without its points."""
     path = solid_transition.search_dir(directory, bed_height) / "transition.json"
