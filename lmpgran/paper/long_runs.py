@@ -7,6 +7,8 @@ above it, both ends of that bracket are run again from the start for ``run_time`
 parameters of the run they repeat otherwise unchanged, and analysed like every run: the two-state
 model (:mod:`lmpgran.analysis.two_state`) gives each its dwells, occupancy, switching rate and the
 solid fraction in each state, which the checks of claim II read (:mod:`lmpgran.paper.claims`).
+A run that switches but holds fewer than ``target_dwells`` complete dwells in a state goes on by
+another ``run_time`` (:func:`needs_longer`), up to ``max_run_time``.
 
 Directory: ``<preset>/long/runs/<run id>/``; ``long_runs.parquet`` and ``.csv`` in the preset's
 directory hold one row per long run.
@@ -31,7 +33,7 @@ from lmpgran.campaign.tasks import Task
 from lmpgran.engines.lammps import restitution
 from lmpgran.errors import ParameterError
 from lmpgran.io import tables
-from lmpgran.lifecycle import cost
+from lmpgran.lifecycle import cost, runner
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
 from lmpgran.paper.estimators import transition_widths
@@ -53,14 +55,18 @@ class LongRunSettings:
     bed_heights : tuple of float
         b of the long runs [d] (each a b of the preset).
     run_time : float
-        Length of each long run [tau].
+        Length of each long run, and of each segment it goes on by [tau].
     target_dwells : int
-        Complete dwells in each state the claim asks for; a run with fewer is reported as too short [-].
+        Complete dwells in each state the claim asks for: a run that switches with fewer in a state
+        goes on, and one still short at ``max_run_time`` is reported as too short [-].
+    max_run_time : float, optional
+        The longest a run goes on to [tau] (default ``run_time``: never longer).
     """
 
     bed_heights: tuple[float, ...]
     run_time: float
     target_dwells: int = 20
+    max_run_time: float | None = None
 
     def __post_init__(self):
         if not self.bed_heights or not all(is_number(b) and b > 0 for b in self.bed_heights):
@@ -70,12 +76,19 @@ class LongRunSettings:
         if not (isinstance(self.target_dwells, int) and not isinstance(self.target_dwells, bool)
                 and self.target_dwells >= 1):
             raise ParameterError("target_dwells", self.target_dwells, "a whole number >= 1")
+        if self.max_run_time is not None and not (is_number(self.max_run_time) and self.max_run_time >= self.run_time):
+            raise ParameterError("max_run_time", self.max_run_time, f"a time >= run_time = {self.run_time:g} [tau]")
+
+    @property
+    def longest(self) -> float:
+        """The longest a long run goes on to [tau]."""
+        return float(self.run_time if self.max_run_time is None else self.max_run_time)
 
 
 @dataclass(frozen=True)
 class LongRun:
-    """One long run: ``side`` of eta* ("below" or "above"), its parameters, and the run id of the
-    width run it repeats for longer."""
+    """One long run: ``side`` of eta* ("below" or "above"), its parameters (run_time: the longest it
+    may go on to), and the run id of the width run it repeats for longer."""
 
     side: str
     params: SimulationParams
@@ -113,13 +126,14 @@ def planned_runs(preset, results: pd.DataFrame, searches: dict) -> list[LongRun]
                     continue
                 row = analysed[(analysed["bed_height"] == b) & (analysed["eta"] == eta) & (analysed["width"] == width)]
                 short = RunDirectory(row["run_path"].iloc[0]).params()
-                runs.append(LongRun(side, short.replace(run_time=float(settings.run_time)), short.run_id))
+                runs.append(LongRun(side, short.replace(run_time=settings.longest), short.run_id))
     return runs
 
 
-def planned_atom_steps(preset) -> tuple[float, float]:
+def planned_atom_steps(preset, longest: bool = False) -> tuple[float, float]:
     """(atom-steps of all long runs, of the longest one) before the widths are run, with a* taken as
-    :data:`PLANNED_WIDTH_RATIO` b and each bracket's two ends [-]."""
+    :data:`PLANNED_WIDTH_RATIO` b and each bracket's two ends, each run ``run_time`` long (``longest``:
+    ``max_run_time``) [-]."""
     settings = preset.long_runs
     if settings is None:
         return 0.0, 0.0
@@ -127,7 +141,8 @@ def planned_atom_steps(preset) -> tuple[float, float]:
     for b in settings.bed_heights:
         for eta in list(etas_beside(preset.etas_for(b), _middle_bracket(preset, b)).values()):
             base = preset.calibration_base(b, eta)
-            params = base.replace(width=float(round(PLANNED_WIDTH_RATIO * b)), run_time=float(settings.run_time))
+            params = base.replace(width=float(round(PLANNED_WIDTH_RATIO * b)),
+                                  run_time=settings.longest if longest else float(settings.run_time))
             each += [cost.atom_steps(params)] * 2
     return sum(each), max(each, default=0.0)
 
@@ -144,32 +159,67 @@ def runs_root(directory: Path) -> Path:
     return Path(directory) / LONG_DIR / store.RUNS_DIR
 
 
-def run_long_runs(runs: list[LongRun], directory: Path, executor: Executor, say, preset_name: str) -> None:
-    """Run every one of ``runs`` to its end, given to ``executor``; complete ones are skipped."""
+def needs_longer(summary: dict | None, target_dwells: int) -> bool:
+    """Whether a long run whose analysis is ``summary`` goes on: it switches (a complete dwell in each
+    state) but holds fewer than ``target_dwells`` in one of them."""
+    if summary is None:
+        return False
+    dwells = [summary.get("dwells_low"), summary.get("dwells_high")]
+    return all(is_number(d) for d in dwells) and 0 < min(dwells) < target_dwells
+
+
+def segment_end(run: LongRun, directory: Path, settings: LongRunSettings) -> float | None:
+    """The time [tau] the long run must reach next: ``run_time``, then another ``run_time`` while
+    :func:`needs_longer` says so of its analysis there, up to ``max_run_time``; None once it is done."""
+    run_dir = RunDirectory.for_params(run.params, runs_root(directory))
+    reached = runner.reached_step(run_dir)
+    first, params = float(settings.run_time), run.params
+    if reached is None or reached < params.steps(first):
+        return first
+    if reached >= params.steps(settings.longest):
+        return None
+    analysis = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(params))
+    if not needs_longer(run_analysis.load_or_analyze(run_dir.path, analysis), settings.target_dwells):
+        return None
+    segments = 2
+    while params.steps(segments * first) <= reached:
+        segments += 1
+    return min(settings.longest, segments * first)
+
+
+def run_long_runs(runs: list[LongRun], directory: Path, executor: Executor, say, preset_name: str,
+                  settings: LongRunSettings) -> None:
+    """Run every one of ``runs`` to its :func:`segment_end`, given to ``executor``; done ones are skipped."""
     root = runs_root(directory)
-    tasks = [Task(run.params, str(root), None, "long") for run in runs]
 
     def look(running: set[str]) -> list[Task]:
-        return [t for t in tasks if t.params.run_id not in running and t.end_reached() is None]
+        tasks = []
+        for run in runs:
+            if run.params.run_id not in running and (until := segment_end(run, directory, settings)) is not None:
+                tasks.append(Task(run.params, str(root), until, "long"))
+        return tasks
 
     def done(task: Task, error: str | None) -> None:
         if error:
             raise failed(task, error, f"fix it and run lmpgran reproduce --{preset_name} again to resume")
         p = task.params
-        say(f"  long run b = {p.bed_height:g} d, eta = {p.eta:g}, a = {p.width:g} d: {p.run_time:g} tau done")
+        say(f"  long run b = {p.bed_height:g} d, eta = {p.eta:g}, a = {p.width:g} d: {task.until:g} tau done")
 
     executor.run(look, done, root, say)
 
 
 def long_table(runs: list[LongRun], directory: Path, target_dwells: int, analyse: bool = True) -> pd.DataFrame:
     """One row per long run: :func:`lmpgran.campaign.store.result_row` (analysed with e' measured in
-    LAMMPS, or with ``analyse`` False only the stored summary read) and :data:`LONG_COLUMNS`."""
+    LAMMPS, or with ``analyse`` False only the stored summary read) and :data:`LONG_COLUMNS` (run_time:
+    the time it has reached [tau])."""
     rows = []
     for run in runs:
         settings = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(run.params))
-        row = store.result_row(run.params, RunDirectory.for_params(run.params, runs_root(directory)), settings, analyse)
-        rows.append({**row, "side": run.side, "repeats": run.repeats, "run_time": run.params.run_time,
-                     "target_dwells": target_dwells})
+        run_dir = RunDirectory.for_params(run.params, runs_root(directory))
+        row = store.result_row(run.params, run_dir, settings, analyse)
+        reached = runner.reached_step(run_dir) if run_dir.path.is_dir() else None
+        rows.append({**row, "side": run.side, "repeats": run.repeats, "target_dwells": target_dwells,
+                     "run_time": math.nan if reached is None else reached * run.params.time_step})
     return pd.DataFrame(rows)
 
 

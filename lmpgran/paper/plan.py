@@ -92,9 +92,11 @@ def widths_stage(preset, root: str | Path, per_round: int | None = None) -> dict
 
 
 def long_runs_stage(preset) -> dict:
-    """Claim II's long runs: atom-steps and the critical path (the longest run)."""
+    """Claim II's long runs: atom-steps (each run_time long; at most, max_run_time) and the critical
+    path (the longest run at run_time)."""
     total, longest = long_runs.planned_atom_steps(preset)
-    return {"atom_steps": total, "most_atom_steps": total, "critical_path_atom_steps": longest}
+    return {"atom_steps": total, "most_atom_steps": long_runs.planned_atom_steps(preset, longest=True)[0],
+            "critical_path_atom_steps": longest}
 
 
 def plan(preset, root: str | Path, cores: int) -> dict:

@@ -262,10 +262,10 @@ FULL_SEARCH = {"first_width": 0.9, "resolution": 1.0, "rel_resolution": 0.05, "s
                "min_width": 3.0, "max_width": 200.0, "replicates": 2}
 
 #: claim II's long runs of the full preset: at the paper's b' = 20 (its Figs. 5-6) and 30, 5e4 tau, in
-#: which dwells of a few hundred to a few thousand tau come in tens
-FULL_LONG_RUNS = long_runs.LongRunSettings(bed_heights=(20.0, 30.0), run_time=50000.0)
-#: the quick preset's: its one b, 1.5e4 tau (three times its width runs; enough to show the method)
-QUICK_LONG_RUNS = long_runs.LongRunSettings(bed_heights=(15.0,), run_time=15000.0)
+#: which dwells of a few hundred to a few thousand tau come in tens; 1e5 tau where fewer than 20 a state
+FULL_LONG_RUNS = long_runs.LongRunSettings(bed_heights=(20.0, 30.0), run_time=50000.0, max_run_time=100000.0)
+#: the quick preset's: its one b, 1.5e4 tau (three times its width runs; enough to show the method), 3e4 at most
+QUICK_LONG_RUNS = long_runs.LongRunSettings(bed_heights=(15.0,), run_time=15000.0, max_run_time=30000.0)
 
 #: the sweep etas as multiples of the measured eta*: two below, two above the transition
 ETA_MULTIPLES = (0.5, 0.8, 1.25, 2.0)
@@ -576,9 +576,12 @@ def run_long_stage(preset: Preset, root: str | Path, executor: Executor) -> None
         _say("long runs: no bracket of a* beside eta* to run long")
         return
     rate, measured = cost.measured_throughput(preset_dir(preset, root))
-    _say(cost.plan_text(f"claim II's long runs, {len(planned)} of {preset.long_runs.run_time:g} tau",
-                        sum(cost.atom_steps(r.params) for r in planned), cores_of(executor), rate, measured))
-    long_runs.run_long_runs(planned, preset_dir(preset, root), executor, _say, preset.name)
+    settings = preset.long_runs
+    _say(cost.plan_text(f"claim II's long runs, {len(planned)} of {settings.run_time:g} tau (at most "
+                        f"{settings.longest:g} tau where they switch with fewer than {settings.target_dwells} dwells "
+                        "a state)", sum(cost.atom_steps(r.params.replace(run_time=float(settings.run_time)))
+                                        for r in planned), cores_of(executor), rate, measured))
+    long_runs.run_long_runs(planned, preset_dir(preset, root), executor, _say, preset.name, settings)
 
 
 def read_inputs(preset: Preset, root: str | Path, analyse: bool, allow_missing: bool

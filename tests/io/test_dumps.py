@@ -145,6 +145,26 @@ def test_truncated_last_frame_is_skipped_with_a_warning(lammps_dump, tmp_path, r
         (assert_float32_close if reader is iter_frames_mdanalysis else assert_same_frame)(frame, whole)
 
 
+@pytest.mark.parametrize("where", ["whole", "mid atom line", "header after the step"])
+def test_the_last_whole_frame_is_cut_out_byte_for_byte(lammps_dump, tmp_path, where):
+    """last_frame_text of a LAMMPS dump is its text from the last whole frame's ITEM: TIMESTEP to its end,
+    byte for byte; with a frame cut short after it, that frame is left out and the one before it is given."""
+    data = lammps_dump.read_bytes()
+    last = data.rindex(b"ITEM: TIMESTEP")
+    path = tmp_path / "dump.lammpstrj"
+    if where == "whole":
+        path.write_bytes(data)
+        expected = data[last:]
+    else:
+        before = data.rindex(b"ITEM: TIMESTEP", 0, last)
+        cut = (last + len(data)) // 2 + 7 if where == "mid atom line" else last + data[last:].index(b"ITEM: NUMBER") + 4
+        path.write_bytes(data[:cut])
+        expected = data[before:last]
+    assert dumps.last_frame_text(path) == expected
+    (tmp_path / "empty.lammpstrj").write_bytes(b"")
+    assert dumps.last_frame_text(tmp_path / "empty.lammpstrj") == b""
+
+
 # ----- dumps written with append_frame ----------------------------------------
 def test_both_readers_return_the_values_written(tmp_path):
     frames = known_frames([6, 6, 6])

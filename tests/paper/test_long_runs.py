@@ -14,7 +14,7 @@ from lmpgran.paper.reproduce import PRESETS
 
 B = 20.0
 PRESET = replace(PRESETS["quick"], name="test", bed_heights=(B,), sweep_etas=((B, (0.5, 1.0, 2.0, 4.0)),),
-                 long_runs=long_runs.LongRunSettings(bed_heights=(B,), run_time=30000.0))
+                 long_runs=long_runs.LongRunSettings(bed_heights=(B,), run_time=30000.0, max_run_time=90000.0))
 
 
 def test_the_etas_beside_eta_star_are_the_nearest_sweep_etas_outside_its_bracket():
@@ -49,7 +49,7 @@ def test_the_long_runs_are_the_ends_of_a_stars_bracket_on_each_side_of_eta_star(
     assert got == [("above", 4.0, 16.0), ("below", 1.0, 12.0), ("below", 1.0, 16.0)]
     for run in runs:                         # the width run made longer, everything else kept (its seed too)
         short = results[(results["eta"] == run.params.eta) & (results["width"] == run.params.width)].iloc[0]
-        assert run.repeats == short["run_id"] and run.params.run_time == 30000.0 and run.params.seed == 3
+        assert run.repeats == short["run_id"] and run.params.run_time == 90000.0 and run.params.seed == 3
         assert run.params.run_id != run.repeats
     # no eta* bracket at this b, or no long-run settings: nothing
     assert long_runs.planned_runs(PRESET, results, {}) == []
@@ -58,17 +58,50 @@ def test_the_long_runs_are_the_ends_of_a_stars_bracket_on_each_side_of_eta_star(
 
 def test_the_plan_counts_two_long_runs_a_side_at_the_assumed_width():
     """Before eta* is measured, it lies between the middle two sweep etas (1 and 2): those two, two widths
-    each, 30000 tau at a = 0.8 b = 16 d."""
+    each, 30000 tau at a = 0.8 b = 16 d; at most each 90000 tau, 3 times as many steps."""
     total, longest = long_runs.planned_atom_steps(PRESET)
     one = [SimulationParams(width=16.0, bed_height=B, eta=eta, k=PRESET.k, run_time=30000.0) for eta in (1.0, 2.0)]
     each = [p.n_disks * p.n_steps for p in one]
     assert total == 2 * sum(each) and longest == max(each)
-    assert plan.long_runs_stage(PRESET)["critical_path_atom_steps"] == longest
+    stage = plan.long_runs_stage(PRESET)
+    assert stage["critical_path_atom_steps"] == longest and stage["atom_steps"] == total
+    assert stage["most_atom_steps"] == pytest.approx(3 * total, rel=1e-6)
 
 
 def test_bad_long_run_settings_are_refused_naming_the_field():
     for values, field in (({"bed_heights": (), "run_time": 1e4}, "bed_heights"),
                           ({"bed_heights": (20.0,), "run_time": 0.0}, "run_time"),
-                          ({"bed_heights": (20.0,), "run_time": 1e4, "target_dwells": 0}, "target_dwells")):
+                          ({"bed_heights": (20.0,), "run_time": 1e4, "target_dwells": 0}, "target_dwells"),
+                          ({"bed_heights": (20.0,), "run_time": 1e4, "max_run_time": 5e3}, "max_run_time")):
         with pytest.raises(ParameterError, match=f"parameter '{field}'"):
             long_runs.LongRunSettings(**values)
+
+
+def test_a_run_goes_on_only_while_it_switches_with_fewer_dwells_than_asked():
+    assert long_runs.needs_longer({"dwells_low": 3, "dwells_high": 25}, 20)
+    assert not long_runs.needs_longer({"dwells_low": 20, "dwells_high": 21}, 20)     # enough in both
+    assert not long_runs.needs_longer({"dwells_low": 0, "dwells_high": 0}, 20)       # never switched: no more
+    assert not long_runs.needs_longer({"dwells_low": None, "dwells_high": None}, 20)  # no model fitted
+    assert not long_runs.needs_longer(None, 20)
+
+
+@pytest.mark.parametrize("reached, dwells, expected", [
+    (None, None, 30000.0),               # not started: its first segment
+    (12000.0, None, 30000.0),            # interrupted inside it
+    (30000.0, (4, 6), 60000.0),          # switches with too few dwells: another run_time
+    (60000.0, (9, 12), 90000.0),
+    (30000.0, (0, 0), None),             # does not switch: done
+    (30000.0, (22, 25), None),           # enough dwells: done
+    (90000.0, (4, 6), None),             # at max_run_time: done, however few
+])
+def test_each_segment_of_a_long_run_ends_where_its_dwells_say(tmp_path, monkeypatch, reached, dwells, expected):
+    """segment_end on a run whose reached time and analysis are set here (the analysis of a real run is
+    tests/analysis's): run_time 30000 tau, at most 90000, 20 dwells a state asked for."""
+    params = SimulationParams(width=16.0, bed_height=B, eta=4.0, gravity=0.001, run_time=90000.0)
+    run = long_runs.LongRun("above", params, "x")
+    monkeypatch.setattr(long_runs.runner, "reached_step",
+                        lambda run_dir: None if reached is None else params.steps(reached))
+    summary = None if dwells is None else {"dwells_low": dwells[0], "dwells_high": dwells[1]}
+    monkeypatch.setattr(long_runs.run_analysis, "load_or_analyze", lambda path, settings: summary)
+    monkeypatch.setattr(long_runs.restitution, "cached_inelasticity", lambda p: 0.01)
+    assert long_runs.segment_end(run, tmp_path, PRESET.long_runs) == expected

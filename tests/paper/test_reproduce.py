@@ -127,11 +127,13 @@ def test_the_transition_stage_sets_the_sweep_etas_and_the_eta_star_claims(smoke)
 
 def test_claim_two_long_runs_repeat_the_ends_of_a_stars_bracket_for_longer(smoke):
     """Each long run is a width run of the sweeps made longer (same b, eta, a), complete, drawn, and
-    read by the claims of claim II on its side of eta*."""
+    read by the claims of claim II on its side of eta*.  The smoke's long runs never go on (max_run_time is
+    their run_time): each has reached its run_time, to a time step."""
     directory, text = smoke
     long = pd.read_csv(directory / reproduce.long_runs.LONG_CSV)
     results = pd.read_csv(directory / "results.csv")
-    assert len(long) >= 1 and set(long["run_time"]) == {SMOKE.long_runs.run_time} and set(long["status"]) == {"complete"}
+    assert len(long) >= 1 and set(long["status"]) == {"complete"}
+    assert long["run_time"].to_numpy() == pytest.approx(SMOKE.long_runs.run_time, abs=1e-3)
     for row in long.itertuples():
         short = results[results["run_id"] == row.repeats].iloc[0]
         assert (short.bed_height, short.eta, short.width) == (row.bed_height, row.eta, row.width)
