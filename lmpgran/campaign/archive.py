@@ -5,14 +5,15 @@ A study (a preset of ``lmpgran reproduce``, a transition or boundary study, swee
 replaying its stages over its runs, cached by run id.  What a replay of a finished run reads is
 small: params.json, status.json, manifest.json, series.dat, structure.dat (the stopping rule's
 second signal), the snapshot structures of the eta* points (``point_structure-*.json``) and the
-stored analyses (``analysis/``).  So a packed run that is complete and analysed (or holds neither
-dump nor profile, as a calibration probe) keeps those and the last frame of its dump (Fig. 1, and
-the start bed of runs that start from it), and drops its restarts, logs, deck, bed, raw Parquet
-caches, profile.dat and solid_profile.dat; it is marked with :data:`~lmpgran.lifecycle.rundir.PACKED_FILE`,
-so that a new analysis of it is refused rather than made from a dump cut to one frame.  Any other
-run (complete but not analysed, stopped, interrupted, failed) is packed whole but for its Parquet
-caches, so that it resumes.  Runs whose lock is held (running now) are left out.  Study-level
-files (JSON, CSV, Parquet, TOML) go in whole.
+stored analyses (``analysis/``).  So a packed run that is complete or stopped at a step, and
+analysed (or holding neither dump nor profile, as a calibration probe), keeps those and the last
+frame of its dump (Fig. 1, and the start bed of runs that start from it), and drops its restarts,
+logs, deck, bed, raw Parquet caches, profile.dat and solid_profile.dat; it is marked with
+:data:`~lmpgran.lifecycle.rundir.PACKED_FILE`, so that a new analysis of it is refused rather than
+made from a dump cut to one frame, and a stage that asks it to go further runs it again from its
+start.  Any other run (not analysed but holding a dump or profile, interrupted, failed) is packed
+whole but for its Parquet caches, so that it resumes.  Runs whose lock is held (running now) are
+left out.  Study-level files (JSON, CSV, Parquet, TOML) go in whole.
 
 Archives are incremental: given earlier archives, a pack leaves out every file they hold with the
 same size and modification time, and unpacking the archives in order rebuilds the directory.  The
@@ -34,6 +35,7 @@ from pathlib import Path
 
 from lmpgran.errors import InputFileError, ParameterError, RunDirectoryError, path_argument
 from lmpgran.io import dumps
+from lmpgran.io.jsonfile import read_json
 from lmpgran.lifecycle.rundir import PACKED_FILE, RunDirectory
 
 #: what a thinned run keeps besides analysis/ and the last frame of its dump
@@ -175,7 +177,7 @@ def _run_entries(run_dir: RunDirectory, counts: dict) -> Iterator[_Entry]:
         state = "unreadable"
     dump, profile = run_dir / "dump.lammpstrj", run_dir / "profile.dat"
     analysed = any((run_dir.path / "analysis").glob("*/summary.json"))
-    thin = state == "complete" and (analysed or not (dump.exists() or profile.exists()))
+    thin = state in ("complete", "stopped") and (analysed or not (dump.exists() or profile.exists()))
     counts["thinned" if thin else "whole"] += 1
     cached = {f"{name}.parquet" for name in _CACHED}
     dropped = []
@@ -190,6 +192,9 @@ def _run_entries(run_dir: RunDirectory, counts: dict) -> Iterator[_Entry]:
         else:
             dropped.append(name)
     if thin:
+        earlier = run_dir / PACKED_FILE         # thinned before (by a stage): what it dropped then too
+        if earlier.exists():
+            dropped = sorted(set(dropped) | set(read_json(earlier, f"delete {earlier}").get("dropped", [])))
         marker = {"dump": "last frame only" if dump.exists() else "none", "dropped": dropped}
         yield _Entry(run_dir / PACKED_FILE, (run_dir / "status.json").stat().st_mtime,
                      (json.dumps(marker, indent=2) + "\n").encode())

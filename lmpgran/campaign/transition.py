@@ -263,6 +263,35 @@ _STRUCTURE_SCHEMA = {"reading": OBJECT, "structure": {
                                  "profile_maximum", "profile_plateau", "profile_plateau_level")},
     "flat": BOOL, "stationary": BOOL, "window_start_step": WHOLE, "h_by_seed": [NUMBER]}}
 
+def drop_probe_outputs(runs_root: str | Path) -> tuple[int, int]:
+    """Drop the dumps and profiles of the ended searches' calibration probes that no point measured
+    under ``runs_root`` (a probe writes them only because it may become its point's measured run),
+    marking each packed (:data:`~lmpgran.lifecycle.rundir.PACKED_FILE`: asked to go further, it runs
+    again from its start); returns (probes thinned, bytes freed).  The measured runs are those the
+    points' stored structures (:data:`STRUCTURE_FILE`) name."""
+    from lmpgran.lifecycle.rundir import PACKED_FILE, RunDirectory
+
+    runs_root = Path(runs_root)
+    measured = set()
+    for path in runs_root.rglob(STRUCTURE_FILE.format(key="*")):
+        measured.update(read_json(path, f"delete {path} to read the runs' dumps again", _STRUCTURE_SCHEMA)["reading"]["runs"])
+    thinned = freed = 0
+    for params_file in sorted(runs_root.rglob("params.json")):
+        run_dir = RunDirectory(params_file.parent)
+        outputs = [run_dir / name for name in ("dump.lammpstrj", "profile.dat", "solid_profile.dat")]
+        if run_dir.path.name in measured or not any(p.exists() for p in outputs) or run_dir.is_locked():
+            continue
+        dropped = [p for p in outputs if p.exists()]
+        write_json(run_dir / PACKED_FILE, {"dump": "none", "dropped": [p.name for p in dropped],
+                                           "by": "the transition stage: a calibration probe no point measured"})
+        for path in dropped:
+            freed += path.stat().st_size
+            path.unlink()
+        run_dir.remove_caches()
+        thinned += 1
+    return thinned, freed
+
+
 def is_flat(structure: StructureSummary, flat_by: str) -> bool:
     """Whether the time-averaged structure has a flat region, read by ``flat_by``: "solid" its
     solid-order h >= min_flat_length; "profile" the d x d profile's plateau about its maximum that

@@ -17,8 +17,9 @@ Layout of ``runs/<run id>/``::
                        the latest, at the last multiple of restart_interval
     status.json        state: running | interrupted | failed | stopped (at a step asked for) | complete
     manifest.json      versions, plugin hash, command line, timings
-    packed.json        a run thinned by ``lmpgran pack`` (lmpgran.campaign.archive): what it dropped;
-                       its dump is then its last frame alone and it is not analysed afresh
+    packed.json        a run thinned by ``lmpgran pack`` (lmpgran.campaign.archive) or a stage: what it
+                       dropped; it is not analysed afresh, and asked to go further it runs again from
+                       its start
 
 The id is a hash of the canonical parameters, so the same parameters always
 map to the same directory; runs of the NumPy reference engine go to
@@ -38,6 +39,7 @@ import fcntl
 import os
 import re
 import resource
+import shutil
 from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -255,6 +257,18 @@ class RunDirectory:
         if (self / PACKED_FILE).exists():
             raise RunDirectoryError(f"{self.path}: packed (its dump holds the last frame alone and {PACKED_FILE} "
                                     f"lists what it dropped): {purpose}")
+
+    def clear_packed(self) -> bool:
+        """Empty a packed run's directory but its lock, for it to run again from its start (its restarts
+        or outputs are gone; the same parameters give the same run to round-off); False, touching
+        nothing, if it is not packed."""
+        if not (self / PACKED_FILE).exists():
+            return False
+        for entry in self.path.iterdir():
+            if entry.name == "run.lock":
+                continue
+            shutil.rmtree(entry) if entry.is_dir() else entry.unlink()
+        return True
 
     def check_writable(self, purpose: str) -> None:
         """Make the directory if missing; a RunDirectoryError ending in ``purpose`` (what would be written

@@ -7,7 +7,9 @@ does with an exported point).  Both then:
 1. return at once if status.json says complete (or stopped at or after the step asked for);
 2. take the directory's lock (a second process is refused; the lock passes to LAMMPS child
    processes, so it stays held while any of them lives);
-3. write params.json once (a directory holding other parameters is refused);
+3. write params.json once (a directory holding other parameters is refused); a packed run (one
+   thinned by ``lmpgran pack`` or a stage: its checkpoints or outputs dropped) is first emptied, to
+   run again from its start (the same run to round-off, see below);
 4. resume from the latest readable checkpoint before which the outputs lack no sample (an
    unreadable one, e.g. cut short by a crash, is renamed ``*.unreadable``), dropping series and
    profile samples and dump frames from its step on; without one, start afresh (from the lattice
@@ -144,6 +146,8 @@ def _live(run_dir: RunDirectory, params: SimulationParams, engine: Engine, n_pro
         reached = reached_step(run_dir)
         if reached is not None and reached >= end_step:     # done by another process while we waited
             return RunResult(run_dir, 0.0, 0, already_done=True, end_step=reached)
+        if run_dir.clear_packed():          # its checkpoints or outputs were dropped: from its start again
+            bed = initial_bed(params, run_dir.path.parent, engine)
         run_dir.write_params(params)
         start_step, checkpoint = _resume_point(run_dir, params, engine)
         run_dir.remove_caches()

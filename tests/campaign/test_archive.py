@@ -53,6 +53,7 @@ def study(tmp_path):
     _run(root, "probe", "complete")
     _run(root, "unanalysed", "complete", dump_frames=3)
     _run(root, "stopped", "stopped", dump_frames=2)
+    _run(root, "stopped_probe", "stopped")
     return root
 
 
@@ -62,22 +63,23 @@ def _members(path):
 
 
 def test_an_analysed_run_is_thinned_and_the_rest_kept_whole_to_resume(study, tmp_path):
-    """Complete and analysed, or a probe without dump or profile: params, status, manifest, series,
-    analyses, the dump's last frame and a packed marker listing the rest.  Complete without analysis,
-    or stopped: everything but the Parquet caches (a stopped run resumes from its restart).  Locks
-    never go in, and the packed directory itself gains no marker."""
+    """Complete or stopped, and analysed or a probe without dump or profile: params, status, manifest,
+    series, analyses, the dump's last frame and a packed marker listing the rest.  Not analysed but
+    holding a dump or profile: everything but the Parquet caches (a stopped one resumes from its
+    restart).  Locks never go in, and the packed directory itself gains no marker."""
     packed = archive.pack(study, tmp_path / "a.tar.xz")
     names = set(_members(packed.archive))
     thinned = {"params.json", "status.json", "manifest.json", "series.dat", PACKED_FILE}
     assert {n.removeprefix("runs/analysed/") for n in names if n.startswith("runs/analysed/")} == \
         thinned | {"dump.lammpstrj", "analysis/k/summary.json"}
-    assert {n.removeprefix("runs/probe/") for n in names if n.startswith("runs/probe/")} == thinned
+    for name in ("probe", "stopped_probe"):
+        assert {n.removeprefix(f"runs/{name}/") for n in names if n.startswith(f"runs/{name}/")} == thinned
     whole = {"params.json", "status.json", "manifest.json", "series.dat", "log.lammps", "restart.100.bin",
              "dump.lammpstrj", "profile.dat"}
     for name in ("unanalysed", "stopped"):
         assert {n.removeprefix(f"runs/{name}/") for n in names if n.startswith(f"runs/{name}/")} == whole
     assert "results.csv" in names and not any(n.endswith(".lock") for n in names)
-    assert (packed.thinned, packed.whole, packed.running) == (2, 2, 0)
+    assert (packed.thinned, packed.whole, packed.running) == (3, 2, 0)
     assert not list(study.rglob(PACKED_FILE))
 
     into = tmp_path / "into"
@@ -139,7 +141,7 @@ def test_bad_packs_and_unpacks_are_refused_writing_nothing(study, tmp_path):
 
 def test_the_commands_pack_and_unpack_say_what_they_did(study, tmp_path, capsys):
     assert cli.main(["pack", str(study), str(tmp_path / "a.tar.xz")]) == 0
-    assert "runs: 2 thinned, 2 whole, 0 running" in capsys.readouterr().out
+    assert "runs: 3 thinned, 2 whole, 0 running" in capsys.readouterr().out
     assert cli.main(["unpack", str(tmp_path / "a.tar.xz"), "--into", str(tmp_path / "into")]) == 0
     assert "files unpacked" in capsys.readouterr().out
     assert cli.main(["pack", str(study), str(tmp_path / "a.tar.xz")]) == 2

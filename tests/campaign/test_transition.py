@@ -273,3 +273,35 @@ def test_a_points_snapshot_structure_is_stored_and_read_back_without_the_dumps(t
     (run / PACKED_FILE).write_text("{}")
     with pytest.raises(RunDirectoryError, match="packed"):
         transition.snapshot_structure([RunDirectory(run)], params, 0.0, 3.0, True, "profile")
+
+
+def test_the_outputs_of_probes_no_point_measured_are_dropped_and_the_probes_marked(tmp_path):
+    """Runs named by a point's stored structure keep everything; a probe with a dump and profile loses them
+    (the bytes freed are theirs) and is marked packed; a probe with neither is left alone."""
+    import json
+
+    from lmpgran.lifecycle.rundir import PACKED_FILE
+
+    def run(name, outputs=True):
+        path = tmp_path / "runs" / name
+        path.mkdir(parents=True)
+        (path / "params.json").write_text("{}")
+        (path / "series.dat").write_text("0 1\n")
+        if outputs:
+            (path / "dump.lammpstrj").write_bytes(b"d" * 100)
+            (path / "profile.dat").write_bytes(b"p" * 20)
+        return path
+
+    measured, second_seed, probe, bare = run("measured"), run("seed2"), run("probe"), run("bare", outputs=False)
+    (measured / transition.STRUCTURE_FILE.format(key="k")).write_text(json.dumps(
+        {"reading": {"runs": ["measured", "seed2"]}, "structure": {
+            **{n: 0.0 for n in ("solid_fraction", "solid_fraction_error", "h", "plateau_level", "close_packed_level",
+                                "profile_maximum", "profile_plateau", "profile_plateau_level")},
+            "flat": False, "stationary": True, "window_start_step": 0, "h_by_seed": [0.0, 0.0]}}))
+    assert transition.drop_probe_outputs(tmp_path / "runs") == (1, 120)
+    assert not (probe / "dump.lammpstrj").exists() and not (probe / "profile.dat").exists()
+    assert json.loads((probe / PACKED_FILE).read_text())["dropped"] == ["dump.lammpstrj", "profile.dat"]
+    for kept in (measured, second_seed):
+        assert (kept / "dump.lammpstrj").exists() and not (kept / PACKED_FILE).exists()
+    assert not (bare / PACKED_FILE).exists() and (probe / "series.dat").exists()
+    assert transition.drop_probe_outputs(tmp_path / "runs") == (0, 0)       # once only

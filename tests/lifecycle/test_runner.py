@@ -148,6 +148,27 @@ def test_stopped_run_is_whole_at_its_step_and_continues(tmp_path, engine):
         pd.testing.assert_frame_equal(series, straight, check_exact=True)
 
 
+def test_a_packed_run_asked_to_go_further_runs_again_from_its_start(tmp_path):
+    """A run stopped at 3 tau with neither dump nor profile (as a calibration probe), packed and unpacked
+    (its restarts dropped): asked for its end it is emptied
+    and run from step 0, one segment of every step, and its series is that of a run made straight through
+    (the reference engine: bit for bit); asked for no more than it reached, it is left as it is."""
+    from lmpgran.campaign import archive
+
+    params = SimulationParams(**SMALL, run_time=8.0, restart_interval=2.0, dump_interval=0.0, profile_interval=0.0)
+    stopped = runner.run(params, tmp_path / "here", engine="reference", progress=False, until=3.0).run_dir
+    archive.pack(tmp_path / "here", tmp_path / "p.tar.xz")
+    archive.unpack([tmp_path / "p.tar.xz"], tmp_path / "there")
+    again = RunDirectory(tmp_path / "there" / stopped.path.name)
+    assert (again / "packed.json").exists() and not again.restart_files()
+    assert runner.run(params, tmp_path / "there", engine="reference", progress=False, until=2.0).already_done
+    rest = runner.run(params, tmp_path / "there", engine="reference", progress=False)
+    assert rest.steps_done == params.n_steps and not (again / "packed.json").exists() and again.is_complete
+    assert [s["steps"] for s in again.manifest()["segments"]] == [params.n_steps]
+    straight = runner.run(params, tmp_path / "straight", engine="reference", progress=False).run_dir
+    pd.testing.assert_frame_equal(again.series(), straight.series(), check_exact=True)
+
+
 @pytest.mark.parametrize("engine", ["python", "reference"])
 def test_shorter_request_of_a_run_cut_off_past_it_runs_nothing(tmp_path, engine):
     """A run stopped at 2 tau, continued and cut off after its 6 tau checkpoint, then asked for 3 tau
