@@ -183,8 +183,8 @@ def _run_entries(run_dir: RunDirectory, counts: dict) -> Iterator[_Entry]:
     dropped = []
     for path in sorted(p for p in run_dir.path.rglob("*") if p.is_file()):
         name = path.relative_to(run_dir.path).as_posix()
-        if name.endswith(_NEVER) or name in cached or name == PACKED_FILE:
-            continue
+        if name.endswith(_NEVER) or name in cached or (thin and name == PACKED_FILE):
+            continue                        # a thinned run's marker is written anew below
         if not thin or name in THINNED_KEEPS or name.startswith(("analysis/", POINT_STRUCTURES)):
             yield _Entry(path, path.stat().st_mtime)
         elif path == dump:

@@ -146,3 +146,13 @@ def test_the_commands_pack_and_unpack_say_what_they_did(study, tmp_path, capsys)
     assert "files unpacked" in capsys.readouterr().out
     assert cli.main(["pack", str(study), str(tmp_path / "a.tar.xz")]) == 2
     assert "archive" in capsys.readouterr().err
+
+
+def test_a_run_marked_packed_that_goes_whole_keeps_its_mark(tmp_path):
+    """A probe whose outputs its stage dropped (marked packed) and that was interrupted since goes whole,
+    its mark with it, so that where it is unpacked it still runs again from its start."""
+    root = tmp_path / "study"
+    run = _run(root, "probe", "interrupted", dump_frames=2)
+    (run / PACKED_FILE).write_text('{"dropped": ["profile.dat"]}')
+    packed = archive.pack(root, tmp_path / "a.tar.xz")
+    assert f"runs/probe/{PACKED_FILE}" in _members(packed.archive) and packed.whole == 1
