@@ -264,26 +264,33 @@ _STRUCTURE_SCHEMA = {"reading": OBJECT, "structure": {
     "flat": BOOL, "stationary": BOOL, "window_start_step": WHOLE, "h_by_seed": [NUMBER]}}
 
 def drop_probe_outputs(runs_root: str | Path) -> tuple[int, int]:
-    """Drop the dumps and profiles of the ended searches' calibration probes that no point measured
-    under ``runs_root`` (a probe writes them only because it may become its point's measured run),
-    marking each packed (:data:`~lmpgran.lifecycle.rundir.PACKED_FILE`: asked to go further, it runs
-    again from its start); returns (probes thinned, bytes freed).  The measured runs are those the
-    points' stored structures (:data:`STRUCTURE_FILE`) name."""
+    """Drop the dumps and profiles of the calibration probes of measured points under ``runs_root``
+    that the points did not measure (a probe writes them only because it may become its point's
+    measured run), marking each packed (:data:`~lmpgran.lifecycle.rundir.PACKED_FILE`: asked to go
+    further, it runs again from its start); returns (probes thinned, bytes freed).  The measured runs
+    are those the points' stored structures (:data:`STRUCTURE_FILE`) name; a probe is its point's
+    when it differs from one of them in g and seed alone, so the probes of points still being
+    calibrated are left alone and this may run at any time."""
     from lmpgran.lifecycle.rundir import PACKED_FILE, RunDirectory
+
+    def point_of(params: SimulationParams) -> str:
+        return json.dumps({k: v for k, v in params.to_dict().items() if k not in ("gravity", "seed")}, sort_keys=True)
 
     runs_root = Path(runs_root)
     measured = set()
     for path in runs_root.rglob(STRUCTURE_FILE.format(key="*")):
         measured.update(read_json(path, f"delete {path} to read the runs' dumps again", _STRUCTURE_SCHEMA)["reading"]["runs"])
+    run_dirs = [RunDirectory(p.parent) for p in sorted(runs_root.rglob("params.json"))]
+    points = {point_of(r.params()) for r in run_dirs if r.path.name in measured}
     thinned = freed = 0
-    for params_file in sorted(runs_root.rglob("params.json")):
-        run_dir = RunDirectory(params_file.parent)
+    for run_dir in run_dirs:
         outputs = [run_dir / name for name in ("dump.lammpstrj", "profile.dat", "solid_profile.dat")]
-        if run_dir.path.name in measured or not any(p.exists() for p in outputs) or run_dir.is_locked():
+        if (run_dir.path.name in measured or not any(p.exists() for p in outputs) or run_dir.is_locked()
+                or point_of(run_dir.params()) not in points):
             continue
         dropped = [p for p in outputs if p.exists()]
         write_json(run_dir / PACKED_FILE, {"dump": "none", "dropped": [p.name for p in dropped],
-                                           "by": "the transition stage: a calibration probe no point measured"})
+                                           "by": "the transition stage: a calibration probe its point did not measure"})
         for path in dropped:
             freed += path.stat().st_size
             path.unlink()

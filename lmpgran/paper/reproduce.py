@@ -566,7 +566,7 @@ def run_transition_stage(preset: Preset, root: str | Path, executor: Executor) -
     solid_transition.write_points_table(solid_transition.points_table(preset, directory, searches), directory)
     thinned, freed = transition.drop_probe_outputs(solid_transition.stage_dir(directory) / store.RUNS_DIR)
     if thinned:
-        _say(f"transition: dropped the dumps and profiles of {thinned} calibration probes no point measured "
+        _say(f"transition: dropped the dumps and profiles of {thinned} calibration probes their points did not measure "
              f"({freed / 1e9:.2f} GB)")
 
 

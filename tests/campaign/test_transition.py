@@ -276,23 +276,25 @@ def test_a_points_snapshot_structure_is_stored_and_read_back_without_the_dumps(t
 
 
 def test_the_outputs_of_probes_no_point_measured_are_dropped_and_the_probes_marked(tmp_path):
-    """Runs named by a point's stored structure keep everything; a probe with a dump and profile loses them
-    (the bytes freed are theirs) and is marked packed; a probe with neither is left alone."""
+    """Runs named by a point's stored structure keep everything; a probe of that point (other g) with a
+    dump and profile loses them (the bytes freed are theirs) and is marked packed; a probe with neither,
+    and a probe of a point not yet measured (other eta), are left alone."""
     import json
 
-    from lmpgran.lifecycle.rundir import PACKED_FILE
+    from lmpgran.lifecycle.rundir import PACKED_FILE, RunDirectory
 
-    def run(name, outputs=True):
+    def run(name, outputs=True, **values):
+        params = SimulationParams(**{"width": 9.0, "bed_height": 15.0, "gravity": 1e-3, "eta": 2.0, **values})
         path = tmp_path / "runs" / name
-        path.mkdir(parents=True)
-        (path / "params.json").write_text("{}")
+        RunDirectory(path).write_params(params)
         (path / "series.dat").write_text("0 1\n")
         if outputs:
             (path / "dump.lammpstrj").write_bytes(b"d" * 100)
             (path / "profile.dat").write_bytes(b"p" * 20)
         return path
 
-    measured, second_seed, probe, bare = run("measured"), run("seed2"), run("probe"), run("bare", outputs=False)
+    measured, second_seed = run("measured"), run("seed2", seed=2)
+    probe, bare, other = run("probe", gravity=2e-3), run("bare", outputs=False, gravity=3e-3), run("other", eta=3.0)
     (measured / transition.STRUCTURE_FILE.format(key="k")).write_text(json.dumps(
         {"reading": {"runs": ["measured", "seed2"]}, "structure": {
             **{n: 0.0 for n in ("solid_fraction", "solid_fraction_error", "h", "plateau_level", "close_packed_level",
@@ -301,7 +303,7 @@ def test_the_outputs_of_probes_no_point_measured_are_dropped_and_the_probes_mark
     assert transition.drop_probe_outputs(tmp_path / "runs") == (1, 120)
     assert not (probe / "dump.lammpstrj").exists() and not (probe / "profile.dat").exists()
     assert json.loads((probe / PACKED_FILE).read_text())["dropped"] == ["dump.lammpstrj", "profile.dat"]
-    for kept in (measured, second_seed):
+    for kept in (measured, second_seed, other):
         assert (kept / "dump.lammpstrj").exists() and not (kept / PACKED_FILE).exists()
     assert not (bare / PACKED_FILE).exists() and (probe / "series.dat").exists()
     assert transition.drop_probe_outputs(tmp_path / "runs") == (0, 0)       # once only
