@@ -279,7 +279,8 @@ def drop_probe_outputs(runs_root: str | Path) -> tuple[int, int]:
     runs_root = Path(runs_root)
     measured = set()
     for path in runs_root.rglob(STRUCTURE_FILE.format(key="*")):
-        measured.update(read_json(path, f"delete {path} to read the runs' dumps again", _STRUCTURE_SCHEMA)["reading"]["runs"])
+        record = read_json(path, f"delete {path} to read the runs' dumps again", _STRUCTURE_SCHEMA)
+        measured.update(record["reading"]["runs"])
     run_dirs = [RunDirectory(p.parent) for p in sorted(runs_root.rglob("params.json"))]
     points = {point_of(r.params()) for r in run_dirs if r.path.name in measured}
     thinned = freed = 0

@@ -566,8 +566,8 @@ def run_transition_stage(preset: Preset, root: str | Path, executor: Executor) -
     solid_transition.write_points_table(solid_transition.points_table(preset, directory, searches), directory)
     thinned, freed = transition.drop_probe_outputs(solid_transition.stage_dir(directory) / store.RUNS_DIR)
     if thinned:
-        _say(f"transition: dropped the dumps and profiles of {thinned} calibration probes their points did not measure "
-             f"({freed / 1e9:.2f} GB)")
+        _say(f"transition: dropped the dumps and profiles of {thinned} calibration probes their points did not "
+             f"measure ({freed / 1e9:.2f} GB)")
 
 
 def planned_long_runs(preset: Preset, root: str | Path, results: pd.DataFrame) -> list[long_runs.LongRun]:
