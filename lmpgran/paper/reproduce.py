@@ -550,24 +550,26 @@ def _check_outputs(directory: Path) -> None:
 
 def run_transition_stage(preset: Preset, root: str | Path, executor: Executor) -> None:
     """Locate eta* at every b of the preset's transition settings (cached runs: a repeat only reads them),
-    analyse the measured points into the points table, and drop the outputs of the probes no point
-    measured (:func:`lmpgran.campaign.transition.drop_probe_outputs`)."""
+    dropping the outputs of each measured point's other probes as it is measured
+    (:func:`lmpgran.campaign.transition.drop_probe_outputs`), and analyse the points into the points table."""
+    directory = preset_dir(preset, root)
+    runs_root = solid_transition.stage_dir(directory) / store.RUNS_DIR
+
     def show(point) -> None:
         _say(f"  transition: eta = {point.eta:.4g}: g = {point.gravity:.4g}, e'b' = {point.eb:.3f}, solid fraction "
              f"{point.solid_fraction:.3f} +- {point.solid_fraction_error:.3f}, h = {point.h:.2f} d: "
              f"{'flat region' if point.flat else 'no flat region'}")
+        thinned, freed = transition.drop_probe_outputs(runs_root)
+        if thinned:
+            _say(f"  transition: dropped the dumps and profiles of {thinned} calibration probes their points did "
+                 f"not measure ({freed / 1e9:.2f} GB)")
 
-    directory = preset_dir(preset, root)
     for b, search in solid_transition.run_searches(preset, directory, executor, show, _say).items():
         (low, high), (eb_low, eb_high) = search.eta_bracket, search.eb_bracket
         _say(f"eta*(b = {b:g} d) in ({low:.4g}, {high:.4g}], (e'b')* in ({eb_low:.4g}, {eb_high:.4g}]"
              + ("" if search.monotonic else " (NOT monotonic)") + ("" if search.converged else " (not converged)"))
     searches = solid_transition.stored_searches(preset, directory)       # its points analysed now, not at the end
     solid_transition.write_points_table(solid_transition.points_table(preset, directory, searches), directory)
-    thinned, freed = transition.drop_probe_outputs(solid_transition.stage_dir(directory) / store.RUNS_DIR)
-    if thinned:
-        _say(f"transition: dropped the dumps and profiles of {thinned} calibration probes their points did not "
-             f"measure ({freed / 1e9:.2f} GB)")
 
 
 def planned_long_runs(preset: Preset, root: str | Path, results: pd.DataFrame) -> list[long_runs.LongRun]:
