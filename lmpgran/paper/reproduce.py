@@ -550,8 +550,8 @@ def _check_outputs(directory: Path) -> None:
 
 def run_transition_stage(preset: Preset, root: str | Path, executor: Executor) -> None:
     """Locate eta* at every b of the preset's transition settings (cached runs: a repeat only reads them),
-    dropping the outputs of each measured point's other probes as it is measured
-    (:func:`lmpgran.campaign.transition.drop_probe_outputs`), and analyse the points into the points table."""
+    analysing each point's run and dropping the outputs of its other probes as it is measured
+    (:func:`lmpgran.campaign.transition.drop_probe_outputs`), then write the points table."""
     directory = preset_dir(preset, root)
     runs_root = solid_transition.stage_dir(directory) / store.RUNS_DIR
 
@@ -559,6 +559,8 @@ def run_transition_stage(preset: Preset, root: str | Path, executor: Executor) -
         _say(f"  transition: eta = {point.eta:.4g}: g = {point.gravity:.4g}, e'b' = {point.eb:.3f}, solid fraction "
              f"{point.solid_fraction:.3f} +- {point.solid_fraction_error:.3f}, h = {point.h:.2f} d: "
              f"{'flat region' if point.flat else 'no flat region'}")
+        run_analysis.load_or_analyze(RunDirectory.for_run_id(point.run_id, runs_root).path,
+                                     solid_transition.point_analysis(preset, point.inelasticity))
         thinned, freed = transition.drop_probe_outputs(runs_root)
         if thinned:
             _say(f"  transition: dropped the dumps and profiles of {thinned} calibration probes their points did "
@@ -568,7 +570,7 @@ def run_transition_stage(preset: Preset, root: str | Path, executor: Executor) -
         (low, high), (eb_low, eb_high) = search.eta_bracket, search.eb_bracket
         _say(f"eta*(b = {b:g} d) in ({low:.4g}, {high:.4g}], (e'b')* in ({eb_low:.4g}, {eb_high:.4g}]"
              + ("" if search.monotonic else " (NOT monotonic)") + ("" if search.converged else " (not converged)"))
-    searches = solid_transition.stored_searches(preset, directory)       # its points analysed now, not at the end
+    searches = solid_transition.stored_searches(preset, directory)
     solid_transition.write_points_table(solid_transition.points_table(preset, directory, searches), directory)
 
 

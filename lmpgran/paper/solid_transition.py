@@ -192,14 +192,20 @@ def sweep_etas(search, multiples: tuple[float, ...]) -> tuple[float, ...]:
     return tuple(sorted({round_significant(m * middle) for m in multiples}))
 
 
+def point_analysis(preset, inelasticity: float):
+    """The analysis settings of a measured point's run: the window after the search's transient, e'b'
+    from the point's e' [-]."""
+    from lmpgran.analysis import run_analysis
+
+    return run_analysis.AnalysisSettings(discard=preset.transition.transient_time, inelasticity=inelasticity)
+
+
 def points_table(preset, directory: str | Path, searches: dict[float, dict], analyse: bool = True) -> pd.DataFrame:
     """One row per measured point of every search: its :func:`lmpgran.campaign.store.result_row` (the
     window after the search's transient analysed; with ``analyse`` False only stored analyses are
     read), the search's flat verdict and its h, the target CM and the CM its averaged window had (NaN
     for searches stored before it was recorded).  Nothing is written: :func:`write_points_table`
     writes the table."""
-    from lmpgran.analysis import run_analysis
-
     runs_root = stage_dir(directory) / store.RUNS_DIR
     rows = []
     for b, search in searches.items():
@@ -209,8 +215,7 @@ def points_table(preset, directory: str | Path, searches: dict[float, dict], ana
                 params = run_dir.params()
             except RunDirectoryError:          # a lost run: the point's own values, its row says why
                 params = search_base(preset, b, point["eta"]).replace(gravity=point["gravity"])
-            settings = run_analysis.AnalysisSettings(discard=preset.transition.transient_time,
-                                                     inelasticity=point["inelasticity"])
+            settings = point_analysis(preset, point["inelasticity"])
             row = {**store.result_row(params, run_dir, settings, analyse), "run_id": point["run_id"]}
             rows.append({**row, "search_flat": point["flat"], "search_h": point["h"],
                          "search_h_over_b2": point["h_over_b2"], "search_eb": point["eb"],
