@@ -405,6 +405,21 @@ def search_line(study: Study, b: float, eta: float, g_start: float, runs_root: P
                       a_star, not pending, note, tuple(pending), found, narrow, tuple(replicates))
 
 
+def line_runs(study: Study, line: LineResult, runs_root: Path
+              ) -> list[tuple[str, SimulationParams, RunDirectory, WidthResult]]:
+    """(kind, params, run directory, result) of every run a line has judged so far: its narrow pipe
+    ("narrow", at its cap), its widths ("width") and their other seeds ("replicate"), each decided
+    or at its cap.  A judged run is final: the search asks no more of it."""
+    judged = ([("narrow", line.narrow)] if line.narrow is not None else []) + \
+        [("width", w) for w in line.widths] + [("replicate", r) for r in line.replicates]
+    runs = []
+    for kind, result in judged:
+        params = study.point_params(line.bed_height, line.eta, line.gravity, result.width).replace(seed=result.seed)
+        root = runs_root / store.NARROW_RUNS if kind == "narrow" else runs_root
+        runs.append((kind, params, RunDirectory.for_params(params, root), result))
+    return runs
+
+
 def median_crossing(verdicts) -> crossing.Crossing:
     """a*_0.5 of the decided ones of ``verdicts`` (WidthResults of any seeds)."""
     decided = [w for w in verdicts if w.state != UNDECIDED]
@@ -625,19 +640,22 @@ def _record_calibrations(lines: list[LineResult], directory: Path) -> None:
 
 
 def run_study(study: Study, root: str | Path = "studies", executor: Executor = LocalWorkers(2),
-              say: Callable[[str], None] = print) -> list[LineResult]:
+              say: Callable[[str], None] = print,
+              judged: Callable[[SimulationParams, RunDirectory], None] | None = None) -> list[LineResult]:
     """Run the study until every line is done; returns the lines (also boundary.json).
 
     ``executor`` (:mod:`lmpgran.campaign.executors`) runs the tasks; local workers and job steps
     are given the next task as soon as one is free (the search replayed after every task that
     ends, so no core waits for a slow run of another line), Slurm waves all pending tasks at
     once, then a replay.  The progress view is printed whenever a line changes; timing.json
-    gets one record per invocation (wall time, atom-steps per stage, tasks, waves).
+    gets one record per invocation (wall time, atom-steps per stage, tasks, waves).  ``judged``,
+    if given, is called once an invocation with each run the search has judged (:func:`line_runs`),
+    as it is judged: e.g. to analyse it while the other runs go on.
     """
     directory = study_dir(study, root)
     directory.mkdir(parents=True, exist_ok=True)
     with study_lock(directory):
-        return _run_locked(study, root, executor, say, directory)
+        return _run_locked(study, root, executor, say, directory, judged)
 
 
 def study_lock(directory: Path):
@@ -647,7 +665,8 @@ def study_lock(directory: Path):
 
 
 def _run_locked(study: Study, root: str | Path, executor: Executor, say: Callable[[str], None],
-                directory: Path) -> list[LineResult]:
+                directory: Path, judged: Callable[[SimulationParams, RunDirectory], None] | None
+                ) -> list[LineResult]:
     """:func:`run_study` under the study's lock: every file read back first, then the study run."""
     timing = store.Timing(directory, executor.mode, executor.cores, _FIX,      # reads timing.json and every manifest
                           spent=lambda: spent_by_kind(directory / store.RUNS_DIR))
@@ -665,13 +684,18 @@ def _run_locked(study: Study, root: str | Path, executor: Executor, say: Callabl
     for key, line in record["lines"].items():
         say(f"  {key}: first g {line['g_start']:.4g}, first width {line['first_width']:g} d, "
             f"~{line['estimated_widths']} widths in ~{line['estimated_rounds']} rounds")
-    shown = None
+    shown, handed = None, set()
 
     def look(running: set[str]) -> list[Task]:
         nonlocal shown
         lines = replay(study, root)
         _record_calibrations(lines, directory)
         write_results(study, directory, lines)
+        for line in lines if judged is not None else ():
+            for _, params, run_dir, _ in line_runs(study, line, directory / store.RUNS_DIR):
+                if params.run_id not in handed:
+                    judged(params, run_dir)
+                    handed.add(params.run_id)
         view = progress_text(lines, running)
         if view != shown:
             spent = store.spent_atom_steps(directory / store.RUNS_DIR)

@@ -403,10 +403,12 @@ def run_sweeps(preset: Preset, root: str | Path, gravities: dict, executor: Exec
 
 def run_search(preset: Preset, root: str | Path, gravities: dict, executor: Executor) -> list[boundary.LineResult]:
     """Search a* of every (b, eta) at its g [d/tau^2] (:func:`lmpgran.campaign.boundary.run_study`),
-    its runs given to ``executor``."""
+    its runs given to ``executor``, each analysed (:func:`point_row`) as the search judges it, so that
+    a study cut off in this stage packs its judged runs thin (:mod:`lmpgran.campaign.archive`)."""
     directory = preset_dir(preset, root)
     _write_json(directory / LAYOUT_FILE, {"mode": "search"})
-    return boundary.run_study(preset.search_study(gravities), directory, executor, say=_say)
+    return boundary.run_study(preset.search_study(gravities), directory, executor, say=_say,
+                              judged=lambda params, run_dir: point_row(params, run_dir, analyse=True))
 
 
 def _layout(preset: Preset, root: str | Path) -> dict:
@@ -426,15 +428,8 @@ def _search_points(preset: Preset, root: str | Path, gravities: dict) -> list[tu
     narrow pipe, then its widths."""
     study = preset.search_study(gravities)
     runs = boundary.study_dir(study, preset_dir(preset, root)) / store.RUNS_DIR
-    points = []
-    for line in boundary.replay(study, preset_dir(preset, root)):
-        for kind, result in [("narrow", line.narrow), *(("width", w) for w in line.widths)]:
-            if result is None:
-                continue
-            params = study.point_params(line.bed_height, line.eta, line.gravity, result.width)
-            points.append((params, RunDirectory.for_params(params, runs / store.NARROW_RUNS if kind == "narrow" else runs),
-                           result.state))
-    return points
+    return [(params, run_dir, result.state) for line in boundary.replay(study, preset_dir(preset, root))
+            for kind, params, run_dir, result in boundary.line_runs(study, line, runs) if kind != "replicate"]
 
 
 def _locations(preset: Preset, root: str | Path) -> dict[tuple[float, float], tuple[Path, Path]]:
@@ -499,12 +494,16 @@ def collect_results(preset: Preset, root: str | Path, analyse: bool = True) -> p
     """
     gravities = stored_gravities(preset, root)
     searched = _layout(preset, root)["mode"] == "search"
-    rows = []
-    for params, run_dir, search_state in (_search_points if searched else _grid_points)(preset, root, gravities):
-        settings = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(params))
-        row = store.result_row(params, run_dir, settings, analyse)
-        rows.append({**row, "search_state": search_state})
-    return pd.DataFrame(rows)
+    return pd.DataFrame([{**point_row(params, run_dir, analyse), "search_state": search_state}
+                         for params, run_dir, search_state in
+                         (_search_points if searched else _grid_points)(preset, root, gravities)])
+
+
+def point_row(params: SimulationParams, run_dir: RunDirectory, analyse: bool) -> dict:
+    """:func:`lmpgran.campaign.store.result_row` of one run of the grid or the search, under the
+    default analysis with e' measured in LAMMPS (cached per k, eta, dt, d)."""
+    settings = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(params))
+    return store.result_row(params, run_dir, settings, analyse)
 
 
 def write_results(frame: pd.DataFrame, directory: Path) -> None:

@@ -165,10 +165,16 @@ def test_a_tiny_study_runs_in_waves_records_its_cost_and_a_rerun_runs_nothing(tm
     """36-72 disks, runs of at most 60 tau: the plumbing, not the physics.  Every width ends decided or
     at its cap, the bracket is that of the states, the calibration is in the table, timing.json counts
     the waves' atom-steps as the manifests do, and the same command again replays without running."""
-    said = []
-    lines = boundary.run_study(TINY, tmp_path, say=said.append)
+    said, judged = [], []
+    lines = boundary.run_study(TINY, tmp_path, say=said.append,
+                               judged=lambda params, run_dir: judged.append((params.run_id, run_dir.status()["state"])))
     directory = tmp_path / "tiny"
     (line,) = lines
+    # every run the search judged is handed over once, when it has ended (decided or at its cap)
+    runs = boundary.line_runs(TINY, line, directory / "runs")
+    assert sorted(run_id for run_id, _ in judged) == sorted(params.run_id for _, params, _, _ in runs)
+    assert {state for _, state in judged} <= {"stopped", "complete"}
+    assert [kind for kind, *_ in runs] == ["width"] * len(line.widths)
     assert line.done and line.gravity is not None and line.widths
     for w in line.widths:
         assert w.state != UNDECIDED or w.run_time == pytest.approx(TINY.cap_time)

@@ -3,14 +3,15 @@
 import json
 import math
 import re
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
 from lmpgran import cli
-from lmpgran.campaign import calibrate, store, sweep
+from lmpgran.campaign import archive, boundary, calibrate, store, sweep
+from lmpgran.campaign.executors import LocalWorkers
 from lmpgran.campaign.stopping import StoppingRule
 from lmpgran.errors import LmpgranError
 from lmpgran.paper import claims, figures, report, reproduce, solid_transition
@@ -165,7 +166,6 @@ def test_a_packed_reproduction_goes_on_where_it_is_unpacked_without_running_anyt
     frame, profiles dropped), the preset run again there replays every stage (transition points, probes,
     sweep points, long runs) without starting a run or analysing one afresh -- a packed run refuses
     that -- and claims the same verdicts with the same numbers as where it ran."""
-    from lmpgran.campaign import archive
 
     directory, _ = smoke
     packed = archive.pack(directory.parent, tmp_path / "smoke.tar.xz")
@@ -236,17 +236,58 @@ SMOKE_SEARCH = replace(SMOKE, name="smoke-search", search={
     "rule": StoppingRule(transient_time=20.0, min_time=40.0, rel_error=0.5)})
 
 
+class _CutOff(Exception):
+    """The end of a session, as a test makes it."""
+
+
+@dataclass(frozen=True)
+class _EndsAfter:
+    """One local worker whose stage is cut off once ``tasks`` of its tasks have ended and the stage
+    has looked at what they did."""
+
+    tasks: int
+    mode = "local"
+    cores = 1
+
+    def run(self, look, on_done, directory, say=print) -> None:
+        ended = []
+
+        def looked(running: set[str]):
+            tasks = look(running)
+            if len(ended) >= self.tasks:
+                raise _CutOff
+            return tasks
+
+        LocalWorkers(1).run(looked, lambda task, error: (on_done(task, error), ended.append(task)), directory, say)
+
+
 def test_a_preset_with_a_search_measures_its_widths_by_the_search(smoke, tmp_path):
     """The smoke preset's eta* and calibrations (copied: same settings, same run ids), then the search
     of a* per (b, eta) in place of the grid: the results are the search's runs (its narrow pipe, run
     to the end, and the widths it measured, with the search's states), the report has the brackets of
-    boundary.json, every figure is drawn, and a rerun starts no run."""
+    boundary.json, every figure is drawn, and a rerun starts no run.  Cut off in the search first,
+    the study packs every run the search has judged thin (each was analysed as it was judged) and
+    goes on from there."""
     import shutil
+    import tarfile
 
     directory = tmp_path / SMOKE_SEARCH.name
     for name in ("transition", "calibration", reproduce.TABLE_FILE):
         copy = shutil.copytree if (smoke[0] / name).is_dir() else shutil.copy
         copy(smoke[0] / name, directory / name)
+    with pytest.raises(_CutOff):
+        reproduce.reproduce(SMOKE_SEARCH, tmp_path, executor=_EndsAfter(4), progress=False)
+    preset = SMOKE_SEARCH.with_sweep_etas(solid_transition.stored_searches(SMOKE_SEARCH, directory))
+    study = preset.search_study(reproduce.stored_gravities(preset, tmp_path))
+    lines = boundary.replay(study, directory)
+    judged = {run_dir.path.relative_to(directory).as_posix(): kind for line in lines
+              for kind, _, run_dir, _ in boundary.line_runs(study, line, directory / "search" / "runs")}
+    assert "width" in judged.values() and not all(line.done for line in lines)
+    packed = archive.pack(directory, tmp_path / "cut.tar.xz")
+    with tarfile.open(packed.archive) as tar:
+        thinned = {name.removesuffix("/packed.json") for name in tar.getnames() if name.endswith("/packed.json")}
+    searched = {path.parent.relative_to(directory).as_posix() for path in (directory / "search").rglob("status.json")}
+    assert thinned & searched == set(judged)        # the runs still to be judged go whole, to resume
     reproduce.reproduce(SMOKE_SEARCH, tmp_path, progress=False)
     results = pd.read_parquet(directory / reproduce.RESULTS_FILE)
     record = json.loads((directory / "search" / "boundary.json").read_text())
