@@ -341,9 +341,10 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--transient-time", type=float, default=1000.0, metavar="tau",
                     help="start of every run never averaged [tau] (default 1000)")
     tr.add_argument("--average-time", type=float, default=2000.0, metavar="tau",
-                    help="averaged part of every measured run [tau] (default 2000); the calibration probes run "
-                         "1000 + 2000 tau, and the chosen one is continued over the measured run and g corrected "
-                         "until that run's CM is on target")
+                    help="averaged part of every measured run [tau] (default 2000); the chosen calibration probe "
+                         "is continued over the measured run and g corrected until that run's CM is on target")
+    tr.add_argument("--probe-times", type=float, nargs=2, default=None, metavar=("TRANSIENT", "AVERAGE"),
+                    help="each calibration probe's transient and averaged window [tau] (default 1000 2000)")
     tr.add_argument("--min-flat-length", type=float, default=None, metavar="d",
                     help="least h of a flat region [d] (default 3: about three close-packed rows)")
     tr.add_argument("--flat-by", choices=("solid", "profile", "packed"), default="solid",
@@ -734,21 +735,23 @@ def _transition(args) -> int:
     cm_rule = _cm_rule(args)
     cm_rule.check_for(base.bed_height)
     target = cm_rule.target(base.bed_height)
+    probe_times = transition.CALIBRATION_TIMES if args.probe_times is None else tuple(args.probe_times)
     label = (f"b{base.bed_height:g}-k{base.k:g}-a{base.width:g}-cm{target:g}-t{args.average_time:g}"
              + (f"-s{args.seeds}" if args.seeds > 1 else "")
              + (f"-h{args.min_flat_length:g}" if args.min_flat_length is not None else "")
              + ("-from-start" if args.from_start else "") + ("" if args.flat_by == "solid" else f"-{args.flat_by}")
-             + (f"-bed-{base.start_from}" if base.start_from else ""))
+             + (f"-bed-{base.start_from}" if base.start_from else "")
+             + (f"-probes{probe_times[0]:g}+{probe_times[1]:g}" if probe_times != transition.CALIBRATION_TIMES else ""))
     print(f"locating eta* at a = {base.width:g} d, b = {base.bed_height:g} d, k = {base.k:g}, CM = {target:g} d "
           f"(flat region: h >= {MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length:g} d)")
 
     transition.check_measurement(base, args.transient_time, args.average_time,
-                                 args.dump_interval or TRANSITION_DUMP_INTERVAL, seeds=args.seeds,
-                                 min_flat_length=MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length,
+                                 args.dump_interval or TRANSITION_DUMP_INTERVAL, calibration_times=probe_times,
+                                 seeds=args.seeds, min_flat_length=MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length,
                                  from_start=args.from_start, flat_by=args.flat_by)
     try:
         planned = transition.most_atom_steps(base, args.eta_high, args.max_points, args.transient_time,
-                                             args.average_time, seeds=args.seeds)
+                                             args.average_time, probe_times, seeds=args.seeds)
     except ParameterError as exc:
         raise ParameterError("--eta-high", args.eta_high, f"an eta the model accepts ({exc})") from None
     rate, measured = cost.measured_throughput(args.root / store.RUNS_DIR)
@@ -769,7 +772,7 @@ def _transition(args) -> int:
     search = transition.locate_transition(
         base, args.eta_low, args.eta_high, cm_rule, args.rel_tolerance, args.max_points, executor,
         args.root / store.RUNS_DIR, show, transient_time=args.transient_time, average_time=args.average_time,
-        dump_interval=args.dump_interval or TRANSITION_DUMP_INTERVAL, seeds=args.seeds,
+        dump_interval=args.dump_interval or TRANSITION_DUMP_INTERVAL, calibration_times=probe_times, seeds=args.seeds,
         min_flat_length=MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length,
         from_start=args.from_start, flat_by=args.flat_by)
     path = transition.write_search(search, args.root / label)

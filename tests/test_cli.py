@@ -38,7 +38,8 @@ def test_series_png_is_drawn_on_request_and_a_no_op_rerun_writes_nothing(tmp_pat
 
 
 def test_transition_command_measures_calibrated_points_and_writes_its_bracket(tmp_path, capsys):
-    """Two etas of a small narrow pipe (a = 5 d, b = 10 d), short runs: both calibrated, measured, written.
+    """Two etas of a small narrow pipe (a = 5 d, b = 10 d), short runs and probes: both calibrated,
+    measured, written.
 
     No flat region is expected at either (a 5 d pipe of 10 rows at CM = 2b showed none up to eta = 16
     in a trial run), so the bracket stays open and the command exits 1.
@@ -51,11 +52,11 @@ def test_transition_command_measures_calibrated_points_and_writes_its_bracket(tm
     from lmpgran.model import contact
     argv = ["transition", "--bed-height", "10", "--width", "5", "--gravity", "0.01", "--eta-low", "1",
             "--eta-high", "4", "--transient-time", "100", "--average-time", "200", "--max-points", "2",
-            "--cm-ratio", "2", "--root", str(tmp_path)]
+            "--cm-ratio", "2", "--probe-times", "100", "200", "--root", str(tmp_path)]
     assert cli.main(argv) == 1
     out = capsys.readouterr().out
     assert out.count("no flat region") == 2 and "bracket wider than --rel-tolerance" in out
-    result = json.loads((tmp_path / "b10-k8000-a5-cm20-t200" / "transition.json").read_text())
+    result = json.loads((tmp_path / "b10-k8000-a5-cm20-t200-probes100+200" / "transition.json").read_text())
     assert [p["eta"] for p in result["points"]] == [1.0, 4.0] and result["eta_bracket"][1] == math.inf
     for p in result["points"]:
         assert 0.0 <= p["solid_fraction"] <= 1.0 and p["h"] < 1.0 and not p["flat"]

@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from lmpgran.analysis.base import is_number
 from lmpgran.analysis.flat_region import MIN_FLAT_LENGTH, PACKED_FRACTION, StructureSummary, check_min_flat_length
 from lmpgran.campaign import calibrate, store
 from lmpgran.errors import CalibrationError, ParameterError
@@ -106,10 +107,11 @@ def check_measurement(base: SimulationParams, transient_time: float = 1000.0, av
     if flat_by not in FLAT_BY:
         raise ParameterError("flat_by", flat_by, "one of " + ", ".join(FLAT_BY))
     times_ok = (isinstance(calibration_times, (tuple, list)) and len(calibration_times) == 2
+                and all(is_number(t) for t in calibration_times)
                 and calibration_times[0] >= 0 and calibration_times[1] > 0)
     last_seed = base.seed + seeds - 1 if isinstance(seeds, int) and not isinstance(seeds, bool) else None
     for name, value, ok, accepted in (
-            ("calibration_times", calibration_times, times_ok, "(transient >= 0, averaged > 0) [tau]"),
+            ("calibration_times", calibration_times, times_ok, "(transient >= 0, averaged > 0), finite [tau]"),
             ("max_probes", max_probes, isinstance(max_probes, int) and max_probes >= 2, "a whole number >= 2"),
             ("seeds", seeds, last_seed is not None and 1 <= seeds <= MAX_SEEDS and last_seed <= 2**31 - 1,
              f"a whole number in [1, {min(MAX_SEEDS, 2**31 - base.seed)}] (seeds {base.seed}, {base.seed} + 1, ...)"),
