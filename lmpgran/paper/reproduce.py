@@ -262,10 +262,15 @@ FULL_SEARCH = {"first_width": 0.9, "resolution": 1.0, "rel_resolution": 0.05, "s
                "min_width": 3.0, "max_width": 200.0, "replicates": 2}
 
 #: claim II's long runs of the full preset: at the paper's b' = 20 (its Figs. 5-6) and 30, 5e4 tau, in
-#: which dwells of a few hundred to a few thousand tau come in tens; 1e5 tau where fewer than 20 a state
-FULL_LONG_RUNS = long_runs.LongRunSettings(bed_heights=(20.0, 30.0), run_time=50000.0, max_run_time=100000.0)
-#: the quick preset's: its one b, 1.5e4 tau (three times its width runs; enough to show the method), 3e4 at most
-QUICK_LONG_RUNS = long_runs.LongRunSettings(bed_heights=(15.0,), run_time=15000.0, max_run_time=30000.0)
+#: which dwells of a few hundred to a few thousand tau come in tens; 1e5 tau where fewer than 20 a state.
+#: Their solid structure is measured in situ as often as the width runs dump (the two-state model's
+#: second signal), their profile a tenth as often, and they dump only every 1000 tau (snapshots)
+FULL_LONG_RUNS = long_runs.LongRunSettings(bed_heights=(20.0, 30.0), run_time=50000.0, max_run_time=100000.0,
+                                           structure_interval=50.0, profile_interval=50.0, dump_interval=1000.0)
+#: the quick preset's: its one b, 1.5e4 tau (three times its width runs; enough to show the method), 3e4 at
+#: most, sampled as the full preset's are (structure in situ at the width runs' dump interval)
+QUICK_LONG_RUNS = long_runs.LongRunSettings(bed_heights=(15.0,), run_time=15000.0, max_run_time=30000.0,
+                                            structure_interval=10.0, profile_interval=25.0, dump_interval=500.0)
 
 #: the sweep etas as multiples of the measured eta*: two below, two above the transition
 ETA_MULTIPLES = (0.5, 0.8, 1.25, 2.0)
