@@ -4,7 +4,8 @@ After a preset's widths (grid or search) the bracket of a* of each (b, eta) is k
 (:func:`lmpgran.paper.estimators.transition_widths`: the widest 1D width, the narrowest that is
 not).  At each b of :class:`LongRunSettings`, for the sweep eta just below eta* and the one just
 above it, both ends of that bracket are run again from the start for ``run_time``, with the
-parameters of the run they repeat otherwise unchanged, and analysed like every run: the two-state
+parameters and seed of the run they repeat (so the same dynamics) but their length and, where the
+settings say, their sampling, and analysed like every run: the two-state
 model (:mod:`lmpgran.analysis.two_state`) gives each its dwells, occupancy, switching rate and the
 solid fraction in each state, which the checks of claim II read (:mod:`lmpgran.paper.claims`).
 A run that switches but holds fewer than ``target_dwells`` complete dwells in a state goes on by
@@ -44,6 +45,8 @@ LONG_DIR, LONG_TABLE, LONG_CSV = "long", "long_runs.parquet", "long_runs.csv"
 PLANNED_WIDTH_RATIO = 0.8
 #: the columns a long run's row adds to :func:`lmpgran.campaign.store.result_row`'s
 LONG_COLUMNS = {"side": "-", "repeats": "-", "run_time": "tau", "target_dwells": "-"}
+#: the outputs' intervals a long run may set apart from the width run it repeats (none changes the dynamics)
+SAMPLING = ("dump_interval", "profile_interval", "structure_interval")
 
 
 @dataclass(frozen=True)
@@ -61,12 +64,19 @@ class LongRunSettings:
         goes on, and one still short at ``max_run_time`` is reported as too short [-].
     max_run_time : float, optional
         The longest a run goes on to [tau] (default ``run_time``: never longer).
+    dump_interval, profile_interval, structure_interval : float, optional
+        The long runs' output intervals [tau] (0: none), each by default the width run's.  With the
+        solid structure in situ (``structure_interval``) the two-state model's second signal needs no
+        dump, so a long run can dump rarely: a run cut off between sessions then packs small.
     """
 
     bed_heights: tuple[float, ...]
     run_time: float
     target_dwells: int = 20
     max_run_time: float | None = None
+    dump_interval: float | None = None
+    profile_interval: float | None = None
+    structure_interval: float | None = None
 
     def __post_init__(self):
         if not self.bed_heights or not all(is_number(b) and b > 0 for b in self.bed_heights):
@@ -78,11 +88,20 @@ class LongRunSettings:
             raise ParameterError("target_dwells", self.target_dwells, "a whole number >= 1")
         if self.max_run_time is not None and not (is_number(self.max_run_time) and self.max_run_time >= self.run_time):
             raise ParameterError("max_run_time", self.max_run_time, f"a time >= run_time = {self.run_time:g} [tau]")
+        for name in SAMPLING:
+            value = getattr(self, name)
+            if value is not None and not (is_number(value) and value >= 0):
+                raise ParameterError(name, value, "an interval >= 0 [tau] (0: no such output), or None: the width run's")
 
     @property
     def longest(self) -> float:
         """The longest a long run goes on to [tau]."""
         return float(self.run_time if self.max_run_time is None else self.max_run_time)
+
+    def long_params(self, short: SimulationParams) -> SimulationParams:
+        """The long run of the width run ``short``: :attr:`longest` long, sampled as these settings say."""
+        sampling = {name: float(value) for name in SAMPLING if (value := getattr(self, name)) is not None}
+        return short.replace(run_time=self.longest, **sampling)
 
 
 @dataclass(frozen=True)
@@ -126,7 +145,7 @@ def planned_runs(preset, results: pd.DataFrame, searches: dict) -> list[LongRun]
                     continue
                 row = analysed[(analysed["bed_height"] == b) & (analysed["eta"] == eta) & (analysed["width"] == width)]
                 short = RunDirectory(row["run_path"].iloc[0]).params()
-                runs.append(LongRun(side, short.replace(run_time=settings.longest), short.run_id))
+                runs.append(LongRun(side, settings.long_params(short), short.run_id))
     return runs
 
 

@@ -412,8 +412,13 @@ def run_search(preset: Preset, root: str | Path, gravities: dict, executor: Exec
     a study cut off in this stage packs its judged runs thin (:mod:`lmpgran.campaign.archive`)."""
     directory = preset_dir(preset, root)
     _write_json(directory / LAYOUT_FILE, {"mode": "search"})
-    return boundary.run_study(preset.search_study(gravities), directory, executor, say=_say,
-                              judged=lambda params, run_dir: point_row(params, run_dir, analyse=True))
+
+    def analyse(params: SimulationParams, run_dir: RunDirectory) -> None:
+        if (error := point_row(params, run_dir, analyse=True)["analysis_error"]) is not None:
+            _say(f"  search: run {params.run_id} (b = {params.bed_height:g} d, eta = {params.eta:g}, a = "
+                 f"{params.width:g} d) has no analysis: {error}")
+
+    return boundary.run_study(preset.search_study(gravities), directory, executor, say=_say, judged=analyse)
 
 
 def _layout(preset: Preset, root: str | Path) -> dict:

@@ -51,6 +51,12 @@ def test_the_long_runs_are_the_ends_of_a_stars_bracket_on_each_side_of_eta_star(
         short = results[(results["eta"] == run.params.eta) & (results["width"] == run.params.width)].iloc[0]
         assert run.repeats == short["run_id"] and run.params.run_time == 90000.0 and run.params.seed == 3
         assert run.params.run_id != run.repeats
+    # sampled apart: the same dynamics (every other parameter, seed included), other output intervals
+    sampled = replace(PRESET, long_runs=replace(PRESET.long_runs, structure_interval=50.0, dump_interval=0.0))
+    for run, apart in zip(runs, long_runs.planned_runs(sampled, results, {B: {"eta_bracket": (1.5, 2.5)}})):
+        assert (apart.params.structure_interval, apart.params.dump_interval) == (50.0, 0.0)
+        assert apart.params.profile_interval == run.params.profile_interval       # left None: the width run's
+        assert apart.params.replace(structure_interval=0.0, dump_interval=run.params.dump_interval) == run.params
     # no eta* bracket at this b, or no long-run settings: nothing
     assert long_runs.planned_runs(PRESET, results, {}) == []
     assert long_runs.planned_runs(replace(PRESET, long_runs=None), results, {B: {"eta_bracket": (1.5, 2.5)}}) == []
@@ -72,7 +78,9 @@ def test_bad_long_run_settings_are_refused_naming_the_field():
     for values, field in (({"bed_heights": (), "run_time": 1e4}, "bed_heights"),
                           ({"bed_heights": (20.0,), "run_time": 0.0}, "run_time"),
                           ({"bed_heights": (20.0,), "run_time": 1e4, "target_dwells": 0}, "target_dwells"),
-                          ({"bed_heights": (20.0,), "run_time": 1e4, "max_run_time": 5e3}, "max_run_time")):
+                          ({"bed_heights": (20.0,), "run_time": 1e4, "max_run_time": 5e3}, "max_run_time"),
+                          ({"bed_heights": (20.0,), "run_time": 1e4, "structure_interval": -1.0}, "structure_interval"),
+                          ({"bed_heights": (20.0,), "run_time": 1e4, "dump_interval": math.nan}, "dump_interval")):
         with pytest.raises(ParameterError, match=f"parameter '{field}'"):
             long_runs.LongRunSettings(**values)
 

@@ -343,6 +343,11 @@ def test_presets_match_the_documented_plans():
         assert 0.9 * preset.run_time / preset.dump_interval >= (10 if preset.name == "smoke" else 100), preset.name
         # the searches measure at the narrow width of the sweeps, each averaged window with >= 50 frames
         assert preset.transition.average_time / preset.transition.dump_interval >= 50, preset.name
+        # a long run's solid structure (the two-state model's second signal) is sampled at least as often
+        # as its width run's, in situ or from the dump
+        settings = preset.long_runs
+        every = settings.structure_interval or settings.dump_interval or preset.dump_interval
+        assert every <= preset.dump_interval, preset.name
 
 
 def test_sweep_etas_need_a_bracket_of_eta_star():
