@@ -569,7 +569,7 @@ def run_transition_stage(preset: Preset, root: str | Path, executor: Executor) -
              f"{point.solid_fraction:.3f} +- {point.solid_fraction_error:.3f}, h = {point.h:.2f} d: "
              f"{'flat region' if point.flat else 'no flat region'}")
         run_analysis.load_or_analyze(RunDirectory.for_run_id(point.run_id, runs_root).path,
-                                     solid_transition.point_analysis(preset, point.inelasticity))
+                                     solid_transition.point_analysis(preset, point.inelasticity, point.window_start))
         thinned, freed = transition.drop_probe_outputs(runs_root)
         if thinned:
             _say(f"  transition: dropped the dumps and profiles of {thinned} calibration probes their points did "

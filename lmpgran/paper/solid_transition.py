@@ -192,20 +192,23 @@ def sweep_etas(search, multiples: tuple[float, ...]) -> tuple[float, ...]:
     return tuple(sorted({round_significant(m * middle) for m in multiples}))
 
 
-def point_analysis(preset, inelasticity: float):
-    """The analysis settings of a measured point's run: the window after the search's transient, e'b'
-    from the point's e' [-]."""
+def point_analysis(preset, inelasticity: float, window_start: float | None):
+    """The analysis settings of a measured point's run: the window its verdict was read from (from
+    ``window_start`` [tau], where its CM and solid fraction are stationary; the search's transient for
+    a point stored without it), e'b' from the point's e' [-].  So its profile (Fig. 3), h and solid
+    fraction are those of the window that decided "flat"."""
     from lmpgran.analysis import run_analysis
 
-    return run_analysis.AnalysisSettings(discard=preset.transition.transient_time, inelasticity=inelasticity)
+    start = preset.transition.transient_time if window_start is None else window_start
+    return run_analysis.AnalysisSettings(discard=start, inelasticity=inelasticity)
 
 
 def points_table(preset, directory: str | Path, searches: dict[float, dict], analyse: bool = True) -> pd.DataFrame:
     """One row per measured point of every search: its :func:`lmpgran.campaign.store.result_row` (the
-    window after the search's transient analysed; with ``analyse`` False only stored analyses are
-    read), the search's flat verdict and its h, the target CM and the CM its averaged window had (NaN
-    for searches stored before it was recorded).  Nothing is written: :func:`write_points_table`
-    writes the table."""
+    window its verdict was read from analysed, :func:`point_analysis`; with ``analyse`` False only
+    stored analyses are read), the search's flat verdict and its h, the target CM and the CM its
+    averaged window had (NaN for searches stored before it was recorded).  Nothing is written:
+    :func:`write_points_table` writes the table."""
     runs_root = stage_dir(directory) / store.RUNS_DIR
     rows = []
     for b, search in searches.items():
@@ -215,7 +218,7 @@ def points_table(preset, directory: str | Path, searches: dict[float, dict], ana
                 params = run_dir.params()
             except RunDirectoryError:          # a lost run: the point's own values, its row says why
                 params = search_base(preset, b, point["eta"]).replace(gravity=point["gravity"])
-            settings = point_analysis(preset, point["inelasticity"])
+            settings = point_analysis(preset, point["inelasticity"], point.get("window_start"))
             row = {**store.result_row(params, run_dir, settings, analyse), "run_id": point["run_id"]}
             rows.append({**row, "search_flat": point["flat"], "search_h": point["h"],
                          "search_h_over_b2": point["h_over_b2"], "search_eb": point["eb"],

@@ -124,6 +124,16 @@ def test_the_transition_stage_sets_the_sweep_etas_and_the_eta_star_claims(smoke)
     points = pd.read_parquet(directory / solid_transition.POINTS_TABLE)
     assert points["run_id"].tolist() == [p["run_id"] for p in search["points"]]
     assert points["analysis_dir"].notna().all()                  # analysed: Fig. 3 draws their profiles
+    # over the window the verdict was read from, so with the search's h and solid fraction; the
+    # analysis starts at the first series sample from window_start on, which can leave out the one
+    # dump frame at window_start (series and dumps are sampled on different step grids): one frame
+    # of the window's 23-41 moves the solid fraction by a few per cent and h by a fraction of a row
+    by_id = {p["run_id"]: p for p in search["points"]}
+    for row in points.to_dict("records"):
+        point = by_id[row["run_id"]]
+        assert row["discard_time"] == pytest.approx(point["window_start"])
+        assert row["solid_fraction"] == pytest.approx(point["solid_fraction"], rel=0.05, abs=1e-9)
+        assert row["h"] == pytest.approx(point["h"], abs=0.1)
 
 
 def test_claim_two_long_runs_repeat_the_ends_of_a_stars_bracket_for_longer(smoke):
