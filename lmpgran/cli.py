@@ -736,6 +736,7 @@ def _transition(args) -> int:
     cm_rule.check_for(base.bed_height)
     target = cm_rule.target(base.bed_height)
     probe_times = transition.CALIBRATION_TIMES if args.probe_times is None else tuple(args.probe_times)
+    min_flat_length = MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length
     label = (f"b{base.bed_height:g}-k{base.k:g}-a{base.width:g}-cm{target:g}-t{args.average_time:g}"
              + (f"-s{args.seeds}" if args.seeds > 1 else "")
              + (f"-h{args.min_flat_length:g}" if args.min_flat_length is not None else "")
@@ -743,11 +744,11 @@ def _transition(args) -> int:
              + (f"-bed-{base.start_from}" if base.start_from else "")
              + (f"-probes{probe_times[0]:g}+{probe_times[1]:g}" if probe_times != transition.CALIBRATION_TIMES else ""))
     print(f"locating eta* at a = {base.width:g} d, b = {base.bed_height:g} d, k = {base.k:g}, CM = {target:g} d "
-          f"(flat region: h >= {MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length:g} d)")
+          f"(flat region: h >= {min_flat_length:g} d)")
 
     transition.check_measurement(base, args.transient_time, args.average_time,
                                  args.dump_interval or TRANSITION_DUMP_INTERVAL, calibration_times=probe_times,
-                                 seeds=args.seeds, min_flat_length=MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length,
+                                 seeds=args.seeds, min_flat_length=min_flat_length,
                                  from_start=args.from_start, flat_by=args.flat_by)
     try:
         planned = transition.most_atom_steps(base, args.eta_high, args.max_points, args.transient_time,
@@ -773,8 +774,7 @@ def _transition(args) -> int:
         base, args.eta_low, args.eta_high, cm_rule, args.rel_tolerance, args.max_points, executor,
         args.root / store.RUNS_DIR, show, transient_time=args.transient_time, average_time=args.average_time,
         dump_interval=args.dump_interval or TRANSITION_DUMP_INTERVAL, calibration_times=probe_times, seeds=args.seeds,
-        min_flat_length=MIN_FLAT_LENGTH if args.min_flat_length is None else args.min_flat_length,
-        from_start=args.from_start, flat_by=args.flat_by)
+        min_flat_length=min_flat_length, from_start=args.from_start, flat_by=args.flat_by)
     path = transition.write_search(search, args.root / label)
     (low, high), (eb_low, eb_high) = search.eta_bracket, search.eb_bracket
     print(f"eta* in ({low:.4g}, {high:.4g}] 1/tau, (e'b')* in ({eb_low:.4g}, {eb_high:.4g}]"
