@@ -227,9 +227,10 @@ def _numbers(line: bytes, path: Path, number: int, kind, count: int, expected: s
     return values
 
 
-def _raw_frames(path: Path):
-    """Yield the complete frames of ``path`` in file order; warn and stop at a truncated last one."""
-    with open(path, "rb") as fh:
+def _raw_frames(path: Path, text: bytes | None = None):
+    """Yield the complete frames of ``path`` (or of ``text``, read as that file's) in file order; warn
+    and stop at a truncated last one."""
+    with open(path, "rb") if text is None else io.BytesIO(text) as fh:
         lines = _Lines(fh)
         index, first, step, n_atoms = 0, 1, None, 0
 
@@ -392,6 +393,13 @@ def iter_frames(path: str | Path, start: int = 0, stop: int | None = None, step:
         size += len(raw.atoms)
     if batch:
         yield from _parse(batch, path)
+
+
+def last_frame(path: str | Path) -> Frame | None:
+    """The last whole frame of a text dump, as :func:`iter_frames` gives it, None when it holds none;
+    reads only the file's tail (a line number in a DumpFormatError counts from that frame)."""
+    text = last_frame_text(path)
+    return next(_parse(list(_raw_frames(Path(path), text)), Path(path))) if text else None
 
 
 def iter_frames_mdanalysis(path: str | Path, start: int = 0, stop: int | None = None,

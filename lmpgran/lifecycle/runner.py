@@ -36,7 +36,6 @@ the manifest lists them (``segments``).
 
 from __future__ import annotations
 
-import collections
 import contextlib
 import math
 import os
@@ -193,7 +192,7 @@ def initial_bed(params: SimulationParams, runs_root: str | Path, engine: str | E
     of ``params``) when it names none.  ParameterError when that run cannot give the bed."""
     if not params.start_from:
         return None
-    from lmpgran.io.dumps import iter_frames        # pandas: not for every run's process
+    from lmpgran.io.dumps import last_frame        # pandas: not for every run's process
 
     start = RunDirectory.for_run_id(params.start_from, runs_root, engine)
     state = start.status()["state"]
@@ -204,10 +203,11 @@ def initial_bed(params: SimulationParams, runs_root: str | Path, engine: str | E
         raise ParameterError("start_from", params.start_from,
                              f"a run of the same pipe: width {params.width:g} d, diameter {params.diameter:g} d and "
                              f"{params.n_disks} disks (it has {pipe.width:g} d, {pipe.diameter:g} d, {pipe.n_disks})")
-    last = collections.deque(iter_frames(start / "dump.lammpstrj"), maxlen=1) if pipe.dump_interval else ()
-    if not last:
+    dump = start / "dump.lammpstrj"
+    last = last_frame(dump) if pipe.dump_interval and dump.exists() else None
+    if last is None:
         raise ParameterError("start_from", params.start_from, f"a run with dumped frames ({start.path} has none)")
-    return Bed(positions=last[0].positions.copy(), velocities=last[0].velocities.copy())
+    return Bed(positions=last.positions, velocities=last.velocities)
 
 
 def _write_failure(run_dir: RunDirectory, exc: OSError) -> RunOutputError:

@@ -97,11 +97,7 @@ def _eta_label(row) -> str:
 def last_frame(run_path: str | Path) -> dumps.Frame | None:
     """The last complete frame of a run's dump, or None without a dump."""
     path = Path(run_path) / "dump.lammpstrj"
-    frame = None
-    if path.exists():
-        for frame in dumps.iter_frames(path):
-            pass
-    return frame
+    return dumps.last_frame(path) if path.exists() else None
 
 
 def figure1(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:

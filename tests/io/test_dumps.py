@@ -165,6 +165,21 @@ def test_the_last_whole_frame_is_cut_out_byte_for_byte(lammps_dump, tmp_path, wh
     assert dumps.last_frame_text(tmp_path / "empty.lammpstrj") == b""
 
 
+@pytest.mark.parametrize("where", ["whole", "mid atom line"])
+def test_the_last_frame_read_from_the_tail_is_the_streamed_ones_last(lammps_dump, tmp_path, where):
+    """last_frame gives the frame iter_frames ends with, value for value (both parse the same text); a
+    frame cut short after it is left out, and a dump without frames gives None."""
+    data = lammps_dump.read_bytes()
+    last = data.rindex(b"ITEM: TIMESTEP")
+    path = tmp_path / "dump.lammpstrj"
+    path.write_bytes(data if where == "whole" else data[:(last + len(data)) // 2 + 7])
+    streamed = list(iter_frames(lammps_dump))
+    assert len(streamed) >= 2
+    assert_same_frame(dumps.last_frame(path), streamed[-1 if where == "whole" else -2])
+    (tmp_path / "empty.lammpstrj").write_bytes(b"")
+    assert dumps.last_frame(tmp_path / "empty.lammpstrj") is None
+
+
 # ----- dumps written with append_frame ----------------------------------------
 def test_both_readers_return_the_values_written(tmp_path):
     frames = known_frames([6, 6, 6])
