@@ -162,6 +162,15 @@ class Timing:
 
 # ----- the result row ----------------------------------------------------------------------
 
+def default_analysis(params: SimulationParams):
+    """The default :class:`~lmpgran.analysis.run_analysis.AnalysisSettings` of a run of ``params``,
+    with e' measured in LAMMPS (cached per k, eta, dt, d); the one every table of runs uses."""
+    from lmpgran.analysis.run_analysis import AnalysisSettings      # here: sweep workers import no analysis
+    from lmpgran.engines.lammps import restitution
+
+    return AnalysisSettings(inelasticity=restitution.cached_inelasticity(params))
+
+
 def result_row(params: SimulationParams, run_dir: RunDirectory, settings, analyse: bool = True) -> dict:
     """One table row of a run: b, eta, a, g, run_id, run_path, status (``missing`` without a
     directory), n_atoms, the closed-form e', ``analysis_error`` (why it has no analysis; None if it

@@ -49,7 +49,7 @@ from lmpgran.campaign import store
 from lmpgran.campaign.calibrate import CmRule, lookup_gravity
 from lmpgran.campaign.executors import Executor, LocalWorkers, cores_of
 from lmpgran.campaign.tasks import Task
-from lmpgran.engines.lammps import plugin, restitution
+from lmpgran.engines.lammps import plugin
 from lmpgran.errors import MAX_VALUE_TEXT, CalibrationError, LmpgranError, ParameterError, SweepError, one_line
 from lmpgran.io import tables
 from lmpgran.lifecycle import cost, runner
@@ -237,11 +237,10 @@ ANALYSIS_COLUMNS = TABLE_COLUMNS
 def analysis_results(run_dir: RunDirectory) -> tuple:
     """The table columns of the run's default analysis with the measured e' (:func:`lmpgran.campaign.store.result_row`;
     NaN where a run is too short), and the reason in the last column when the analysis could not be made."""
-    from lmpgran.analysis.run_analysis import AnalysisSettings  # here: sweep workers import no analysis (nor matplotlib)
 
     params = run_dir.params()
     try:
-        settings = AnalysisSettings(inelasticity=restitution.cached_inelasticity(params))
+        settings = store.default_analysis(params)
     except LmpgranError as exc:            # e' could not be measured: no analysis, and why
         empty = table_row(None)
         return tuple(empty[name] for name in ANALYSIS_COLUMNS) + (str(exc),)

@@ -31,7 +31,6 @@ from lmpgran.analysis.summary import TABLE_UNITS
 from lmpgran.campaign import store
 from lmpgran.campaign.executors import Executor, failed
 from lmpgran.campaign.tasks import Task
-from lmpgran.engines.lammps import restitution
 from lmpgran.errors import ParameterError
 from lmpgran.io import tables
 from lmpgran.lifecycle import cost, runner
@@ -197,7 +196,7 @@ def segment_end(run: LongRun, directory: Path, settings: LongRunSettings) -> flo
         return first
     if reached >= params.steps(settings.longest):
         return None
-    analysis = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(params))
+    analysis = store.default_analysis(params)
     if not needs_longer(run_analysis.load_or_analyze(run_dir.path, analysis), settings.target_dwells):
         return None
     segments = 2
@@ -233,7 +232,7 @@ def long_table(runs: list[LongRun], directory: Path, target_dwells: int, analyse
     the time it has reached [tau])."""
     rows = []
     for run in runs:
-        settings = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(run.params))
+        settings = store.default_analysis(run.params)
         run_dir = RunDirectory.for_params(run.params, runs_root(directory))
         row = store.result_row(run.params, run_dir, settings, analyse)
         reached = runner.reached_step(run_dir) if run_dir.path.is_dir() else None

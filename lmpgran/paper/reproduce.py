@@ -43,7 +43,6 @@ from lmpgran.analysis.summary import TABLE_UNITS
 from lmpgran.campaign import boundary, calibrate, slurm, store, sweep, transition
 from lmpgran.campaign.executors import Executor, LocalWorkers, cores_of, failed
 from lmpgran.campaign.tasks import Pending, Task, planned
-from lmpgran.engines.lammps import restitution
 from lmpgran.errors import DirectoryBusyError, InputFileError, LmpgranError
 from lmpgran.io import tables
 from lmpgran.io.directories import ensure_writable, locked
@@ -512,7 +511,7 @@ def collect_results(preset: Preset, root: str | Path, analyse: bool = True) -> p
 def point_row(params: SimulationParams, run_dir: RunDirectory, analyse: bool) -> dict:
     """:func:`lmpgran.campaign.store.result_row` of one run of the grid or the search, under the
     default analysis with e' measured in LAMMPS (cached per k, eta, dt, d)."""
-    settings = run_analysis.AnalysisSettings(inelasticity=restitution.cached_inelasticity(params))
+    settings = store.default_analysis(params)
     return store.result_row(params, run_dir, settings, analyse)
 
 

@@ -111,5 +111,5 @@ def test_each_segment_of_a_long_run_ends_where_its_dwells_say(tmp_path, monkeypa
                         lambda run_dir: None if reached is None else params.steps(reached))
     summary = None if dwells is None else {"dwells_low": dwells[0], "dwells_high": dwells[1]}
     monkeypatch.setattr(long_runs.run_analysis, "load_or_analyze", lambda path, settings: summary)
-    monkeypatch.setattr(long_runs.restitution, "cached_inelasticity", lambda p: 0.01)
+    monkeypatch.setattr(long_runs.store, "default_analysis", lambda p: None)
     assert long_runs.segment_end(run, tmp_path, PRESET.long_runs) == expected
