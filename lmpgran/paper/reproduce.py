@@ -92,6 +92,9 @@ class Preset:
         Accepted relative misfit of the calibrated CM_y [-].
     max_probes : int
         Most calibration probes per (eta, b).
+    max_held_probes : int
+        Most of them continued to ``run_time`` to hold g over the run (the secant and bisection
+        steps on held CMs, :func:`lmpgran.campaign.calibrate.find_gravity`).
     run_time, sample_interval, profile_interval, restart_interval : float
         Run control of the sweep points [tau].
     dump_interval : float
@@ -138,6 +141,7 @@ class Preset:
     figure3_bed_height: float
     figure5_bed_height: float
     k: float = 8000.0
+    max_held_probes: int = calibrate.MAX_HELD_PROBES
     cm_rule: calibrate.CmRule = field(default_factory=calibrate.CmRule)
     max_width_ratio: float = math.inf
     sweep_etas: tuple[tuple[float, tuple[float, ...]], ...] = ()
@@ -221,7 +225,8 @@ class Preset:
     def most_calibration_atom_steps(self) -> float:
         """Atom-steps of the calibrations of every (b, eta) if each ran its most probes [-]."""
         return sum(calibrate.most_atom_steps(self.calibration_base(b, eta), self.calibration_transient,
-                                             self.calibration_average, self.max_probes, self.run_time)
+                                             self.calibration_average, self.max_probes, self.run_time,
+                                             self.max_held_probes)
                    for b, eta in self.sweep_keys())
 
     def n_points(self) -> int:
@@ -253,6 +258,10 @@ FULL_TRANSITION = TransitionSettings(
     start_brackets=((20.0, 2.4, 3.0), (30.0, 1.2, 1.7), (40.0, 0.55, 0.8)), transient_time=1000.0,
     average_time=8000.0, dump_interval=10.0, rel_tolerance=0.1, max_points=10, per_round=2,
     calibration_times=(1000.0, 2000.0), calibration_tolerance=0.05, max_probes=12)
+
+#: held probes per calibration of the full preset: above eta* the held CM(g) steps where the block
+#: forms within the run, and the default four did not always land on target (docs/results.md §20)
+FULL_HELD_PROBES = 8
 
 #: the search of a* of the full preset: examples/boundary-paper.toml's settings (first width 0.9 b',
 #: 1 d or 5 %, 1000 tau segments, the default stopping rule: 1000 tau transient, 2000 tau at least),
@@ -296,7 +305,8 @@ PRESETS = {
                                  "(capped at 1.1e4 tau), or exported as 22 widths up to 5b' for a cluster",
         bed_heights=(20.0, 30.0, 40.0), eta_multiples=ETA_MULTIPLES, transition=FULL_TRANSITION,
         widths=PAPER_WIDTHS, narrow_width=9.0, calibration_transient=1000.0, calibration_average=2000.0,
-        calibration_tolerance=0.02, max_probes=12, run_time=11000.0, sample_interval=0.25,
+        calibration_tolerance=0.02, max_probes=12, max_held_probes=FULL_HELD_PROBES, run_time=11000.0,
+        sample_interval=0.25,
         profile_interval=5.0, restart_interval=500.0, dump_interval=50.0, figure3_bed_height=30.0, figure5_bed_height=20.0,
         max_width_ratio=5.0, search=FULL_SEARCH, long_runs=FULL_LONG_RUNS),
 }
@@ -327,7 +337,8 @@ def calibration_of(preset: Preset, bed_height: float, eta: float, runs_root: str
     base = preset.calibration_base(bed_height, eta)
     return calibrate.calibrate(base, preset.target_cm_for(bed_height), base.gravity, preset.calibration_transient,
                                preset.calibration_average, preset.calibration_tolerance, preset.max_probes,
-                               runs_root, table=None, hold_time=preset.run_time, advance=advance)
+                               runs_root, table=None, hold_time=preset.run_time, max_held=preset.max_held_probes,
+                               advance=advance)
 
 
 def run_calibrations(preset: Preset, root: str | Path, executor: Executor) -> dict[tuple[float, float], float]:
@@ -699,7 +710,7 @@ def _reproduce_locked(preset: Preset, root: str | Path, executor: Executor, mode
             f"{preset.n_points()} points"))
         rate, measured = cost.measured_throughput(directory)
         _say(cost.plan_text(f"calibrations of g, {len(preset.sweep_keys())} (b, eta), up to {preset.max_probes} "
-                            "probes each", preset.most_calibration_atom_steps(), workers, rate, measured, bound=True))
+                            f"probes each and {preset.max_held_probes} held", preset.most_calibration_atom_steps(), workers, rate, measured, bound=True))
         if not searched:
             _say(cost.plan_text(f"sweeps, {preset.n_points()} points", preset.planned_atom_steps(), workers, rate,
                                 measured))

@@ -331,6 +331,22 @@ def test_a_preset_with_a_search_measures_its_widths_by_the_search(smoke, tmp_pat
     assert _status_mtimes(directory) == before
 
 
+def test_a_presets_calibrations_hold_g_with_its_own_number_of_held_probes(tmp_path, monkeypatch):
+    """The full preset continues more probes to its run time than calibrate's default, and both the
+    calibrations and the plan's upper bound use the preset's number: each held probe more adds one run
+    of the narrow pipe to the run time per (b, eta) to the bound."""
+    full = replace(reproduce.PRESETS["full"], bed_heights=(20.0,), sweep_etas=((20.0, (1.0, 2.0)),))
+    assert full.max_held_probes > calibrate.MAX_HELD_PROBES == reproduce.PRESETS["quick"].max_held_probes
+    asked = {}
+    monkeypatch.setattr(calibrate, "calibrate", lambda *args, **kwargs: asked.update(kwargs))
+    reproduce.calibration_of(full, 20.0, 1.0, tmp_path)
+    assert asked["max_held"] == full.max_held_probes and asked["hold_time"] == full.run_time
+    one_more = replace(full, max_held_probes=full.max_held_probes + 1)
+    held_runs = sum(full.calibration_base(b, eta).n_disks * full.calibration_base(b, eta).steps(full.run_time)
+                    for b, eta in full.sweep_keys())
+    assert one_more.most_calibration_atom_steps() - full.most_calibration_atom_steps() == pytest.approx(held_runs, rel=1e-9)
+
+
 def test_presets_match_the_documented_plans():
     full = reproduce.PRESETS["full"]
     assert full.transition.bed_heights == full.bed_heights == (20.0, 30.0, 40.0)
