@@ -237,7 +237,6 @@ ANALYSIS_COLUMNS = TABLE_COLUMNS
 def analysis_results(run_dir: RunDirectory) -> tuple:
     """The table columns of the run's default analysis with the measured e' (:func:`lmpgran.campaign.store.result_row`;
     NaN where a run is too short), and the reason in the last column when the analysis could not be made."""
-
     params = run_dir.params()
     try:
         settings = store.default_analysis(params)

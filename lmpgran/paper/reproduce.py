@@ -306,8 +306,8 @@ PRESETS = {
         bed_heights=(20.0, 30.0, 40.0), eta_multiples=ETA_MULTIPLES, transition=FULL_TRANSITION,
         widths=PAPER_WIDTHS, narrow_width=9.0, calibration_transient=1000.0, calibration_average=2000.0,
         calibration_tolerance=0.02, max_probes=12, max_held_probes=FULL_HELD_PROBES, run_time=11000.0,
-        sample_interval=0.25,
-        profile_interval=5.0, restart_interval=500.0, dump_interval=50.0, figure3_bed_height=30.0, figure5_bed_height=20.0,
+        sample_interval=0.25, profile_interval=5.0, restart_interval=500.0, dump_interval=50.0,
+        figure3_bed_height=30.0, figure5_bed_height=20.0,
         max_width_ratio=5.0, search=FULL_SEARCH, long_runs=FULL_LONG_RUNS),
 }
 
@@ -710,7 +710,8 @@ def _reproduce_locked(preset: Preset, root: str | Path, executor: Executor, mode
             f"{preset.n_points()} points"))
         rate, measured = cost.measured_throughput(directory)
         _say(cost.plan_text(f"calibrations of g, {len(preset.sweep_keys())} (b, eta), up to {preset.max_probes} "
-                            f"probes each and {preset.max_held_probes} held", preset.most_calibration_atom_steps(), workers, rate, measured, bound=True))
+                            f"probes each and {preset.max_held_probes} held", preset.most_calibration_atom_steps(),
+                            workers, rate, measured, bound=True))
         if not searched:
             _say(cost.plan_text(f"sweeps, {preset.n_points()} points", preset.planned_atom_steps(), workers, rate,
                                 measured))
