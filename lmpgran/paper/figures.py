@@ -502,7 +502,9 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
     line's bar is dashed.  A replicate (another seed at an end of the bracket) against it
     (``replicates_against``) is a black cross at its width, and the bracket over every seed
     (``a_star_any_seed``), where it differs, a pale bar behind.  Where seeds disagree, a*_0.5 of the
-    binomial GLM (``a_star_p``) is a grey diamond with its 95 % interval beside the bracket."""
+    binomial GLM (``a_star_p``) is a grey diamond with its 95 % interval beside the bracket; where they
+    agree (verdicts separated: no estimate) the interval alone, a grey bar with caps (none drawn where
+    it is open)."""
     fig, ax = subplots(figsize=(9, 5))
     bed_heights = sorted({line["bed_height"] for line in record["lines"]})
     seen = set()
@@ -531,13 +533,18 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
                     transform=shifted)
             seen.add("any seed")
         median = next((c for c in line.get("a_star_p", []) if c["level"] == 0.5), None)
+        beside = _bed_shift(ax, i + 0.3, len(bed_heights))
         if median is not None and median["estimate"] is not None:
             low_end, high_end = (v if v is not None else median["estimate"] for v in median["interval"])
             ax.errorbar([x], [median["estimate"] / b], yerr=[[(median["estimate"] - low_end) / b],
                                                               [(high_end - median["estimate"]) / b]],
-                        fmt="D", color="dimgrey", ms=4, capsize=3, lw=0.8, zorder=5,
-                        transform=_bed_shift(ax, i + 0.3, len(bed_heights)))
+                        fmt="D", color="dimgrey", ms=4, capsize=3, lw=0.8, zorder=5, transform=beside)
             seen.add("glm")
+        elif median is not None and median["separated"] and None not in median["interval"]:
+            low_end, high_end = (v / b for v in median["interval"])
+            ax.errorbar([x], [(low_end + high_end) / 2], yerr=[[(high_end - low_end) / 2]], fmt="none",
+                        color="dimgrey", capsize=3, lw=0.8, zorder=5, transform=beside)
+            seen.add("separated")
         against = set(line.get("replicates_against", []))
         for replicate in line.get("replicates", []):
             if replicate["run_id"] in against:
@@ -554,6 +561,9 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
     if "glm" in seen:
         extra.append(Line2D([], [], marker="D", color="dimgrey", ms=4, ls="none",
                             label="a*_0.5 from a binomial GLM over the seeds, 95 % interval (open ends: none drawn)"))
+    if "separated" in seen:
+        extra.append(Line2D([], [], color="dimgrey", lw=0.8, marker="_", ms=6,
+                            label="95 % interval of a*_0.5 where the seeds agree (no estimate: verdicts separated)"))
     if "replicate" in seen:
         extra.append(Line2D([], [], marker="x", color="black", ms=8, ls="none",
                             label="another seed against the bracket"))

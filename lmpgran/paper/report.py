@@ -116,11 +116,11 @@ def _search_record(directory: Path) -> dict | None:
 
 
 def crossing_text(found: dict) -> str:
-    """One a*_p of boundary.json's ``a_star_p`` [d]: its estimate and 95 % interval, or its bracket where
-    the verdicts are separated."""
+    """One a*_p of boundary.json's ``a_star_p`` [d]: its estimate and 95 % interval; where the verdicts
+    are separated, no estimate, the interval beside the bracket."""
     low, high = (f"{v:.3g}" if v is not None else ("-∞" if i == 0 else "∞") for i, v in enumerate(found["interval"]))
     if found["separated"]:
-        return f"p = {found['level']:g}: in ({low}, {high}] (verdicts separated)"
+        return f"p = {found['level']:g}: no estimate (verdicts separated) [{low}, {high}]"
     if found["estimate"] is None:
         return f"p = {found['level']:g}: no crossing (not 1D no likelier in wider pipes)"
     return f"p = {found['level']:g}: {found['estimate']:.3g} [{low}, {high}]"
@@ -156,7 +156,9 @@ def _search_section(directory: Path, record: dict | None) -> str:
             "is 2D or bistable is not 1D). a*_p is where the probability that a width is not 1D crosses p, "
             "from a binomial GLM (logit in a) over every decided verdict of every seed, with its 95 % "
             "profile-likelihood interval; where the verdicts are separated (every 1D width below every other) "
-            "the data give only the bracket. Fig. 7 plots the bracket. "
+            "there is no estimate (any a* in the bracket fits them perfectly) and the interval is the profile "
+            "likelihood's against that perfect fit, wider than the bracket where few seeds ran near it. "
+            "Fig. 7 plots the bracket and these intervals. "
             "Details: `search/boundary.json`, `search/points.csv`.\n\n"
             + _table(["b [d]", "eta [1/τ]", "e'b'", "a* [d]", "a*/b'", "a* [d], any seed", "a*_p [d] (95 %)", "search",
                       "widths: state (run time)", "narrow pipe", "replicates"], rows)

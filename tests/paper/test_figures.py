@@ -76,7 +76,8 @@ def test_the_phase_diagram_of_a_study_draws_closed_and_open_brackets(tmp_path, m
 
 def test_the_phase_diagram_draws_a_star_p_where_seeds_disagree(tmp_path, monkeypatch):
     """a*_0.5 = 16.4 d in [15.2, 17.9] at b' = 20 is a diamond at 0.82 with bars to 0.76 and 0.895; a line
-    whose verdicts are separated (no estimate) draws none."""
+    whose verdicts are separated (no estimate) in [24.3, 26.6] at b' = 30 is a bar alone, from 0.81 to
+    0.887; one separated and open upwards draws none."""
     from lmpgran.paper import figures
 
     def line(b, a_star, median):
@@ -86,15 +87,16 @@ def test_the_phase_diagram_draws_a_star_p_where_seeds_disagree(tmp_path, monkeyp
 
     record = {"study": "made-up", "lines": [
         line(20.0, [16.0, 17.0], {"level": 0.5, "estimate": 16.4, "interval": [15.2, 17.9], "separated": False}),
-        line(30.0, [25.0, 26.0], {"level": 0.5, "estimate": None, "interval": [25.0, 26.0], "separated": True})]}
+        line(30.0, [25.0, 26.0], {"level": 0.5, "estimate": None, "interval": [24.3, 26.6], "separated": True}),
+        line(40.0, [30.0, 31.0], {"level": 0.5, "estimate": None, "interval": [29.2, None], "separated": True})]}
     drawn, real = [], figures.subplots
     monkeypatch.setattr(figures, "subplots", lambda *a, **k: drawn.append(real(*a, **k)) or drawn[-1])
     figures.boundary_phase_diagram(record, tmp_path / "phase_diagram")
     (_, ax), = drawn
     (diamond,) = [l for l in ax.get_lines() if l.get_marker() == "D"]
     assert tuple(diamond.get_ydata()) == pytest.approx((16.4 / 20.0,))
-    (bars,) = [c for c in ax.collections if len(c.get_segments()) == 1]
-    assert bars.get_segments()[0][:, 1] == pytest.approx([15.2 / 20.0, 17.9 / 20.0])
+    bars = sorted(c.get_segments()[0][:, 1].tolist() for c in ax.collections if len(c.get_segments()) == 1)
+    assert bars == [pytest.approx([15.2 / 20.0, 17.9 / 20.0]), pytest.approx([24.3 / 30.0, 26.6 / 30.0])]
 
 
 def test_the_phase_diagram_of_a_search_draws_its_verdicts(tmp_path, monkeypatch):

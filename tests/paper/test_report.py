@@ -95,3 +95,12 @@ def test_the_long_runs_section_gives_each_runs_dwells_and_the_cycles_a_search_ru
     assert "| 30 | 2.28 | above | 25 | 50000 | no analysis (its run is running) |" in text
     assert "a = 24 d at b' = 30: 6.5" in text
     assert report._long_runs_section(replace(preset, long_runs=None), pd.DataFrame([switching])) == ""
+
+
+def test_a_star_p_is_written_with_its_interval_and_without_an_estimate_where_the_verdicts_are_separated():
+    fitted = {"level": 0.5, "estimate": 16.43, "interval": [15.21, 17.93], "separated": False}
+    assert report.crossing_text(fitted) == "p = 0.5: 16.4 [15.2, 17.9]"
+    separated = {"level": 0.1, "estimate": None, "interval": [24.31, None], "separated": True}
+    assert report.crossing_text(separated) == "p = 0.1: no estimate (verdicts separated) [24.3, ∞]"
+    falling = {"level": 0.5, "estimate": None, "interval": [None, None], "separated": False}
+    assert "no crossing" in report.crossing_text(falling)
