@@ -265,9 +265,11 @@ FULL_HELD_PROBES = 8
 
 #: the search of a* of the full preset: examples/boundary-paper.toml's settings (first width 0.9 b',
 #: 1 d or 5 %, 1000 tau segments, the default stopping rule: 1000 tau transient, 2000 tau at least),
-#: and each bracket's ends run with a second seed (is the bracket narrower than the seed scatter?)
+#: and 4 runs with other seeds per line for a*_p (boundary.replicate_runs): the bracket's ends, then the
+#: two widths where a*_0.5 is least known (a second seed alone at the ends leaves a*_0.5's interval open
+#: where the two seeds disagree there)
 FULL_SEARCH = {"first_width": 0.9, "resolution": 1.0, "rel_resolution": 0.05, "segment_time": 1000.0,
-               "min_width": 3.0, "max_width": 200.0, "replicates": 2}
+               "min_width": 3.0, "max_width": 200.0, "replicates": 3}
 
 #: claim II's long runs of the full preset: at the paper's b' = 20 (its Figs. 5-6) and 30, 5e4 tau, in
 #: which dwells of a few hundred to a few thousand tau come in tens; 1e5 tau where fewer than 20 a state.
