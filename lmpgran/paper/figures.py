@@ -110,19 +110,25 @@ def figure1(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
 
     b = preset.figure3_bed_height
     low, high = min(preset.etas_for(b)), max(preset.etas_for(b))
-    widths = {eta: _widths(results, b, eta) for eta in (low, high)}
+    widths = {eta: _widths(results, b, eta) or [None] for eta in (low, high)}     # None: no run there yet
     cases = [("a", widths[high][0], high), ("b", widths[high][-1], high),
              ("c", widths[low][0], low), ("d", widths[low][-1], low)]
-    frames = [last_frame(_point(results, b, eta, a)["run_path"]) for _, a, eta in cases]
+    frames = [None if a is None else last_frame(_point(results, b, eta, a)["run_path"]) for _, a, eta in cases]
     # every disk is drawn: the highest one (its centre and radius, and a margin) sets the height
     top = max([float(f.positions[:, 1].max()) + 1.0 for f in frames if f is not None] or [2 * b])
-    fig, axes = subplots(1, 4, figsize=(12, 6.5), gridspec_kw={"width_ratios": [max(a, 0.15 * top) for _, a, _ in cases]})
+    ratios = [max(a or 0.0, 0.15 * top) for _, a, _ in cases]
+    fig, axes = subplots(1, 4, figsize=(12, 6.5), gridspec_kw={"width_ratios": ratios})
     disks = None
     for ax, (label, a, eta), frame in zip(axes, cases, frames):
-        row = _point(results, b, eta, a)
         side = ">" if eta == high else "<"
+        eta_text = rf"$\eta$ = {eta:g} ({side} $\eta^*$)"
+        if a is None:
+            _missing(ax, "no run at this eta yet")
+            ax.set_title(f"({label})\n{eta_text}", fontsize=8)
+            continue
+        row = _point(results, b, eta, a)
         state = row["state"] if isinstance(row["state"], str) else "not analysed"
-        title = f"({label}) a = {a:g} d\n" + rf"$\eta$ = {eta:g} ({side} $\eta^*$)" + f"\n{state}"
+        title = f"({label}) a = {a:g} d\n{eta_text}\n{state}"
         if frame is None:
             _missing(ax, "no dump")
             ax.set_title(title, fontsize=8)

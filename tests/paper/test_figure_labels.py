@@ -191,3 +191,24 @@ def test_the_phase_diagram_of_a_search_draws_brackets_with_a_title(tmp_path, mon
     assert [tuple(line.get_ydata()) for line in hollow] == [(0.9,)] * 3        # the 2D end a = 0.9 b
     assert len({line.get_marker() for line in filled}) == len({line.get_color() for line in filled}) == 3
     assert "a* bracket [1D, 2D): filled end 1D, hollow end 2D/bistable" in legend_texts(ax)
+
+
+def test_every_figure_is_drawn_for_a_study_cut_off_before_one_eta_ran(tmp_path, monkeypatch):
+    """A study stopped (or reported with --allow-missing) before its search reached the highest eta of
+    Fig. 1's b: every figure is still written, and Fig. 1's two panels there say there is no run yet
+    (the paper-size study's report crashed in Fig. 1 on it)."""
+    results, measured = made_up_study(tmp_path)
+    b, high = PRESET.figure3_bed_height, max(ETAS[PRESET.figure3_bed_height])
+    cut = results[~((results["bed_height"] == b) & (results["eta"] == high))]
+    kept = keep_figures(monkeypatch, figures)
+    widths = dict(zip(cut["run_path"], cut["width"]))
+    monkeypatch.setattr(figures, "last_frame", lambda run_path: _frame(widths[run_path]))
+    files = figures.draw_all(cut, PRESET, tmp_path / "figures", measured)
+    assert list(files) == list(figures.FIGURES)
+    for name in files:
+        check_written(files[name].paths)
+    fig1 = dict(zip(files, (fig for fig, _ in kept)))["fig1_snapshots"]
+    panels = [ax for ax in fig1.axes if getattr(ax, "_colorbar", None) is None]
+    said = [[text.get_text() for text in ax.texts] for ax in panels]
+    assert said[:2] == [["no run at this eta yet"]] * 2 and said[2:] == [[], []]
+    assert all(f"= {high:g}" in ax.get_title() for ax in panels[:2])
