@@ -447,10 +447,23 @@ def _bed_legend(ax, bed_heights: list[float], extra: list, title: str) -> None:
     ax.legend(handles=handles, fontsize=7, title=title, title_fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
 
 
+def _critical_bands(ax, bed_heights: list[float], critical: dict | None) -> list:
+    """Our (e'b')* bracket at each of ``bed_heights`` (``critical``: b -> (low, high)) shaded in that b's
+    colour; returns the legend handle, or none where no bracket is finite."""
+    drawn = False
+    for i, b in enumerate(bed_heights):
+        low, high = (critical or {}).get(b, (math.nan, math.nan))
+        if low > 0 and math.isfinite(high):
+            ax.axvspan(low, high, color=BED_COLOURS[i % len(BED_COLOURS)], alpha=0.25, lw=0, zorder=0)
+            drawn = True
+    return [Patch(color="dimgrey", alpha=0.25, label="our (e'b')* bracket, in the colour of its b'")] if drawn else []
+
+
 def figure7(results: pd.DataFrame, preset, directory: Path, measured) -> list[Path]:
     """Phase diagram in (e'b', a'/b'): the state of every point (the search's verdict where a search
-    judged it: :func:`~lmpgran.paper.estimators.verdict`) as its colour, its b' as its marker, and the
-    boundary a = sigma, the paper's and ours (one line per b', in its marker and colour)."""
+    judged it: :func:`~lmpgran.paper.estimators.verdict`) as its colour, its b' as its marker, the
+    boundary a = sigma, the paper's and ours (one line per b', in its marker and colour), and our
+    (e'b')* bracket of each b' (the transition stage's, ``measured``) shaded."""
     fig, ax = subplots(figsize=(9, 5))
     states = results.apply(estimators.verdict, axis=1) if len(results) else pd.Series(dtype=object)
     x = results.apply(estimators.eb_of, axis=1) if len(results) else pd.Series(dtype=float)
@@ -489,6 +502,7 @@ def figure7(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
         extra.append(Line2D([], [], color="dimgrey", marker="o", mfc="white", lw=0.8,
                             label=f"a = σ, our σ at a = {preset.narrow_width:g} d"))
     extra += [ax.axvline(PAPER_PLATEAU_CRITICAL, color="grey", lw=0.6, ls=":", label=PAPER_CRITICAL_LABEL)]
+    extra += _critical_bands(ax, bed_heights, {b: tuple(s["eb_bracket"]) for b, s in measured.searches.items()})
     ax.set_yscale("log")
     for axis_formatter in (ax.yaxis.set_major_formatter, ax.yaxis.set_minor_formatter):
         axis_formatter(ticker.FormatStrFormatter("%g"))
@@ -500,7 +514,7 @@ def figure7(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
     return _save(fig, directory, "fig7_phase_diagram")
 
 
-def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
+def boundary_phase_diagram(record: dict, path: str | Path, critical: dict | None = None) -> list[Path]:
     """Fig. 7 of an adaptive study (boundary.json): each line's a* bracket [widest 1D, narrowest 2D) in
     a'/b' against its e'b', with the paper's a = sigma (Eq. 4).  A bracket is a bar from a filled marker
     (its 1D end, in the bracket) to a hollow one (its 2D or bistable end, outside it), one marker and
@@ -510,7 +524,7 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
     (``a_star_any_seed``), where it differs, a pale bar behind.  Where seeds disagree, a*_0.5 of the
     binomial GLM (``a_star_p``) is a grey diamond with its 95 % interval beside the bracket; where they
     agree (verdicts separated: no estimate) the interval alone, a grey bar with caps (none drawn where
-    it is open)."""
+    it is open).  ``critical`` (b -> our (e'b')* bracket), where given, is shaded in each b's colour."""
     fig, ax = subplots(figsize=(9, 5))
     bed_heights = sorted({line["bed_height"] for line in record["lines"]})
     seen = set()
@@ -577,6 +591,7 @@ def boundary_phase_diagram(record: dict, path: str | Path) -> list[Path]:
     grid = np.linspace(0.08, 1.2 * max(eb), 200)
     extra += ax.plot(grid, paper_cluster_length(grid), "k--", lw=1, label="a = σ, σ from the paper's Eq. (4)")
     extra += [ax.axvline(PAPER_PLATEAU_CRITICAL, color="grey", lw=0.6, ls=":", label=PAPER_CRITICAL_LABEL)]
+    extra += _critical_bands(ax, bed_heights, critical)
     ends = [v / line["bed_height"] for line in record["lines"] for v in line["a_star"] if 0 < v < math.inf]
     if ends:              # the brackets, not Eq. (4)'s rise towards e'b' = 0, set the height
         ax.set_ylim(0.8 * min(ends), 1.25 * max(ends))

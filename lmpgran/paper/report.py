@@ -117,7 +117,9 @@ def _search_record(directory: Path) -> dict | None:
 
 def crossing_text(found: dict) -> str:
     """One a*_p of boundary.json's ``a_star_p`` [d]: its estimate and 95 % interval; where the verdicts
-    are separated, no estimate, the interval beside the bracket."""
+    are separated, no estimate, the interval beside the bracket; a line not yet run, no verdicts."""
+    if found.get("trials") == 0:
+        return f"p = {found['level']:g}: no verdicts yet"
     low, high = (f"{v:.3g}" if v is not None else ("-∞" if i == 0 else "∞") for i, v in enumerate(found["interval"]))
     if found["separated"]:
         return f"p = {found['level']:g}: no estimate (verdicts separated) [{low}, {high}]"
@@ -177,7 +179,8 @@ def _long_runs_section(preset, long: pd.DataFrame | None) -> str:
     rows, cycles = [], []
     for r in long.sort_values(["bed_height", "side", "width"]).itertuples():
         if r.state is None or (isinstance(r.state, float) and math.isnan(r.state)):
-            rows.append([f"{r.bed_height:g}", f"{r.eta:g}", r.side, f"{r.width:g}", f"{r.run_time:g}",
+            reached = f"{r.run_time:g}" if math.isfinite(r.run_time) else "-"      # NaN: not started
+            rows.append([f"{r.bed_height:g}", f"{r.eta:g}", r.side, f"{r.width:g}", reached,
                          f"no analysis ({r.analysis_error})", *["-"] * 6, f"`{r.run_id}`"])
             continue
         rows.append([f"{r.bed_height:g}", f"{r.eta:g}", r.side, f"{r.width:g}", f"{r.run_time:g}",
@@ -226,8 +229,9 @@ def _parameters_section(preset, results: pd.DataFrame) -> str:
             ["eta", "; ".join(f"b = {b:g}: " + ", ".join(f"{e:g}" for e in preset.etas_for(b)) for b in preset.bed_heights)
              + " 1/τ (" + ", ".join(f"{m:g}" for m in preset.eta_multiples)
              + " × the measured eta*, the geometric middle of its bracket, to 3 significant digits)"],
-            ["widths a", "; ".join(f"b = {b:g}: " + ", ".join(f"{a:g}" for a in sorted(set(results.loc[
-                results["bed_height"] == b, "width"]))) for b in preset.bed_heights) + " d"
+            ["widths a", "; ".join(f"b = {b:g}: " + (", ".join(f"{a:g}" for a in widths) + " d" if widths else "none yet")
+                                   for b in preset.bed_heights
+                                   for widths in [sorted(set(results.loc[results["bed_height"] == b, "width"]))])
              + (" (those of the search of a*)" if results["search_state"].notna().any() else "")],
             ["k, V, d", f"{preset.k:g} m/τ², 2 d/τ, 1 d; dt = t_c/50"],
             ["run time", f"{preset.run_time:g} τ (transient dropped by MSER-5, at least 10 %)"],

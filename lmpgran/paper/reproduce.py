@@ -751,7 +751,8 @@ def _reproduce_locked(preset: Preset, root: str | Path, executor: Executor, mode
         drawn.update(figures.long_run_figures(long, directory / "figures"))
         searched = directory / SEARCH_NAME / boundary.RESULT_FILE
         if _layout(preset, root)["mode"] == "search" and searched.exists():
-            paths = figures.boundary_phase_diagram(read_json(searched, _FIX), directory / "figures" / "fig7_search")
+            paths = figures.boundary_phase_diagram(read_json(searched, _FIX), directory / "figures" / "fig7_search",
+                                                   {b: tuple(s["eb_bracket"]) for b, s in measured.searches.items()})
             drawn["fig7_search"] = figures.DrawnFigure("Fig. 7 by search: the a* bracket of each (b, eta)", tuple(paths))
     with timer.stage("report"):
         path = report.write_report(results, preset, directory, drawn, measured, lost, long)

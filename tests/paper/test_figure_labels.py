@@ -170,6 +170,17 @@ def test_fig7_tells_the_bed_heights_apart(drawn):
     assert sum(len(c.get_offsets()) for c in ax.collections) == len(results)
     texts = legend_texts(ax)
     assert f"paper's (e'b')* = {PAPER_PLATEAU_CRITICAL:g}" in texts and {"1D", "2D"} <= set(texts)
+    # our (e'b')* bracket of each b' (the made-up transition stage's: (1.2, 1.3] at every b'), in its colour
+    bands = [(x_span(patch), patch.get_facecolor()[:3]) for patch in ax.patches]
+    assert [span for span, _ in bands] == [(1.2, 1.3)] * len(BEDS)
+    assert len({colour for _, colour in bands}) == len(BEDS)
+    assert "our (e'b')* bracket, in the colour of its b'" in texts
+
+
+def x_span(patch) -> tuple[float, float]:
+    """The data x range a patch covers (its path in the patch's own coordinates: data x for axvspan), to 1e-6."""
+    x = patch.get_patch_transform().transform(patch.get_path().vertices)[:, 0]
+    return round(float(x.min()), 6), round(float(x.max()), 6)
 
 
 def test_the_phase_diagram_of_a_search_draws_brackets_with_a_title(tmp_path, monkeypatch):
@@ -191,6 +202,12 @@ def test_the_phase_diagram_of_a_search_draws_brackets_with_a_title(tmp_path, mon
     assert [tuple(line.get_ydata()) for line in hollow] == [(0.9,)] * 3        # the 2D end a = 0.9 b
     assert len({line.get_marker() for line in filled}) == len({line.get_color() for line in filled}) == 3
     assert "a* bracket [1D, 2D): filled end 1D, hollow end 2D/bistable" in legend_texts(ax)
+    assert len(ax.patches) == 0 and "our (e'b')* bracket, in the colour of its b'" not in legend_texts(ax)
+    # with the transition stage's (e'b')* brackets: each finite one shaded, an open one left out
+    figures.boundary_phase_diagram(record, tmp_path / "fig7_critical", {20.0: (0.9, 0.95), 30.0: (1.1, math.inf)})
+    ax = kept[-1][1]
+    assert [x_span(patch) for patch in ax.patches] == [(0.9, 0.95)]
+    assert "our (e'b')* bracket, in the colour of its b'" in legend_texts(ax)
 
 
 def test_every_figure_is_drawn_for_a_study_cut_off_before_one_eta_ran(tmp_path, monkeypatch):

@@ -108,6 +108,7 @@ def test_the_phase_diagram_of_a_search_draws_its_verdicts(tmp_path, monkeypatch)
 
     from lmpgran.paper import figures
     from lmpgran.paper.reproduce import PRESETS
+    from lmpgran.paper.solid_transition import TransitionResults
 
     drawn, real = [], figures.subplots
 
@@ -120,7 +121,8 @@ def test_the_phase_diagram_of_a_search_draws_its_verdicts(tmp_path, monkeypatch)
              "flat_region": a == 9.0, "sigma": 18.0, "sigma_error": 0.5, "sigma_over_b": 0.9}
             for a, state, verdict in ((9.0, "1D", None), (18.0, "1D", "1D"), (20.0, "bistable", "undecided"),
                                       (22.0, "2D", "2D"))]
-    paths = figures.figure7(pd.DataFrame(rows), PRESETS["full"], tmp_path, None)
+    no_transition = TransitionResults(searches={}, points=pd.DataFrame())
+    paths = figures.figure7(pd.DataFrame(rows), PRESETS["full"], tmp_path, no_transition)
     assert all(path.stat().st_size > 0 for path in paths)
     (_, ax), = drawn
     labels = [text.get_text() for text in ax.get_legend().get_texts()]

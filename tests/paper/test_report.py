@@ -93,6 +93,9 @@ def test_the_long_runs_section_gives_each_runs_dwells_and_the_cycles_a_search_ru
     assert ("| 30 | 2.28 | above | 24 | 50000 | bistable | 0.59 [0.4, 0.8] | 700 [560, 850] (14) | "
             "1000 [800, 1200] (13) | 0.41 | 0.096 / 0.009 | - | `aaaa` |") in text
     assert "| 30 | 2.28 | above | 25 | 50000 | no analysis (its run is running) |" in text
+    unstarted = {**unanalysed, "width": 26.0, "run_time": math.nan, "analysis_error": "its run is missing"}
+    assert "| 30 | 2.28 | above | 26 | - | no analysis (its run is missing) |" in report._long_runs_section(
+        preset, pd.DataFrame([switching, unanalysed, unstarted]))
     assert "a = 24 d at b' = 30: 6.5" in text
     assert report._long_runs_section(replace(preset, long_runs=None), pd.DataFrame([switching])) == ""
 
@@ -104,3 +107,6 @@ def test_a_star_p_is_written_with_its_interval_and_without_an_estimate_where_the
     assert report.crossing_text(separated) == "p = 0.1: no estimate (verdicts separated) [24.3, ∞]"
     falling = {"level": 0.5, "estimate": None, "interval": [None, None], "separated": False}
     assert "no crossing" in report.crossing_text(falling)
+    # a line the search has not reached: its crossing holds no verdict, so it is not "separated" either
+    unrun = {"level": 0.5, "estimate": None, "interval": [None, None], "separated": True, "trials": 0}
+    assert report.crossing_text(unrun) == "p = 0.5: no verdicts yet"
