@@ -26,7 +26,6 @@ from lmpgran.engines.lammps import restitution
 from lmpgran.lifecycle import runner
 from lmpgran.lifecycle.rundir import RunDirectory
 from lmpgran.model.params import SimulationParams
-from lmpgran.paper import reproduce
 
 pytestmark = pytest.mark.lammps        # runs LAMMPS
 
