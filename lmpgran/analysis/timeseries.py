@@ -94,6 +94,17 @@ def halves_agree(values: np.ndarray) -> bool:
     return bool(abs(first.mean() - second.mean()) <= 3.0 * np.hypot(e1, e2))
 
 
+def drifts(values: np.ndarray, tolerance: float) -> bool:
+    """Whether ``values`` drift: the means of their two halves differ by more than ``tolerance`` (a
+    fraction) of the later half's.
+
+    A relative test, not one in standard errors (:func:`halves_agree`): it is meant for a level that
+    settles (a bed's height coming down from where its lattice start threw it), against which slow
+    fluctuations of a settled series, whose errors a short window underestimates, must not count."""
+    first, second = np.array_split(np.asarray(values, dtype=float), 2)
+    return bool(abs(first.mean() - second.mean()) > tolerance * abs(second.mean()))
+
+
 def integrated_autocorrelation_time(series, window: float = SOKAL_WINDOW) -> float:
     """tau_int = 1 + 2 sum_{t=1}^{M} rho(t), with Sokal's window: the first M >= window * tau_int(M).
 

@@ -281,7 +281,8 @@ def _judged(study: Study, params: SimulationParams, run_dir: RunDirectory, reach
     series = run_dir.series()
     if runner.reached_step(run_dir) != reached:
         raise Pending(task)
-    verdict: Verdict = judge(series["time"].to_numpy(), series["L_net"].to_numpy(), study.rule, _solid_signal(run_dir, params))
+    verdict: Verdict = judge(series["time"].to_numpy(), series["L_net"].to_numpy(), study.rule, _solid_signal(run_dir, params),
+                             series["cm_y"].to_numpy(), study.cm_rule.target(params.bed_height))
     return WidthResult(params.width, params.run_id, verdict.state, reached * params.time_step, verdict.to_dict(),
                        float(run_dir.manifest()["n_atoms"]) * reached, params.seed)
 

@@ -314,7 +314,7 @@ def transition_widths(results: pd.DataFrame) -> pd.DataFrame:
         first = next((i for i, (_, s) in enumerate(decided) if s is not None and s != "1D"), None)
         unknown = any(s is None for _, s in decided[: (first if first is not None else len(decided))])
         widths = [w for w, _ in decided]
-        low = widths[first - 1] if first not in (None, 0) else (0.0 if first == 0 else widths[-1])
+        low = widths[first - 1] if first not in (None, 0) else (widths[-1] if first is None and widths else 0.0)
         high = widths[first] if first is not None else math.inf
         peaks = [max(json.loads(p)) if isinstance(p, str) else math.nan for p in group.get("peaks_of_P", [None] * len(group))]
         analysed = {w: s for w, s in zip(group["width"], group["state"]) if s != states[w]}

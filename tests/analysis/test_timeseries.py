@@ -50,6 +50,15 @@ def test_steady_mean_flags_a_drift():
     assert stats.halves_agree and abs(stats.mean - 5.0) < 4 * stats.error
 
 
+def test_drifts_is_relative_to_the_later_half():
+    """Halves at 100 and 60 differ by 67 % of the later one: a drift at 25 %, none at 70 %; a level
+    with noise of 10 % of it does not drift at 25 % (its halves' means differ by about 0.1 %)."""
+    rng = np.random.default_rng(3)
+    step = np.concatenate([np.full(1000, 100.0), np.full(1000, 60.0)])
+    assert timeseries.drifts(step, 0.25) and not timeseries.drifts(step, 0.7)
+    assert not timeseries.drifts(60.0 + 6.0 * rng.normal(size=2000), 0.25)
+
+
 def test_dominant_period_of_a_sine_under_white_noise():
     """A sine of period 1300 tau (amplitude 1, variance 1/2) under white noise of variance 1/4, sampled
     every 5 tau for 5e4 tau.  The lobe's top is flat: rho falls by the estimate's scatter, 1/sqrt(1e4

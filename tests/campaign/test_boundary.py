@@ -238,10 +238,10 @@ def test_a_line_at_a_given_g_is_not_calibrated_and_its_narrow_pipe_runs_to_its_c
     """given_gravity: no probe is run and the line's g is the one given; narrow_runs: the narrow pipe
     (3 d) runs to cap_time whatever its state, is listed apart from the widths (not in the bracket),
     and its atom-steps are the timing's narrow stage."""
-    study = replace(TINY, name="given", given_gravity=((6.0, 2.0, 0.02),), narrow_runs=True, min_width=4.0)
+    study = replace(TINY, name="given", given_gravity=((6.0, 2.0, 0.3),), narrow_runs=True, min_width=4.0)
     (line,) = boundary.run_study(study, tmp_path, say=lambda text: None)
     directory = tmp_path / "given"
-    assert line.done and line.gravity == 0.02 and line.calibration is None
+    assert line.done and line.gravity == 0.3 and line.calibration is None
     assert not (directory / "runs" / "calibration").exists() and not (directory / "calibrations.csv").exists()
     assert line.narrow is not None and line.narrow.width == study.narrow_width
     assert line.narrow.run_time == pytest.approx(study.cap_time)
@@ -376,7 +376,7 @@ def test_a_tiny_study_with_replicates_runs_its_bracket_ends_with_the_next_seed(t
     """36-72 disks at a given g whose search resolves a bracket (widths 2-12 d): both its ends are run
     again with seed + 1, listed in boundary.json and points.csv, and counted in the timing as widths.
     The plumbing is checked, not the bracket's value."""
-    study = replace(TINY, name="reps", given_gravity=((6.0, 2.0, 0.02),), narrow_width=2.0, replicates=2)
+    study = replace(TINY, name="reps", given_gravity=((6.0, 2.0, 0.3),), narrow_width=2.0, replicates=2)
     (line,) = boundary.run_study(study, tmp_path, say=lambda text: None)
     low, high = line.a_star
     seed = study.point_params(6.0, 2.0, 0.02, low).seed

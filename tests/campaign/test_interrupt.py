@@ -89,7 +89,7 @@ def test_ctrl_c_of_a_boundary_study_starts_nothing_more_and_the_rerun_completes_
     segment, no other run starts after the signal (no status.json written after it but that run's),
     exit 130; the same command then finishes the study."""
     study = boundary.Study(name="sigint", lines=((10.0, 2.0),), base={"sample_interval": 0.1,
-                           "restart_interval": 10.0}, narrow_width=3.0, cm_ratio=1.0, given_gravity=((10.0, 2.0, 0.02),),
+                           "restart_interval": 10.0}, narrow_width=3.0, cm_ratio=1.0, given_gravity=((10.0, 2.0, 0.3),),
                            min_width=2.0, max_width=14.0, segment_time=20.0, cap_time=1200.0,
                            rule=StoppingRule(transient_time=10.0, min_time=1000.0, rel_error=0.5))
     path = tmp_path / "study.toml"

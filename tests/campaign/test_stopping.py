@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lmpgran.campaign.stopping import UNDECIDED, StoppingRule, judge
+from lmpgran.campaign.stopping import UNDECIDED, StoppingRule, judge, settled_start
 from lmpgran.errors import ParameterError
 
 DT = 0.25           # sample interval [tau], as the paper-size presets
@@ -117,3 +117,62 @@ def test_the_solid_fraction_of_a_run_decides_a_bistable_pipe_that_L_net_alone_ca
     assert verdict.decided and verdict.state == "bistable" and min(verdict.dwells) >= rule.min_dwells
     time, L, solid_time, solid = two_signals(1.5e5, np.random.default_rng(5), (0.15, 0.15))
     assert judge(time, np.abs(L), rule, solid=(solid_time, solid)).state != "bistable"
+
+
+def settling_bed(duration, settled_at, rng, high=300.0, low=60.0):
+    """CM_y [d] of a bed that floats at ``high`` until ``settled_at`` [tau], then sits at ``low``, with
+    AR(1) noise of 2 d and 20 tau (the bed's rise and slow fall where the block forms, as a step)."""
+    n = int(duration / DT)
+    time = np.arange(n) * DT
+    return time, np.where(time < settled_at, high, low) + 2.0 * ar1(n, 20.0, rng)
+
+
+def test_the_window_starts_where_the_bed_has_settled():
+    """A bed calibrated for CM_y = 60 d that settles there at 5000 tau: the window starts at the first
+    point of the rule's grid (transient_time + k min_time / 4 = 1000 + 500 k) at or after 5000, by
+    construction (from 4500 on, its first half still holds the floating bed: 53-88 % above the second);
+    settled from 0: at transient_time; still falling at the end, settled too recently, or floating
+    steadily at three times the calibrated height: no start."""
+    rng = np.random.default_rng(7)
+    rule = StoppingRule(transient_time=1000.0, min_time=2000.0)
+    time, cm = settling_bed(9000.0, 5000.0, rng)
+    assert settled_start(time, cm, rule, 60.0) == 5000.0
+    time, cm = settling_bed(9000.0, 4800.0, rng)
+    assert settled_start(time, cm, rule, 60.0) == 5000.0
+    time, steady = settling_bed(9000.0, 0.0, rng)
+    assert settled_start(time, steady, rule, 60.0) == 1000.0
+    falling = 300.0 - 0.03 * time + 2.0 * ar1(len(time), 20.0, rng)      # 300 to 30 d over the run
+    assert settled_start(time, falling, rule, 60.0) is None
+    _, floating = settling_bed(9000.0, 0.0, rng, low=180.0)
+    assert settled_start(time, floating, rule, 60.0) is None
+    assert settled_start(time, floating, rule, 180.0) == 1000.0
+    assert settled_start(time, floating, rule) == 1000.0           # no target: drift alone
+    time, cm = settling_bed(6500.0, 5000.0, rng)                           # settled, but only 1500 tau ago
+    assert settled_start(time, cm, rule, 60.0) is None
+    with pytest.raises(ParameterError, match="cm_y"):
+        settled_start(time, cm[:-1], rule, 60.0)
+    with pytest.raises(ParameterError, match="target_cm"):
+        settled_start(time, cm, rule, 0.0)
+
+
+def test_a_run_is_judged_on_its_settled_window_not_on_its_transient():
+    """L_net of a 2D pipe while the bed floats (to 5000 tau), of a 1D one once it has settled: judged
+    from transient_time the window is neither (its halves differ); judged from where the bed has
+    settled it is 1D, its window starting at 5000 tau.  While the bed has not settled nothing is
+    decided, whatever L_net says."""
+    rng = np.random.default_rng(8)
+    rule = StoppingRule(transient_time=1000.0, min_time=2000.0)
+    time, cm = settling_bed(9000.0, 5000.0, rng)
+    _, floating = series(9000.0, rng, level=5.0)
+    _, settled = series(9000.0, rng)
+    L = np.where(time < 5000.0, floating, settled)
+    fixed = judge(time, L, rule)
+    assert not fixed.decided and fixed.window_start == 1000.0
+    verdict = judge(time, L, rule, cm_y=cm, target_cm=60.0)
+    assert (verdict.state, verdict.decided, verdict.window_start) == ("1D", True, 5000.0)
+    assert verdict.window == pytest.approx(4000.0 - DT)
+    falling = 300.0 - 0.03 * time + 2.0 * ar1(len(time), 20.0, rng)
+    unsettled = judge(time, settled, rule, cm_y=falling, target_cm=60.0)
+    assert (unsettled.state, unsettled.decided) == (UNDECIDED, False) and "has not settled" in unsettled.reason
+    with pytest.raises(ParameterError, match="target_cm"):
+        judge(time, L, rule, target_cm=60.0)

@@ -34,7 +34,7 @@ LMPGRAN = [sys.executable, "-m", "lmpgran.cli"]
 LIMIT_KIB = 4400
 #: one line at a given g, its widths sampled every 2e-3 tau: the first width's series (160 tau,
 #: ~5 MB) passes the limit, the calibration and the narrow pipe are not run
-CUT = boundary.Study(name="cut", lines=((6.0, 2.0),), given_gravity=((6.0, 2.0, 0.02),), narrow_width=3.0,
+CUT = boundary.Study(name="cut", lines=((6.0, 2.0),), given_gravity=((6.0, 2.0, 0.3),), narrow_width=3.0, cm_ratio=1.0,
                      base={"sample_interval": 0.002, "profile_interval": 0.0, "restart_interval": 10.0},
                      min_width=2.0, max_width=12.0, segment_time=20.0, cap_time=160.0,
                      rule=StoppingRule(transient_time=10.0, min_time=150.0, rel_error=0.5))

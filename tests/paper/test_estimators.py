@@ -113,3 +113,18 @@ def test_the_flat_flag_is_the_summarys_and_unmeasured_points_are_left_out():
     # a flag read back from Parquet is an object column of True, False and None
     results["flat_region"] = pd.Series([False, None, True, True, False], dtype=object)
     assert estimators.narrow_rows(results, preset)["flat"].tolist() == [False, True, True]
+
+def test_the_bracket_of_a_star_of_each_line_including_one_never_decided():
+    """Made-up search verdicts per width: a resolved line [widest 1D below the first not-1D, that
+    width); all 1D: [widest, inf); the first width already 2D: [0, it); every width undecided (a
+    study whose beds have not settled): [0, inf), where the widths' states are still listed."""
+    lines = {1.0: ["1D", "undecided", "1D", "2D", "2D"], 2.0: ["1D"] * 5, 3.0: ["2D", "bistable", "2D", "2D", "2D"],
+             4.0: ["undecided"] * 5}
+    widths = [6.0, 8.0, 10.0, 12.0, 14.0]
+    results = pd.DataFrame([{"bed_height": 10.0, "eta": eta, "width": a, "search_state": state, "state": "1D",
+                             "sigma": 9.0, "flat_region": False, "run_id": f"{eta:g}-{a:g}"}
+                            for eta, states in lines.items() for a, state in zip(widths, states)])
+    found = estimators.transition_widths(results).set_index("eta")
+    assert [tuple(found.loc[eta, ["a_star_low", "a_star_high"]]) for eta in lines] == \
+        [(10.0, 12.0), (14.0, math.inf), (0.0, 6.0), (0.0, math.inf)]
+    assert found.loc[4.0, "states"] == dict.fromkeys(widths, "undecided")
