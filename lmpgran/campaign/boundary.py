@@ -9,6 +9,7 @@ Units: lengths [d], eta [1/tau], g [d/tau^2], times [tau].
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import tomllib
@@ -278,21 +279,33 @@ def _judged(study: Study, params: SimulationParams, run_dir: RunDirectory, reach
     """The rule's verdict on the whole series of a run that has reached step ``reached``.  A run
     that a worker starts to continue while it is read (the replay runs beside the workers) is
     pending as ``task``, not judged."""
-    series = run_dir.series()
+    verdict = _verdict(str(run_dir.path), params, reached, study.rule, study.cm_rule.target(params.bed_height))
     if runner.reached_step(run_dir) != reached:
         raise Pending(task)
-    verdict: Verdict = judge(series["time"].to_numpy(), series["L_net"].to_numpy(), study.rule, _solid_signal(run_dir, params),
-                             series["cm_y"].to_numpy(), study.cm_rule.target(params.bed_height))
     return WidthResult(params.width, params.run_id, verdict.state, reached * params.time_step, verdict.to_dict(),
                        float(run_dir.manifest()["n_atoms"]) * reached, params.seed)
 
 
-def _solid_signal(run_dir: RunDirectory, params: SimulationParams):
-    """(times [tau], solid fractions [-]) of a run's in-situ structure (a study whose base sets
-    structure_interval), else None: the stopping rule then judges L_net alone."""
+@functools.lru_cache(maxsize=4096)
+def _verdict(path: str, params: SimulationParams, reached: int, rule: StoppingRule, target_cm: float) -> Verdict:
+    """The rule's verdict on the series of the run at ``path`` as it stood at step ``reached``.  A run
+    only grows, so one step reached is one series: the search replays every line after each task, and
+    a run judged once is not judged again until it has advanced (each judgement fits the two-state
+    model to the whole series, and its halves)."""
+    run_dir = RunDirectory(path)
+    series = run_dir.series()
+    series = series[series["step"] <= reached]          # a worker may be appending to it
+    return judge(series["time"].to_numpy(), series["L_net"].to_numpy(), rule, _solid_signal(run_dir, params, reached),
+                 series["cm_y"].to_numpy(), target_cm)
+
+
+def _solid_signal(run_dir: RunDirectory, params: SimulationParams, reached: int):
+    """(times [tau], solid fractions [-]) of a run's in-situ structure up to step ``reached`` (a study
+    whose base sets structure_interval), else None: the stopping rule then judges L_net alone."""
     if not params.structure_interval or not (run_dir / "structure.dat").exists():
         return None
     samples = run_dir.structure()
+    samples = samples[samples["step"] <= reached]
     return samples["step"].to_numpy() * params.time_step, samples["n_solid"].to_numpy() / params.n_disks
 
 
