@@ -229,6 +229,13 @@ class WidthResult:
     atom_steps: float
     seed: int
 
+    @property
+    def window_start(self) -> float | None:
+        """Where the judged window starts [tau]: the bed settled there; None where it never settled
+        or the verdict was stored before the rule recorded it."""
+        start = self.verdict.get("window_start")
+        return float(start) if start is not None and math.isfinite(start) else None
+
 
 @dataclass(frozen=True)
 class LineResult:
@@ -655,7 +662,7 @@ def _record_calibrations(lines: list[LineResult], directory: Path) -> None:
 
 def run_study(study: Study, root: str | Path = "studies", executor: Executor = LocalWorkers(2),
               say: Callable[[str], None] = print,
-              judged: Callable[[SimulationParams, RunDirectory], None] | None = None) -> list[LineResult]:
+              judged: Callable[[SimulationParams, RunDirectory, WidthResult], None] | None = None) -> list[LineResult]:
     """Run the study until every line is done; returns the lines (also boundary.json).
 
     ``executor`` (:mod:`lmpgran.campaign.executors`) runs the tasks; local workers and job steps
@@ -663,8 +670,8 @@ def run_study(study: Study, root: str | Path = "studies", executor: Executor = L
     ends, so no core waits for a slow run of another line), Slurm waves all pending tasks at
     once, then a replay.  The progress view is printed whenever a line changes; timing.json
     gets one record per invocation (wall time, atom-steps per stage, tasks, waves).  ``judged``,
-    if given, is called once an invocation with each run the search has judged (:func:`line_runs`),
-    as it is judged: e.g. to analyse it while the other runs go on.
+    if given, is called once an invocation with each run the search has judged (:func:`line_runs`:
+    params, run directory, its result), as it is judged: e.g. to analyse it while the other runs go on.
     """
     directory = study_dir(study, root)
     directory.mkdir(parents=True, exist_ok=True)
@@ -679,7 +686,7 @@ def study_lock(directory: Path):
 
 
 def _run_locked(study: Study, root: str | Path, executor: Executor, say: Callable[[str], None],
-                directory: Path, judged: Callable[[SimulationParams, RunDirectory], None] | None
+                directory: Path, judged: Callable[[SimulationParams, RunDirectory, WidthResult], None] | None
                 ) -> list[LineResult]:
     """:func:`run_study` under the study's lock: every file read back first, then the study run."""
     timing = store.Timing(directory, executor.mode, executor.cores, _FIX,      # reads timing.json and every manifest
@@ -706,9 +713,9 @@ def _run_locked(study: Study, root: str | Path, executor: Executor, say: Callabl
         _record_calibrations(lines, directory)
         write_results(study, directory, lines)
         for line in lines if judged is not None else ():
-            for _, params, run_dir, _ in line_runs(study, line, directory / store.RUNS_DIR):
+            for _, params, run_dir, result in line_runs(study, line, directory / store.RUNS_DIR):
                 if params.run_id not in handed:
-                    judged(params, run_dir)
+                    judged(params, run_dir, result)
                     handed.add(params.run_id)
         view = progress_text(lines, running)
         if view != shown:

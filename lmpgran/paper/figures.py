@@ -502,7 +502,7 @@ def figure7(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
         extra.append(Line2D([], [], color="dimgrey", marker="o", mfc="white", lw=0.8,
                             label=f"a = σ, our σ at a = {preset.narrow_width:g} d"))
     extra += [ax.axvline(PAPER_PLATEAU_CRITICAL, color="grey", lw=0.6, ls=":", label=PAPER_CRITICAL_LABEL)]
-    extra += _critical_bands(ax, bed_heights, {b: tuple(s["eb_bracket"]) for b, s in measured.searches.items()})
+    extra += _critical_bands(ax, bed_heights, measured.eb_brackets)
     ax.set_yscale("log")
     for axis_formatter in (ax.yaxis.set_major_formatter, ax.yaxis.set_minor_formatter):
         axis_formatter(ticker.FormatStrFormatter("%g"))

@@ -234,7 +234,10 @@ def _parameters_section(preset, results: pd.DataFrame) -> str:
                                    for widths in [sorted(set(results.loc[results["bed_height"] == b, "width"]))])
              + (" (those of the search of a*)" if results["search_state"].notna().any() else "")],
             ["k, V, d", f"{preset.k:g} m/τ², 2 d/τ, 1 d; dt = t_c/50"],
-            ["run time", f"{preset.run_time:g} τ (transient dropped by MSER-5, at least 10 %)"],
+            ["run time", f"{preset.run_time:g} τ" + (" at most, averaged over each run's verdict window (from where its bed "
+                                                     "settled; else the transient dropped by MSER-5, at least 10 %)"
+                                                     if results["search_state"].notna().any() else
+                                                     " (transient dropped by MSER-5, at least 10 %)")],
             ["sampling", f"series every {preset.sample_interval:g} τ, profile every {preset.profile_interval:g} τ, "
                          f"dump every {preset.dump_interval:g} τ"],
             ["g", f"calibrated per (b, eta) at a = {preset.narrow_width:g} d to {preset.cm_rule.text()} "

@@ -420,13 +420,14 @@ def run_sweeps(preset: Preset, root: str | Path, gravities: dict, executor: Exec
 
 def run_search(preset: Preset, root: str | Path, gravities: dict, executor: Executor) -> list[boundary.LineResult]:
     """Search a* of every (b, eta) at its g [d/tau^2] (:func:`lmpgran.campaign.boundary.run_study`),
-    its runs given to ``executor``, each analysed (:func:`point_row`) as the search judges it, so that
-    a study cut off in this stage packs its judged runs thin (:mod:`lmpgran.campaign.archive`)."""
+    its runs given to ``executor``, each analysed (:func:`point_row`, over the window its verdict was
+    read from) as the search judges it, so that a study cut off in this stage packs its judged runs
+    thin (:mod:`lmpgran.campaign.archive`)."""
     directory = preset_dir(preset, root)
     _write_json(directory / LAYOUT_FILE, {"mode": "search"})
 
-    def analyse(params: SimulationParams, run_dir: RunDirectory) -> None:
-        if (error := point_row(params, run_dir, analyse=True)["analysis_error"]) is not None:
+    def analyse(params: SimulationParams, run_dir: RunDirectory, result: boundary.WidthResult) -> None:
+        if (error := point_row(params, run_dir, analyse=True, start=result.window_start)["analysis_error"]) is not None:
             _say(f"  search: run {params.run_id} (b = {params.bed_height:g} d, eta = {params.eta:g}, a = "
                  f"{params.width:g} d) has no analysis: {error}")
 
@@ -445,12 +446,13 @@ def _layout(preset: Preset, root: str | Path) -> dict:
     return layout
 
 
-def _search_points(preset: Preset, root: str | Path, gravities: dict) -> list[tuple[SimulationParams, RunDirectory, str]]:
-    """(params, run directory, the search's state) of every run of the search: per (b, eta) its
-    narrow pipe, then its widths."""
+def _search_points(preset: Preset, root: str | Path, gravities: dict
+                   ) -> list[tuple[SimulationParams, RunDirectory, str, float | None]]:
+    """(params, run directory, the search's state, where its verdict's window starts [tau] or None) of
+    every run of the search: per (b, eta) its narrow pipe, then its widths."""
     study = preset.search_study(gravities)
     runs = boundary.study_dir(study, preset_dir(preset, root)) / store.RUNS_DIR
-    return [(params, run_dir, result.state) for line in boundary.replay(study, preset_dir(preset, root))
+    return [(params, run_dir, result.state, result.window_start) for line in boundary.replay(study, preset_dir(preset, root))
             for kind, params, run_dir, result in boundary.line_runs(study, line, runs) if kind != "replicate"]
 
 
@@ -498,9 +500,11 @@ def collect_full(preset: Preset, root: str | Path, collect_dir: str | Path) -> N
 
 # ----- results -----------------------------------------------------------------------------
 
-def _grid_points(preset: Preset, root: str | Path, gravities: dict) -> list[tuple[SimulationParams, RunDirectory, None]]:
-    """(params, run directory, None) of every point of the grid's sweeps."""
-    return [(params, RunDirectory.for_params(params, runs_root), None) for (b, eta), (_, runs_root) in _locations(preset, root).items()
+def _grid_points(preset: Preset, root: str | Path, gravities: dict
+                 ) -> list[tuple[SimulationParams, RunDirectory, None, None]]:
+    """(params, run directory, None, None) of every point of the grid's sweeps."""
+    return [(params, RunDirectory.for_params(params, runs_root), None, None)
+            for (b, eta), (_, runs_root) in _locations(preset, root).items()
             for params in preset.sweep_at(b, eta, gravities[(b, eta)]).points]
 
 
@@ -511,20 +515,22 @@ def collect_results(preset: Preset, root: str | Path, analyse: bool = True) -> p
     The points are the grid's sweep points, or the search's runs (each narrow pipe and every
     width measured).  Each run's analysis is the default one with e' measured in LAMMPS (cached
     per k, eta, dt, d), over the run as far as it went (a search's width run stops once its state
-    is decided); with ``analyse`` False only stored summaries are read.  Nothing is written:
-    :func:`write_results` writes the table.
+    is decided), from where its verdict's window starts (a search's run judged once its bed had
+    settled) or else the end of its transient; with ``analyse`` False only stored summaries are
+    read.  Nothing is written: :func:`write_results` writes the table.
     """
     gravities = stored_gravities(preset, root)
     searched = _layout(preset, root)["mode"] == "search"
-    return pd.DataFrame([{**point_row(params, run_dir, analyse), "search_state": search_state}
-                         for params, run_dir, search_state in
+    return pd.DataFrame([{**point_row(params, run_dir, analyse, start), "search_state": search_state}
+                         for params, run_dir, search_state, start in
                          (_search_points if searched else _grid_points)(preset, root, gravities)])
 
 
-def point_row(params: SimulationParams, run_dir: RunDirectory, analyse: bool) -> dict:
+def point_row(params: SimulationParams, run_dir: RunDirectory, analyse: bool, start: float | None = None) -> dict:
     """:func:`lmpgran.campaign.store.result_row` of one run of the grid or the search, under the
-    default analysis with e' measured in LAMMPS (cached per k, eta, dt, d)."""
-    settings = store.default_analysis(params)
+    default analysis with e' measured in LAMMPS (cached per k, eta, dt, d), averaged from ``start``
+    [tau] (None: the end of the transient, MSER-5 on CM_y)."""
+    settings = replace(store.default_analysis(params), discard=start)
     return store.result_row(params, run_dir, settings, analyse)
 
 
@@ -752,7 +758,7 @@ def _reproduce_locked(preset: Preset, root: str | Path, executor: Executor, mode
         searched = directory / SEARCH_NAME / boundary.RESULT_FILE
         if _layout(preset, root)["mode"] == "search" and searched.exists():
             paths = figures.boundary_phase_diagram(read_json(searched, _FIX), directory / "figures" / "fig7_search",
-                                                   {b: tuple(s["eb_bracket"]) for b, s in measured.searches.items()})
+                                                   measured.eb_brackets)
             drawn["fig7_search"] = figures.DrawnFigure("Fig. 7 by search: the a* bracket of each (b, eta)", tuple(paths))
     with timer.stage("report"):
         path = report.write_report(results, preset, directory, drawn, measured, lost, long)

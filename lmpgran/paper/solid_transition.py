@@ -251,6 +251,11 @@ class TransitionResults:
     searches: dict
     points: pd.DataFrame
 
+    @property
+    def eb_brackets(self) -> dict[float, tuple[float, float]]:
+        """b [d] -> its (e'b')* bracket [-] (Fig. 7 shades it)."""
+        return {b: tuple(s["eb_bracket"]) for b, s in self.searches.items()}
+
     @classmethod
     def empty(cls) -> TransitionResults:
         """No transition measured (e.g. a results table built by hand)."""

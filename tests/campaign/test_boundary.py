@@ -79,6 +79,15 @@ def test_bracket_ignores_undecided_widths_and_1d_widths_above_the_first_crossing
     assert bracket({10.0: UNDECIDED}) == (0.0, math.inf)
 
 
+def test_a_width_s_window_starts_where_its_verdict_says_and_nowhere_for_a_bed_that_never_settled():
+    def result(verdict):
+        return boundary.WidthResult(20.0, "r", "1D", 3000.0, verdict, 1e9, 1)
+    assert result({"window_start": 2500.0}).window_start == 2500.0
+    assert result({"window_start": math.nan}).window_start is None         # the bed never settled
+    assert result({"window_start": None}).window_start is None              # NaN as JSON stores it
+    assert result({}).window_start is None                                  # stored before the rule said
+
+
 def test_gravity_guess_fits_the_table_and_falls_back_on_the_measured_fit(tmp_path):
     """Rows made from g = 0.02 eta^-0.7 b^-1.2 exactly: the fit through them gives that law at a new point;
     one row fixes only the prefactor (the measured exponents -0.790, -1.361 kept)."""
@@ -167,7 +176,7 @@ def test_a_tiny_study_runs_in_waves_records_its_cost_and_a_rerun_runs_nothing(tm
     the waves' atom-steps as the manifests do, and the same command again replays without running."""
     said, judged = [], []
     lines = boundary.run_study(TINY, tmp_path, say=said.append,
-                               judged=lambda params, run_dir: judged.append((params.run_id, run_dir.status()["state"])))
+                               judged=lambda params, run_dir, _: judged.append((params.run_id, run_dir.status()["state"])))
     directory = tmp_path / "tiny"
     (line,) = lines
     # every run the search judged is handed over once, when it has ended (decided or at its cap)

@@ -302,6 +302,7 @@ def test_a_preset_with_a_search_measures_its_widths_by_the_search(smoke, tmp_pat
     results = pd.read_parquet(directory / reproduce.RESULTS_FILE)
     record = json.loads((directory / "search" / "boundary.json").read_text())
     assert len(record["lines"]) == 2                    # 0.5 and 2 x eta*
+    settled = 0
     for line in record["lines"]:
         rows = results[(results["bed_height"] == line["bed_height"]) & (results["eta"] == line["eta"])]
         narrow = rows[rows["width"] == SMOKE.narrow_width]
@@ -310,9 +311,16 @@ def test_a_preset_with_a_search_measures_its_widths_by_the_search(smoke, tmp_pat
         assert widths["width"].tolist() == [w["width"] for w in line["widths"]]
         assert widths["search_state"].tolist() == [w["state"] for w in line["widths"]]
         assert set(widths["status"]) <= {"stopped", "complete"} and rows["analysis_dir"].notna().all()
+        # each run is averaged over the window its verdict was read from, where its bed had settled
+        for w, analysed_from in zip(line["widths"], widths["discard_time"]):
+            start = w["verdict"]["window_start"]
+            if start is not None and math.isfinite(start):
+                assert analysed_from == pytest.approx(start)
+                settled += 1
         low, high = line["a_star"]
         assert f"| {line['bed_height']:g} | {line['eta']:g} | " in (text := (directory / "report.md").read_text())
         assert f"[{low:g}, {high:g})" in text.split("## The search of a*")[1]
+    assert settled                                      # the smoke search settles at 2 x eta*
     for name in [*figures.FIGURES, "fig7_search"]:
         assert (directory / "figures" / f"{name}.png").stat().st_size > 0
     # each line searches its own widths: a width one eta ran and another did not is no missing point
