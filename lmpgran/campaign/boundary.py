@@ -662,8 +662,10 @@ def _record_calibrations(lines: list[LineResult], directory: Path) -> None:
 
 def run_study(study: Study, root: str | Path = "studies", executor: Executor = LocalWorkers(2),
               say: Callable[[str], None] = print,
-              judged: Callable[[SimulationParams, RunDirectory, WidthResult], None] | None = None) -> list[LineResult]:
-    """Run the study until every line is done; returns the lines (also boundary.json).
+              judged: Callable[[SimulationParams, RunDirectory, WidthResult], None] | None = None,
+              advance: set[tuple[float, float]] | None = None) -> list[LineResult]:
+    """Run the study until every line is done (with ``advance``, every line of those (b [d], eta
+    [1/tau]); the others are replayed and recorded, not run); returns the lines (also boundary.json).
 
     ``executor`` (:mod:`lmpgran.campaign.executors`) runs the tasks; local workers and job steps
     are given the next task as soon as one is free (the search replayed after every task that
@@ -676,7 +678,7 @@ def run_study(study: Study, root: str | Path = "studies", executor: Executor = L
     directory = study_dir(study, root)
     directory.mkdir(parents=True, exist_ok=True)
     with study_lock(directory):
-        return _run_locked(study, root, executor, say, directory, judged)
+        return _run_locked(study, root, executor, say, directory, judged, advance)
 
 
 def study_lock(directory: Path):
@@ -686,8 +688,8 @@ def study_lock(directory: Path):
 
 
 def _run_locked(study: Study, root: str | Path, executor: Executor, say: Callable[[str], None],
-                directory: Path, judged: Callable[[SimulationParams, RunDirectory, WidthResult], None] | None
-                ) -> list[LineResult]:
+                directory: Path, judged: Callable[[SimulationParams, RunDirectory, WidthResult], None] | None,
+                advance: set[tuple[float, float]] | None) -> list[LineResult]:
     """:func:`run_study` under the study's lock: every file read back first, then the study run."""
     timing = store.Timing(directory, executor.mode, executor.cores, _FIX,      # reads timing.json and every manifest
                           spent=lambda: spent_by_kind(directory / store.RUNS_DIR))
@@ -724,7 +726,8 @@ def _run_locked(study: Study, root: str | Path, executor: Executor, say: Callabl
                 f"workers, atom-steps {spent:.3g} spent of ~{max(record['estimated_atom_steps'], spent):.3g} planned\n{view}")
             shown = view
         look.lines = lines
-        return [task for line in lines for task in line.pending if task.params.run_id not in running]
+        return [task for line in lines if advance is None or (line.bed_height, line.eta) in advance
+                for task in line.pending if task.params.run_id not in running]
 
     def done(task: Task, error: str | None) -> None:
         if error:

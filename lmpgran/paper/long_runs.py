@@ -122,29 +122,36 @@ def etas_beside(etas, eta_bracket) -> dict[str, float]:
     return {side: eta for side, eta in found.items() if eta is not None}
 
 
+def starting_lines(preset, searches: dict) -> dict[tuple[float, float], str]:
+    """(b [d], eta [1/tau]) -> side ("below", "above") of every line the long runs of ``preset`` start
+    from: at each of its long runs' b with an eta* bracket in ``searches``, the eta on each side of
+    eta*; none without long-run settings."""
+    if preset.long_runs is None:
+        return {}
+    return {(b, eta): side for b in preset.long_runs.bed_heights if b in searches
+            for side, eta in etas_beside(preset.etas_for(b), searches[b]["eta_bracket"]).items()}
+
+
 def planned_runs(preset, results: pd.DataFrame, searches: dict) -> list[LongRun]:
-    """The long runs of ``preset`` (none without long-run settings): at each of its b with an eta*
-    bracket in ``searches``, for the eta on each side of eta*, the two ends of a*'s bracket among the
-    analysed widths of ``results`` (an open end is left out), each the run of that width made longer."""
+    """The long runs of ``preset`` (none without long-run settings): on each of its
+    :func:`starting_lines`, the two ends of a*'s bracket among the analysed widths of ``results`` (an
+    open end is left out), each the run of that width made longer."""
     settings = preset.long_runs
     analysed = results[results["state"].notna()] if len(results) else results
     if settings is None or analysed.empty:
         return []
     runs = []
     brackets = transition_widths(analysed).set_index(["bed_height", "eta"])
-    for b in settings.bed_heights:
-        if b not in searches:
+    for (b, eta), side in starting_lines(preset, searches).items():
+        if (b, eta) not in brackets.index:
             continue
-        for side, eta in etas_beside(preset.etas_for(b), searches[b]["eta_bracket"]).items():
-            if (b, eta) not in brackets.index:
+        line = brackets.loc[(b, eta)]
+        for width in (line["a_star_low"], line["a_star_high"]):
+            if not (0 < width < math.inf):
                 continue
-            line = brackets.loc[(b, eta)]
-            for width in (line["a_star_low"], line["a_star_high"]):
-                if not (0 < width < math.inf):
-                    continue
-                row = analysed[(analysed["bed_height"] == b) & (analysed["eta"] == eta) & (analysed["width"] == width)]
-                short = RunDirectory(row["run_path"].iloc[0]).params()
-                runs.append(LongRun(side, settings.long_params(short), short.run_id))
+            row = analysed[(analysed["bed_height"] == b) & (analysed["eta"] == eta) & (analysed["width"] == width)]
+            short = RunDirectory(row["run_path"].iloc[0]).params()
+            runs.append(LongRun(side, settings.long_params(short), short.run_id))
     return runs
 
 

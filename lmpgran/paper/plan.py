@@ -4,7 +4,8 @@ For each stage: its atom-steps (at most, where the stage's search can stop early
 *critical path*, the runs that must follow one another whatever the number of cores: each
 stage's wall time on ``cores`` cores is at least the larger of (atom-steps / cores) and that
 path, at the throughput the preset's runs measured (or the assumed one).  The stages run one
-after another.  Estimates follow the stages' own rules:
+after another (a search's lines beside eta* before the long runs, its other lines after them).
+Estimates follow the stages' own rules:
 
 - eta*: at every b side by side, rounds of ``per_round`` etas; a point is two calibration
   probes, then its measured run (the held probe, transient + averaged time);

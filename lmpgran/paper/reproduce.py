@@ -418,11 +418,12 @@ def run_sweeps(preset: Preset, root: str | Path, gravities: dict, executor: Exec
 
 # ----- the search of a* --------------------------------------------------------------------
 
-def run_search(preset: Preset, root: str | Path, gravities: dict, executor: Executor) -> list[boundary.LineResult]:
-    """Search a* of every (b, eta) at its g [d/tau^2] (:func:`lmpgran.campaign.boundary.run_study`),
-    its runs given to ``executor``, each analysed (:func:`point_row`, over the window its verdict was
-    read from) as the search judges it, so that a study cut off in this stage packs its judged runs
-    thin (:mod:`lmpgran.campaign.archive`)."""
+def run_search(preset: Preset, root: str | Path, gravities: dict, executor: Executor,
+               advance: set[tuple[float, float]] | None = None) -> list[boundary.LineResult]:
+    """Search a* of every (b, eta) at its g [d/tau^2] (:func:`lmpgran.campaign.boundary.run_study`;
+    with ``advance``, only those (b, eta) are run), its runs given to ``executor``, each analysed
+    (:func:`point_row`, over the window its verdict was read from) as the search judges it, so that a
+    study cut off in this stage packs its judged runs thin (:mod:`lmpgran.campaign.archive`)."""
     directory = preset_dir(preset, root)
     _write_json(directory / LAYOUT_FILE, {"mode": "search"})
 
@@ -431,7 +432,8 @@ def run_search(preset: Preset, root: str | Path, gravities: dict, executor: Exec
             _say(f"  search: run {params.run_id} (b = {params.bed_height:g} d, eta = {params.eta:g}, a = "
                  f"{params.width:g} d) has no analysis: {error}")
 
-    return boundary.run_study(preset.search_study(gravities), directory, executor, say=_say, judged=analyse)
+    return boundary.run_study(preset.search_study(gravities), directory, executor, say=_say, judged=analyse,
+                              advance=advance)
 
 
 def _layout(preset: Preset, root: str | Path) -> dict:
@@ -730,13 +732,23 @@ def _reproduce_locked(preset: Preset, root: str | Path, executor: Executor, mode
             _say(f"wrote {path}: copy it to the cluster, run {path / 'submit_all.sh'}, copy it back, then "
                  f"lmpgran reproduce --{preset.name} --collect {path}")
             return path
+        # a search's lines that claim II's long runs start from go first, then the long runs: the
+        # dwell times they measure say whether the search's windows above eta* are long enough
+        # before the widest beds are searched, and a study cut off early has both claims' answers
+        starting = long_runs.starting_lines(preset, solid_transition.stored_searches(preset, directory))
+        first = set(starting) & set(gravities) if searched else set()
+        if 0 < len(first) < len(gravities):
+            with timer.stage("search beside eta*"):
+                run_search(preset, root, gravities, executor, advance=first)
+            with timer.stage("long runs"):
+                run_long_stage(preset, root, executor)
         if searched:
             with timer.stage("search"):
                 run_search(preset, root, gravities, executor)
         else:
             with timer.stage("sweeps"):
                 run_sweeps(preset, root, gravities, executor, progress)
-        if preset.long_runs is not None:
+        if preset.long_runs is not None and not 0 < len(first) < len(gravities):
             with timer.stage("long runs"):
                 run_long_stage(preset, root, executor)
     elif mode == "collect":

@@ -208,6 +208,21 @@ def test_a_tiny_study_runs_in_waves_records_its_cost_and_a_rerun_runs_nothing(tm
 
 
 @pytest.mark.lammps
+def test_a_study_asked_to_advance_one_line_runs_only_it_and_records_every_line(tmp_path):
+    """The tiny study with a second eta: advanced at its first line only, the other is calibrated and
+    searched not at all (no run of its eta on disk) but is in boundary.json and plan.json, waiting;
+    the same study run in full then searches it."""
+    two = replace(TINY, name="two", lines=((6.0, 2.0), (6.0, 4.0)))
+    first, second = boundary.run_study(two, tmp_path, say=lambda text: None, advance={(6.0, 2.0)})
+    assert first.done and first.widths and not second.done and second.gravity is None and not second.widths
+    etas = {RunDirectory(path.parent).params().eta for path in (tmp_path / "two" / "runs").rglob("params.json")}
+    assert etas == {2.0}
+    assert len(json.loads((tmp_path / "two" / "boundary.json").read_text())["lines"]) == 2
+    assert set(json.loads((tmp_path / "two" / "plan.json").read_text())["lines"]) == {"b6-eta2", "b6-eta4"}
+    assert all(line.done for line in boundary.run_study(two, tmp_path, say=lambda text: None))
+
+
+@pytest.mark.lammps
 def test_a_study_killed_mid_run_resumes_with_the_same_command(tmp_path):
     """SIGTERM to `lmpgran boundary` while a width's run is running: its worker dies with it (the run is
     marked interrupted, its lock freed), and the same command finishes the study, that run included."""

@@ -23,6 +23,15 @@ def test_the_etas_beside_eta_star_are_the_nearest_sweep_etas_outside_its_bracket
     assert long_runs.etas_beside((1.25, 2.0), (0.9, 1.1)) == {"above": 1.25}                     # none below
 
 
+def test_the_long_runs_start_from_the_lines_beside_eta_star_at_their_own_b_only():
+    """Two b, long runs at one: eta* in (1.5, 2.5] gives 1.0 and 4.0 there; the other b has none."""
+    two = replace(PRESET, bed_heights=(B, 30.0), sweep_etas=((B, (0.5, 1.0, 2.0, 4.0)), (30.0, (0.3, 0.6, 1.2))))
+    searches = {B: {"eta_bracket": (1.5, 2.5)}, 30.0: {"eta_bracket": (0.4, 0.5)}}
+    assert long_runs.starting_lines(two, searches) == {(B, 1.0): "below", (B, 4.0): "above"}
+    assert long_runs.starting_lines(two, {30.0: searches[30.0]}) == {}          # no eta* at their b yet
+    assert long_runs.starting_lines(replace(two, long_runs=None), searches) == {}
+
+
 def _results(tmp_path, states: dict[float, dict[float, str]]) -> pd.DataFrame:
     """A results table of runs whose params.json exist: per eta, width -> state."""
     rows = []

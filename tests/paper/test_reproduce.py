@@ -339,6 +339,28 @@ def test_a_preset_with_a_search_measures_its_widths_by_the_search(smoke, tmp_pat
     assert _status_mtimes(directory) == before
 
 
+def test_a_search_runs_the_lines_its_long_runs_start_from_first_then_the_long_runs_then_the_rest(tmp_path, monkeypatch):
+    """Three etas around eta* ~ 6 (1.5, 3 and 12): the lines beside eta*, 3 and 12, are searched
+    first, then the long runs go, then the search of every line (the one left, 1.5); with only the
+    lines beside eta* (the smoke search) the search comes first and the long runs last."""
+    three = replace(SMOKE_SEARCH, name="smoke-three", eta_multiples=(0.25, 0.5, 2.0))
+    stages = []
+    monkeypatch.setattr(reproduce, "run_transition_stage", lambda *args: None)
+    monkeypatch.setattr(reproduce, "run_calibrations", lambda preset, *args: dict.fromkeys(preset.sweep_keys(), 0.01))
+    monkeypatch.setattr(reproduce, "run_search", lambda preset, root, gravities, executor, advance=None:
+                        stages.append(("search", sorted(gravities), advance)))
+    monkeypatch.setattr(reproduce, "run_long_stage", lambda *args: stages.append(("long runs",)))
+    monkeypatch.setattr(reproduce, "read_inputs", lambda *args, **kwargs: (_ for _ in ()).throw(_CutOff()))
+    for preset, expected in ((three, [("search", [(10.0, 1.5), (10.0, 3.0), (10.0, 12.0)], {(10.0, 3.0), (10.0, 12.0)}),
+                                      ("long runs",), ("search", [(10.0, 1.5), (10.0, 3.0), (10.0, 12.0)], None)]),
+                             (SMOKE_SEARCH, [("search", [(10.0, 3.0), (10.0, 12.0)], None), ("long runs",)])):
+        _stored_search(tmp_path / preset.name / preset.name, preset, 10.0, [4.0, 9.0], [1.0, 2.0])
+        stages.clear()
+        with pytest.raises(_CutOff):
+            reproduce.reproduce(preset, tmp_path / preset.name, progress=False)
+        assert stages == expected
+
+
 def test_a_presets_calibrations_hold_g_with_its_own_number_of_held_probes(tmp_path, monkeypatch):
     """The full preset continues more probes to its run time than calibrate's default, and both the
     calibrations and the plan's upper bound use the preset's number: each held probe more adds one run
