@@ -91,7 +91,9 @@ def settled_start(time, cm_y, rule: StoppingRule, target_cm: float | None = None
     settled [tau]: over the rest of the series CM_y(t) [d] at ``time`` [tau], a window at least
     ``min_time`` long, not drifting (:func:`~lmpgran.analysis.timeseries.drifts` by
     :data:`CM_DRIFT_TOLERANCE`) and, given the CM_y ``target_cm`` [d] the study's g is meant to give,
-    averaging within :data:`CM_SETTLED_TOLERANCE` of it.  None where there is none yet.
+    averaging within :data:`CM_SETTLED_TOLERANCE` of it, and so does its first ``min_time`` / 4 (a
+    long window can average near the target and pass the halves' test with the last of the bed's
+    fall still in it).  None where there is none yet.
 
     The paper's protocol holds CM ~ 60 d for a << b; a bed still floating at several times that is
     settling from its start, and a window from a fixed transient time would judge that as a state
@@ -104,8 +106,9 @@ def settled_start(time, cm_y, rule: StoppingRule, target_cm: float | None = None
         raise ParameterError("target_cm", target_cm, "a CM_y > 0 [d], or None (drift alone)")
     start, step = float(rule.transient_time), rule.min_time / 4
     while len(time) and time[-1] - start >= rule.min_time:
-        kept = cm_y[time >= start]
-        near = target_cm is None or abs(kept.mean() - target_cm) <= CM_SETTLED_TOLERANCE * target_cm
+        kept, first = cm_y[time >= start], cm_y[(time >= start) & (time < start + step)]
+        near = target_cm is None or all(abs(part.mean() - target_cm) <= CM_SETTLED_TOLERANCE * target_cm
+                                        for part in (kept, first))
         if len(kept) >= 4 * MIN_BLOCKS and near and not drifts(kept, CM_DRIFT_TOLERANCE):
             return start
         start += step

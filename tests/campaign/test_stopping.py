@@ -131,6 +131,7 @@ def test_the_window_starts_where_the_bed_has_settled():
     """A bed calibrated for CM_y = 60 d that settles there at 5000 tau: the window starts at the first
     point of the rule's grid (transient_time + k min_time / 4 = 1000 + 500 k) at or after 5000, by
     construction (from 4500 on, its first half still holds the floating bed: 53-88 % above the second);
+    a shorter fall in a longer run: where its first min_time / 4 has settled too;
     settled from 0: at transient_time; still falling at the end, settled too recently, or floating
     steadily at three times the calibrated height: no start."""
     rng = np.random.default_rng(7)
@@ -147,6 +148,10 @@ def test_the_window_starts_where_the_bed_has_settled():
     assert settled_start(time, floating, rule, 60.0) is None
     assert settled_start(time, floating, rule, 180.0) == 1000.0
     assert settled_start(time, floating, rule) == 1000.0           # no target: drift alone
+    # the last of the fall (146 d to 2500 tau) early in a long run: from 2000 the window averages
+    # 65 d and its halves lie 16 % apart, but its first 500 tau float at 2.4 x 60 d: from 2500
+    time, cm = settling_bed(11000.0, 2500.0, rng, high=146.0)
+    assert settled_start(time, cm, rule, 60.0) == 2500.0
     time, cm = settling_bed(6500.0, 5000.0, rng)                           # settled, but only 1500 tau ago
     assert settled_start(time, cm, rule, 60.0) is None
     with pytest.raises(ParameterError, match="cm_y"):
