@@ -665,7 +665,8 @@ def run_study(study: Study, root: str | Path = "studies", executor: Executor = L
               judged: Callable[[SimulationParams, RunDirectory, WidthResult], None] | None = None,
               advance: set[tuple[float, float]] | None = None) -> list[LineResult]:
     """Run the study until every line is done (with ``advance``, every line of those (b [d], eta
-    [1/tau]); the others are replayed and recorded, not run); returns the lines (also boundary.json).
+    [1/tau]), the others' runs given only to workers those lines leave free, so that the study ends
+    within one segment of those lines' end); returns the lines (also boundary.json).
 
     ``executor`` (:mod:`lmpgran.campaign.executors`) runs the tasks; local workers and job steps
     are given the next task as soon as one is free (the search replayed after every task that
@@ -726,8 +727,13 @@ def _run_locked(study: Study, root: str | Path, executor: Executor, say: Callabl
                 f"workers, atom-steps {spent:.3g} spent of ~{max(record['estimated_atom_steps'], spent):.3g} planned\n{view}")
             shown = view
         look.lines = lines
-        return [task for line in lines if advance is None or (line.bed_height, line.eta) in advance
-                for task in line.pending if task.params.run_id not in running]
+        tasks = [task for line in lines for task in line.pending if task.params.run_id not in running]
+        if advance is None:
+            return tasks
+        first = [line for line in lines if (line.bed_height, line.eta) in advance]
+        if all(line.done for line in first):
+            return []
+        return sorted(tasks, key=lambda task: (task.params.bed_height, task.params.eta) not in advance)
 
     def done(task: Task, error: str | None) -> None:
         if error:

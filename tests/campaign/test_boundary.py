@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 
 from lmpgran.campaign import boundary, calibrate, store
 from lmpgran.campaign.boundary import Study, bracket, next_widths
+from lmpgran.campaign.executors import LocalWorkers
 from lmpgran.campaign.stopping import UNDECIDED, StoppingRule
 from lmpgran.campaign.tasks import Pending, Task
 from lmpgran.errors import ParameterError
@@ -209,11 +210,11 @@ def test_a_tiny_study_runs_in_waves_records_its_cost_and_a_rerun_runs_nothing(tm
 
 @pytest.mark.lammps
 def test_a_study_asked_to_advance_one_line_runs_only_it_and_records_every_line(tmp_path):
-    """The tiny study with a second eta: advanced at its first line only, the other is calibrated and
-    searched not at all (no run of its eta on disk) but is in boundary.json and plan.json, waiting;
-    the same study run in full then searches it."""
+    """The tiny study with a second eta: advanced at its first line only, on one worker, which that
+    line never leaves free, the other is calibrated and searched not at all (no run of its eta on
+    disk) but is in boundary.json and plan.json, waiting; the same study run in full then searches it."""
     two = replace(TINY, name="two", lines=((6.0, 2.0), (6.0, 4.0)))
-    first, second = boundary.run_study(two, tmp_path, say=lambda text: None, advance={(6.0, 2.0)})
+    first, second = boundary.run_study(two, tmp_path, LocalWorkers(1), say=lambda text: None, advance={(6.0, 2.0)})
     assert first.done and first.widths and not second.done and second.gravity is None and not second.widths
     etas = {RunDirectory(path.parent).params().eta for path in (tmp_path / "two" / "runs").rglob("params.json")}
     assert etas == {2.0}
