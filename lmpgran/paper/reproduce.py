@@ -421,7 +421,8 @@ def run_sweeps(preset: Preset, root: str | Path, gravities: dict, executor: Exec
 def run_search(preset: Preset, root: str | Path, gravities: dict, executor: Executor,
                advance: set[tuple[float, float]] | None = None) -> list[boundary.LineResult]:
     """Search a* of every (b, eta) at its g [d/tau^2] (:func:`lmpgran.campaign.boundary.run_study`;
-    with ``advance``, only those (b, eta) are run), its runs given to ``executor``, each analysed
+    with ``advance``, until those (b, eta) are done, the others filling free cores), its runs given
+    to ``executor``, each analysed
     (:func:`point_row`, over the window its verdict was read from) as the search judges it, so that a
     study cut off in this stage packs its judged runs thin (:mod:`lmpgran.campaign.archive`)."""
     directory = preset_dir(preset, root)
