@@ -441,10 +441,11 @@ def figure4(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
 # ----- Fig. 7 ------------------------------------------------------------------------------
 
 def _bed_legend(ax, bed_heights: list[float], extra: list, title: str) -> None:
-    """The legend of a phase diagram, outside the axes on the right: ``extra`` handles, then one marker per b'."""
+    """The legend of a phase diagram, under the axes in two columns: ``extra`` handles, then one marker per b'."""
     handles = extra + [Line2D([], [], marker=BED_MARKERS[i % len(BED_MARKERS)], color=BED_COLOURS[i % len(BED_COLOURS)],
                               mfc="white", ls="none", label=f"b' = {b:g}") for i, b in enumerate(bed_heights)]
-    ax.legend(handles=handles, fontsize=7, title=title, title_fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    ax.legend(handles=handles, fontsize=7, title=title, title_fontsize=7, loc="upper center",
+              bbox_to_anchor=(0.5, -0.12), ncol=2, frameon=False)
 
 
 def _critical_bands(ax, bed_heights: list[float], critical: dict | None) -> list:
@@ -464,7 +465,7 @@ def figure7(results: pd.DataFrame, preset, directory: Path, measured) -> list[Pa
     judged it: :func:`~lmpgran.paper.estimators.verdict`) as its colour, its b' as its marker, the
     boundary a = sigma, the paper's and ours (one line per b', in its marker and colour), and our
     (e'b')* bracket of each b' (the transition stage's, ``measured``) shaded."""
-    fig, ax = subplots(figsize=(9, 5))
+    fig, ax = subplots(figsize=(8, 7))
     states = results.apply(estimators.verdict, axis=1) if len(results) else pd.Series(dtype=object)
     x = results.apply(estimators.eb_of, axis=1) if len(results) else pd.Series(dtype=float)
     y = results["width"] / results["bed_height"] if len(results) else pd.Series(dtype=float)
@@ -525,7 +526,7 @@ def boundary_phase_diagram(record: dict, path: str | Path, critical: dict | None
     binomial GLM (``a_star_p``) is a grey diamond with its 95 % interval beside the bracket; where they
     agree (verdicts separated: no estimate) the interval alone, a grey bar with caps (none drawn where
     it is open).  ``critical`` (b -> our (e'b')* bracket), where given, is shaded in each b's colour."""
-    fig, ax = subplots(figsize=(9, 5))
+    fig, ax = subplots(figsize=(8, 7))
     bed_heights = sorted({line["bed_height"] for line in record["lines"]})
     seen = set()
     for line in record["lines"]:
