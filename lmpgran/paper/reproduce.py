@@ -709,7 +709,8 @@ def _reproduce_locked(preset: Preset, root: str | Path, executor: Executor, mode
                             solid_transition.most_atom_steps(preset), workers, rate, measured, bound=True))
         with timer.stage("transition"):
             run_transition_stage(preset, root, executor)
-    preset = preset.with_sweep_etas(solid_transition.stored_searches(preset, directory))
+    searches = solid_transition.stored_searches(preset, directory)
+    preset = preset.with_sweep_etas(searches)
     if mode == "report":             # every input read before anything is written
         inputs = read_inputs(preset, root, analyse=False, allow_missing=allow_missing)
     _write_json(directory / store.PRESET_FILE, asdict(preset))
@@ -736,9 +737,9 @@ def _reproduce_locked(preset: Preset, root: str | Path, executor: Executor, mode
         # a search's lines that claim II's long runs start from go first, then the long runs: the
         # dwell times they measure say whether the search's windows above eta* are long enough
         # before the widest beds are searched, and a study cut off early has both claims' answers
-        starting = long_runs.starting_lines(preset, solid_transition.stored_searches(preset, directory))
-        first = set(starting) & set(gravities) if searched else set()
-        if 0 < len(first) < len(gravities):
+        first = set(long_runs.starting_lines(preset, searches)) & set(gravities) if searched else set()
+        long_runs_first = 0 < len(first) < len(gravities)
+        if long_runs_first:
             with timer.stage("search beside eta*"):
                 run_search(preset, root, gravities, executor, advance=first)
             with timer.stage("long runs"):
@@ -749,7 +750,7 @@ def _reproduce_locked(preset: Preset, root: str | Path, executor: Executor, mode
         else:
             with timer.stage("sweeps"):
                 run_sweeps(preset, root, gravities, executor, progress)
-        if preset.long_runs is not None and not 0 < len(first) < len(gravities):
+        if preset.long_runs is not None and not long_runs_first:
             with timer.stage("long runs"):
                 run_long_stage(preset, root, executor)
     elif mode == "collect":
